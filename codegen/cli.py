@@ -1,0 +1,46 @@
+"""`generate`: the command line of the code generator (also `python -m codegen`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from codegen.config import load_config
+from codegen.errors import UserError
+from codegen.generate import ESTIMATORS, TARGETS, generate
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="generate",
+        description="Generate C99 code for the sliding-mode load-force estimators of "
+        "Ruderman, Fridman and Pasolli (2019) into OUT/<target>/. The same configuration "
+        "always gives byte-identical files; a failure leaves the previous output intact.",
+    )
+    p.add_argument("--target", required=True, choices=[*TARGETS, "all"],
+                   help="C target: float64 (double), float32 (float), or all of them")
+    p.add_argument("--config", metavar="FILE",
+                   help="TOML configuration file (default: the built-in paper parameters)")
+    p.add_argument("--out", metavar="DIR", default="generated",
+                   help="output directory; files go to DIR/<target>/ (default: ./generated)")
+    p.add_argument("--estimator", choices=[*ESTIMATORS, "all"], default="all",
+                   help="which estimator: sta (super-twisting), hosm (higher-order) or all "
+                   "(default: all)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        config = load_config(args.config)
+        targets = list(TARGETS) if args.target == "all" else [args.target]
+        written = generate(config, args.out, targets, args.estimator)
+    except UserError as err:
+        print(f"generate: error: {err}", file=sys.stderr)
+        return 2
+    print(f"generate: {len(written)} file(s) written, the rest unchanged, in {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

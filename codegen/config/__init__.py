@@ -1,0 +1,304 @@
+"""Configuration: a TOML file (or the built-in default) read, validated and resolved into values.
+
+Every rule names the key, the value and what is allowed; the first broken rule raises a
+UserError, before anything is generated.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import keyword
+import math
+import re
+import tomllib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from codegen.config.schema import SCHEMA, Key
+from codegen.errors import UserError
+
+C_KEYWORDS = frozenset(
+    ["auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary"]
+)
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    m: float
+    A: float
+    n: float
+
+
+@dataclass(frozen=True)
+class FrictionParams:
+    Fc: float
+    Fs: float
+    V: float
+    delta: float
+    s: float
+    sigma: float
+    alpha: float
+    tau: float
+
+
+@dataclass(frozen=True)
+class StaConfig:
+    name: str
+    L: float
+    k1: float
+    k2: float
+
+
+@dataclass(frozen=True)
+class HosmConfig:
+    name: str
+    order: int
+    L: float
+    gains: tuple[float, ...]
+    discretisation: str
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    numerator: tuple[float, ...]
+    denominator: tuple[float, ...]
+    discretisation: str
+
+
+@dataclass(frozen=True)
+class Ranges:
+    x: tuple[float, float]
+    p_r: tuple[float, float]
+    p_l: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration; `source` says where it came from (for the C preamble)."""
+
+    plant: PlantParams
+    friction: FrictionParams
+    fs: float
+    sta: StaConfig
+    hosm: HosmConfig
+    filter: FilterConfig
+    ranges: Ranges
+    source: str
+
+    @property
+    def Ts(self) -> float:
+        return 1.0 / self.fs
+
+    def digest(self) -> str:
+        """A short hash of the resolved values: the same values give the same generated files."""
+        values = {k: v for k, v in asdict(self).items() if k != "source"}
+        text = json.dumps(values, sort_keys=True, default=list)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def default_hosm_gains(order: int) -> tuple[float, ...]:
+    """The paper's rule: k_i = C(N, i) * 1.1^(i/N), rounded as the paper prints them (to 0.1)."""
+    return tuple(round(math.comb(order, i) * 1.1 ** (i / order), 1) for i in range(1, order + 1))
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Read and validate a TOML configuration file; None gives the built-in default."""
+    if path is None:
+        return config_from_dict({}, source="built-in default (paper Table 1, SPEC.md)")
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise UserError(f"cannot read configuration file {path}: {err.strerror}") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserError(f"{path}: not valid TOML: {err}") from None
+    return config_from_dict(raw, source=path.name)
+
+
+def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
+    """Validate a nested dict (the parsed TOML) against the schema and resolve derived values."""
+    where = f"config error in {source}"
+    values = _check_against_schema(raw, where)
+    plant = PlantParams(**values["plant"])
+    friction = FrictionParams(**values["friction"])
+    fs = values["sampling"]["fs"]
+    sta = _resolve_sta(values["sta"])
+    hosm = _resolve_hosm(values["hosm"], where)
+    filt = FilterConfig(**values["filter"])
+    ranges = Ranges(**values["ranges"])
+    config = Config(plant, friction, fs, sta, hosm, filt, ranges, source)
+    _check_cross_rules(config, where)
+    return config
+
+
+def _suggest(name: str, allowed: list[str]) -> str:
+    close = difflib.get_close_matches(name, allowed, n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return f"allowed: {', '.join(allowed)}{hint}"
+
+
+def _check_against_schema(raw: dict[str, Any], where: str) -> dict[str, dict[str, Any]]:
+    if not isinstance(raw, dict):
+        raise UserError(f"{where}: the configuration must be a table of sections")
+    for section in raw:
+        if section not in SCHEMA:
+            raise UserError(
+                f"{where}: unknown section [{section}]; {_suggest(section, list(SCHEMA))}"
+            )
+    values: dict[str, dict[str, Any]] = {}
+    for section, keys in SCHEMA.items():
+        given = raw.get(section, {})
+        if not isinstance(given, dict):
+            raise UserError(f"{where}: [{section}] must be a table of keys, not {given!r}")
+        for key in given:
+            if key not in keys:
+                raise UserError(
+                    f"{where}: unknown key {section}.{key}; {_suggest(key, list(keys))}"
+                )
+        values[section] = {
+            key: _check_value(f"{section}.{key}", given.get(key, spec.default), spec, where)
+            for key, spec in keys.items()
+        }
+    return values
+
+
+def _number(label: str, value: Any, where: str, positive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise UserError(f"{where}: {label} = {value!r} is not a number; a finite number is needed")
+    if not math.isfinite(value):
+        raise UserError(f"{where}: {label} = {value} is not finite; a finite number is needed")
+    if positive and value <= 0:
+        raise UserError(f"{where}: {label} = {value} must be > 0")
+    return float(value)
+
+
+def _check_value(label: str, value: Any, spec: Key, where: str) -> Any:
+    if spec.kind == "number":
+        return _number(label, value, where, spec.positive)
+    if spec.kind == "optional_number":
+        return None if value is None else _number(label, value, where, spec.positive)
+    if spec.kind in ("numbers", "optional_numbers"):
+        if value is None and spec.kind == "optional_numbers":
+            return None
+        if not isinstance(value, list | tuple) or not value:
+            raise UserError(f"{where}: {label} = {value!r} must be a non-empty list of numbers")
+        return tuple(
+            _number(f"{label}[{i}]", v, where, spec.positive) for i, v in enumerate(value)
+        )
+    if spec.kind == "range":
+        if not isinstance(value, list | tuple) or len(value) != 2:
+            raise UserError(f"{where}: {label} = {value!r} must be a list [min, max]")
+        low, high = (_number(f"{label}[{i}]", v, where, False) for i, v in enumerate(value))
+        if not low < high:
+            raise UserError(f"{where}: {label} = [{low}, {high}]: min must be below max")
+        return (low, high)
+    if spec.kind == "choice":
+        if value not in spec.choices:
+            raise UserError(
+                f"{where}: {label} = {value!r} is not a known choice; "
+                f"{_suggest(str(value), list(spec.choices))}"
+            )
+        return value
+    if spec.kind == "name":
+        if not isinstance(value, str) or not re.fullmatch(r"[a-z_][a-z0-9_]{0,40}", value):
+            raise UserError(
+                f"{where}: {label} = {value!r} is not a usable C name; allowed: lower-case "
+                "letters, digits and '_', not starting with a digit, at most 41 characters"
+            )
+        if value in C_KEYWORDS or keyword.iskeyword(value):
+            raise UserError(f"{where}: {label} = {value!r} is a reserved word; choose another")
+        return value
+    raise AssertionError(f"schema kind {spec.kind!r} has no check")
+
+
+def _resolve_sta(values: dict[str, Any]) -> StaConfig:
+    k2 = values["k2"] if values["k2"] is not None else 1.1 * values["L"]
+    k1 = values["k1"] if values["k1"] is not None else 2.028 * math.sqrt(k2)
+    return StaConfig(name=values["name"], L=values["L"], k1=k1, k2=k2)
+
+
+def _resolve_hosm(values: dict[str, Any], where: str) -> HosmConfig:
+    order = values["order"]
+    if order != int(order) or order < 3:
+        raise UserError(
+            f"{where}: hosm.order = {order:g}: allowed: an integer >= 3 (N = 2 has no "
+            "acceleration state and is not a load estimator)"
+        )
+    order = int(order)
+    if order > 8:
+        raise UserError(f"{where}: hosm.order = {order}: allowed: 3 to 8")
+    gains = values["gains"] if values["gains"] is not None else default_hosm_gains(order)
+    if len(gains) != order:
+        raise UserError(
+            f"{where}: hosm.gains has {len(gains)} values; hosm.order = {order} needs {order}"
+        )
+    return HosmConfig(values["name"], order, values["L"], tuple(gains), values["discretisation"])
+
+
+def _check_cross_rules(config: Config, where: str) -> None:
+    fr = config.friction
+    if fr.Fs < fr.Fc:
+        raise UserError(
+            f"{where}: friction.Fs = {fr.Fs:g} is below friction.Fc = {fr.Fc:g}; "
+            "allowed: Fs >= Fc (stiction is at least the Coulomb level)"
+        )
+    if config.Ts >= 2.0 * fr.tau:
+        raise UserError(
+            f"{where}: sampling.fs = {config.fs:g} gives Ts = {config.Ts:g} s >= 2*friction.tau "
+            f"= {2 * fr.tau:g} s, where the forward-Euler frictional lag is unstable; "
+            f"allowed: fs > {1 / (2 * fr.tau):g} Hz or a larger tau"
+        )
+    if config.sta.name == config.hosm.name:
+        raise UserError(f"{where}: sta.name and hosm.name are both {config.sta.name!r}")
+    _check_filter(config.filter, where)
+
+
+def _check_filter(filt: FilterConfig, where: str) -> None:
+    num = np.trim_zeros(np.asarray(filt.numerator), "f")
+    den = np.asarray(filt.denominator)
+    if den[0] == 0.0:
+        raise UserError(f"{where}: filter.denominator starts with 0; the leading coefficient "
+                        "must be nonzero")
+    if not 1 <= len(den) - 1 <= 2:
+        raise UserError(
+            f"{where}: filter.denominator = {list(filt.denominator)} is of order {len(den) - 1}; "
+            "allowed: order 1 or 2 (one direct-form-I section)"
+        )
+    if len(num) > len(den):
+        raise UserError(f"{where}: filter.numerator = {list(filt.numerator)} is of higher order "
+                        "than the denominator; allowed: a proper G(s)")
+    poles = np.roots(den)
+    if np.any(poles.real >= 0.0):
+        raise UserError(
+            f"{where}: filter.denominator = {list(filt.denominator)} has poles "
+            f"{', '.join(f'{p:.4g}' for p in poles)}; allowed: all poles in the open left "
+            "half-plane (a stable filter)"
+        )
+    dc_gain = float(num[-1] / den[-1]) if len(num) else 0.0
+    if abs(dc_gain - 1.0) > 1e-9:
+        raise UserError(
+            f"{where}: the filter's DC gain numerator[-1]/denominator[-1] = {dc_gain:.6g}; "
+            "allowed: 1 (the filter must pass the steady load unchanged)"
+        )
+
+
+__all__ = [
+    "Config",
+    "FilterConfig",
+    "FrictionParams",
+    "HosmConfig",
+    "PlantParams",
+    "Ranges",
+    "StaConfig",
+    "UserError",
+    "config_from_dict",
+    "default_hosm_gains",
+    "load_config",
+]

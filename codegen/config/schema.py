@@ -1,0 +1,76 @@
+"""The configuration schema: every key, its default (the paper's Table 1 and SPEC.md), unit and rule.
+
+The schema is data, so that the defaults, the validation and the README's reference table all
+come from this one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Key:
+    """One configuration key: its kind, default, unit and a one-line meaning."""
+
+    kind: str  # "number", "optional_number", "numbers", "optional_numbers", "choice", "name", "range"
+    default: Any
+    unit: str
+    meaning: str
+    choices: tuple[str, ...] = ()
+    positive: bool = False
+
+
+SCHEMA: dict[str, dict[str, Key]] = {
+    "plant": {
+        "m": Key("number", 1.7, "kg", "lumped moving mass", positive=True),
+        "A": Key("number", 0.0013, "m^2", "piston area, full side", positive=True),
+        "n": Key("number", 0.585, "-", "rod-side area ratio", positive=True),
+    },
+    "friction": {
+        "Fc": Key("number", 135.0, "N", "Coulomb friction level", positive=True),
+        "Fs": Key("number", 360.0, "N", "stiction level, Fs >= Fc", positive=True),
+        "V": Key("number", 0.006, "m/s", "Stribeck velocity", positive=True),
+        "delta": Key("number", 1.5, "-", "Stribeck shape factor", positive=True),
+        "s": Key("number", 150.0, "1/m", "presliding scaling", positive=True),
+        "sigma": Key("number", 350.0, "N*s/m", "viscous coefficient"),
+        "alpha": Key("number", 3.0, "N*s", "presliding damping"),
+        "tau": Key("number", 0.005, "s", "frictional lag", positive=True),
+    },
+    "sampling": {
+        "fs": Key("number", 2000.0, "Hz", "sampling rate, Ts = 1/fs", positive=True),
+    },
+    "sta": {
+        "name": Key("name", "sta_observer", "-", "C name prefix of the STA estimator"),
+        "L": Key("number", 3.1, "m/s^2", "bound of |x''| (eq. 10)", positive=True),
+        "k1": Key("optional_number", None, "-", "STA gain k1; default 2.028*sqrt(k2) (eq. 10)",
+                  positive=True),
+        "k2": Key("optional_number", None, "-", "STA gain k2; default 1.1*L (eq. 10)",
+                  positive=True),
+    },
+    "hosm": {
+        "name": Key("name", "hosm_observer", "-", "C name prefix of the HOSM estimator"),
+        "order": Key("number", 4, "-", "number of differentiator states N = r + 1, N >= 3"),
+        "L": Key("number", 1040.0, "m/s^N", "bound of |x^(N)| (eq. 24)", positive=True),
+        "gains": Key("optional_numbers", None, "-",
+                     "k1..kN; default C(N,i)*1.1^(i/N) rounded to 0.1 (the paper's 4.1, 6.3, "
+                     "4.3, 1.1 for N = 4)", positive=True),
+        "discretisation": Key("choice", "euler", "-",
+                              "forward Euler (the paper's) or Livne-Levant",
+                              choices=("euler", "livne-levant")),
+    },
+    "filter": {
+        "numerator": Key("numbers", (0.002, 4.28, 8775.0), "-",
+                         "G(s) numerator, highest power of s first (eq. 23)"),
+        "denominator": Key("numbers", (1.0, 132.4, 8775.0), "-",
+                           "G(s) denominator, highest power of s first (eq. 23)"),
+        "discretisation": Key("choice", "tustin", "-", "bilinear (Tustin, no prewarping) or "
+                              "zero-order hold", choices=("tustin", "zoh")),
+    },
+    "ranges": {
+        "x": Key("range", (0.0, 0.25), "m", "declared stroke range; inputs outside are clamped"),
+        "p_r": Key("range", (0.0, 25.0e6), "Pa", "declared full-side chamber pressure range"),
+        "p_l": Key("range", (0.0, 25.0e6), "Pa", "declared rod-side chamber pressure range"),
+    },
+}

@@ -1,0 +1,128 @@
+"""The building blocks of an estimator model: signals and states as sympy, assembled in order.
+
+A model is what the paper writes: named signals defined from inputs, states and earlier
+signals, linear filters, next-state equations and outputs. It is evaluated directly by the
+float64 reference and lowered into a step program by `codegen.program`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+#: The estimator outputs of SPEC.md section 5, in struct order.
+OUTPUT_NAMES = ("force", "velocity", "acceleration", "friction")
+#: The estimator inputs of SPEC.md section 5, in struct order.
+INPUT_NAMES = ("x", "p_r", "p_l")
+
+
+def signal(name: str) -> sp.Symbol:
+    """A real-valued signal symbol; every signal of a model is real."""
+    return sp.Symbol(name, real=True)
+
+
+@dataclass(frozen=True)
+class State:
+    """A state variable, its initial value (from the first sample's inputs) and its meaning."""
+
+    symbol: sp.Symbol
+    initial: sp.Expr
+    meaning: str
+
+
+@dataclass(frozen=True)
+class Definition:
+    """A named signal of one step: `symbol = expr`, using values from before this step's updates."""
+
+    symbol: sp.Symbol
+    expr: sp.Expr
+
+
+@dataclass(frozen=True)
+class LinearFilter:
+    """A discrete LTI filter y = G(q) w, with b, a normalised so that a[0] == 1.
+
+    It is a node of its own so that the reference can run it with an independent
+    implementation (scipy.signal.lfilter) while the step program lowers it to direct form I.
+    """
+
+    name: str
+    input: sp.Expr
+    output: sp.Symbol
+    b: tuple[float, ...]
+    a: tuple[float, ...]
+    continuous: sp.Expr  # G(s) before discretisation, for documentation
+
+    @property
+    def order(self) -> int:
+        return len(self.a) - 1
+
+
+@dataclass(frozen=True)
+class StatusFlag:
+    """A condition of one step that sets a status bit (e.g. an input was clamped)."""
+
+    name: str
+    condition: sp.Basic
+    meaning: str
+
+
+@dataclass
+class Block:
+    """A piece of an estimator: its states, ordered definitions, next-state equations, outputs."""
+
+    states: list[State] = field(default_factory=list)
+    steps: list[Definition | LinearFilter] = field(default_factory=list)
+    updates: dict[sp.Symbol, sp.Expr] = field(default_factory=dict)
+    outputs: dict[str, sp.Expr] = field(default_factory=dict)
+    parameters: dict[sp.Symbol, float] = field(default_factory=dict)
+
+    def define(self, name: str, expr: sp.Expr) -> sp.Symbol:
+        """Add `name = expr` as the next definition and return its symbol."""
+        symbol = signal(name)
+        self.steps.append(Definition(symbol, sp.sympify(expr)))
+        return symbol
+
+    def state(self, name: str, initial: sp.Expr, meaning: str) -> sp.Symbol:
+        symbol = signal(name)
+        self.states.append(State(symbol, sp.sympify(initial), meaning))
+        return symbol
+
+    def parameter(self, name: str, value: float) -> sp.Symbol:
+        symbol = sp.Symbol(name, real=True)
+        self.parameters[symbol] = float(value)
+        return symbol
+
+    def include(self, other: Block) -> None:
+        """Append another block's states, definitions, updates and parameters to this one."""
+        self.states += other.states
+        self.steps += other.steps
+        self.updates.update(other.updates)
+        self.parameters.update(other.parameters)
+
+
+@dataclass
+class StepModel:
+    """A whole estimator: inputs, states, ordered steps, updates, outputs, status flags."""
+
+    name: str
+    inputs: tuple[sp.Symbol, ...]
+    states: list[State]
+    steps: list[Definition | LinearFilter]
+    updates: dict[sp.Symbol, sp.Expr]
+    outputs: dict[str, sp.Expr]
+    flags: list[StatusFlag]
+    parameters: dict[sp.Symbol, float]
+    description: str
+
+    def __post_init__(self) -> None:
+        missing = [s.symbol for s in self.states if s.symbol not in self.updates]
+        if missing:
+            raise ValueError(f"states without a next-state equation: {missing}")
+        if tuple(self.outputs) != OUTPUT_NAMES:
+            raise ValueError(f"outputs must be {OUTPUT_NAMES}, got {tuple(self.outputs)}")
+
+    @property
+    def filters(self) -> list[LinearFilter]:
+        return [s for s in self.steps if isinstance(s, LinearFilter)]

@@ -1,0 +1,114 @@
+"""Friction laws: the paper's nonlinear friction with presliding and lag (eqs. 2-7), or your own.
+
+A friction law turns a velocity signal into a Block whose output "friction" is the friction
+force of this step. `PaperFriction` is the state machine of SPEC.md section 2;
+`StaticFriction` wraps any sympy expression of the velocity, for users with their own law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import sympy as sp
+
+from codegen.config import FrictionParams
+from codegen.model.blocks import Block, signal
+
+#: The velocity symbol a user's static friction law is written in.
+v = signal("v")
+
+
+def stribeck_curve(speed: sp.Expr, Fc: sp.Expr, Fs: sp.Expr, V: sp.Expr, delta: sp.Expr) -> sp.Expr:
+    """S(v) = Fc + (Fs - Fc) exp(-(|v|/V)^delta): the Stribeck level of eq. (4)."""
+    return Fc + (Fs - Fc) * sp.exp(-((sp.Abs(speed) / V) ** delta))
+
+
+def presliding_map(q: sp.Expr) -> sp.Expr:
+    """z0(q) = q (1 - ln q) on (0, 1), 0 at q <= 0 and 1 at q >= 1: eq. (5) with q = min(|p|, 1).
+
+    The branch at q >= 1 is the same value as the formula there (z0(1) = 1) and saves the
+    logarithm in gross sliding.
+    """
+    return sp.Piecewise((0, q <= 0), (1, q >= 1), (q * (1 - sp.log(q)), True))
+
+
+class FrictionLaw(Protocol):
+    """What an estimator needs from a friction law."""
+
+    def block(self, velocity: sp.Expr, dt: float) -> Block:
+        """The friction block for one step of length dt, driven by `velocity`."""
+        ...
+
+
+@dataclass(frozen=True)
+class PaperFriction:
+    """The paper's friction: Stribeck level, presliding since the last reversal, first-order lag.
+
+    State f, z_prev, z_r, d, p as in SPEC.md section 2, all zero initially, forward Euler.
+    """
+
+    params: FrictionParams
+    prefix: str = "fr_"
+
+    def block(self, velocity: sp.Expr, dt: float) -> Block:
+        fp, pre = self.params, self.prefix
+        blk = Block()
+        Fc, Fs = blk.parameter("Fc", fp.Fc), blk.parameter("Fs", fp.Fs)
+        V, delta = blk.parameter("V", fp.V), blk.parameter("delta", fp.delta)
+        s, sigma = blk.parameter("s", fp.s), blk.parameter("sigma", fp.sigma)
+        alpha, tau = blk.parameter("alpha", fp.alpha), blk.parameter("tau", fp.tau)
+        h = blk.parameter(f"{pre}dt", dt)
+
+        f = blk.state(f"{pre}f", 0, "friction force (lagged), N")
+        z_prev = blk.state(f"{pre}z_prev", 0, "presliding state z of the last step")
+        z_r = blk.state(f"{pre}z_r", 0, "z at the last motion reversal")
+        d = blk.state(f"{pre}d", 0, "direction of motion, -1, 0 or +1")
+        p = blk.state(f"{pre}p", 0, "presliding coordinate s*(displacement since reversal)")
+
+        vel = blk.define(f"{pre}v", velocity)
+        d_new = blk.define(f"{pre}d_new", sp.Piecewise((sp.sign(vel), sp.Ne(vel, 0)), (d, True)))
+        reversal = sp.Ne(d_new, d)
+        z_r_new = blk.define(f"{pre}z_r_new", sp.Piecewise((z_prev, reversal), (z_r, True)))
+        p_new = blk.define(f"{pre}p_new", sp.Piecewise((0, reversal), (p, True)) + s * h * vel)
+        z = blk.define(f"{pre}z", z_r_new + (d_new - z_r_new) * presliding_map(sp.Abs(p_new)))
+        zdot = blk.define(f"{pre}zdot", (z - z_prev) / h)
+        level = blk.define(f"{pre}S", stribeck_curve(vel, Fc, Fs, V, delta))
+        blk.updates = {
+            f: f + (h / tau) * (sigma * vel + level * z + alpha * zdot - f),
+            z_prev: z,
+            z_r: z_r_new,
+            d: d_new,
+            p: p_new,
+        }
+        blk.outputs = {"friction": f}
+        return blk
+
+
+@dataclass(frozen=True)
+class StaticFriction:
+    """A memoryless friction law f(v): any sympy expression of `codegen.model.friction.v`.
+
+    Parameters may be symbols listed in `parameters` with their values, or plain numbers.
+    """
+
+    expr: sp.Expr
+    parameters: dict[sp.Symbol, float] = field(default_factory=dict)
+    prefix: str = "fr_"
+
+    def __post_init__(self) -> None:
+        unknown = self.expr.free_symbols - {v} - set(self.parameters)
+        if unknown:
+            names = ", ".join(sorted(map(str, unknown)))
+            raise ValueError(
+                f"friction law uses symbols {names} that are neither the velocity "
+                "codegen.model.friction.v nor listed in `parameters`"
+            )
+
+    def block(self, velocity: sp.Expr, dt: float) -> Block:
+        blk = Block()
+        blk.parameters.update(self.parameters)
+        vel = blk.define(f"{self.prefix}v", velocity)
+        force = blk.define(f"{self.prefix}force", self.expr.xreplace({v: vel}))
+        blk.outputs = {"friction": force}
+        return blk

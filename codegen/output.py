@@ -1,0 +1,58 @@
+"""Writing generated files all or nothing: a failure leaves the previous output as it was."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from codegen.errors import UserError
+
+
+def write_files(files: dict[Path, str]) -> list[Path]:
+    """Write every file through a temporary beside it, then rename them all into place.
+
+    Files whose content is unchanged are not touched. Returns the paths actually written.
+    Any error before the renames removes the temporaries and the directories made for them.
+    """
+    changed = {p: text for p, text in files.items() if not _same_content(p, text)}
+    made_dirs: list[Path] = []
+    temporaries: dict[Path, Path] = {}
+    try:
+        for path, text in changed.items():
+            _make_parents(path.parent, made_dirs)
+            temp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+            temporaries[path] = temp
+            with open(temp, "w", encoding="utf-8", newline="\n") as handle:
+                handle.write(text)
+    except OSError as err:
+        for temp in temporaries.values():
+            temp.unlink(missing_ok=True)
+        for directory in reversed(made_dirs):
+            directory.rmdir()
+        where = err.filename or "the output directory"
+        raise UserError(
+            f"cannot write generated files to {where}: {err.strerror}; nothing was changed"
+        ) from None
+    for path, temp in temporaries.items():
+        os.replace(temp, path)
+    return list(changed)
+
+
+def _same_content(path: Path, text: str) -> bool:
+    try:
+        return path.read_text(encoding="utf-8") == text
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _make_parents(directory: Path, made: list[Path]) -> None:
+    missing = []
+    for parent in [directory, *directory.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                raise NotADirectoryError(20, "Not a directory", str(parent))
+            break
+        missing.append(parent)
+    for parent in reversed(missing):
+        parent.mkdir()
+        made.append(parent)
