@@ -1,4 +1,4 @@
-"""The configuration schema: every key, its default (the paper's Table 1 and SPEC.md), unit and rule.
+"""The configuration schema: every key, its default (paper Table 1, SPEC.md), unit and rule.
 
 The schema is data, so that the defaults, the validation and the README's reference table all
 come from this one place.
@@ -14,7 +14,8 @@ from typing import Any
 class Key:
     """One configuration key: its kind, default, unit and a one-line meaning."""
 
-    kind: str  # "number", "optional_number", "numbers", "optional_numbers", "choice", "name", "range"
+    # one of: number, optional_number, numbers, optional_numbers, choice, name, range
+    kind: str
     default: Any
     unit: str
     meaning: str

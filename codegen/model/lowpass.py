@@ -25,9 +25,8 @@ def transfer_function(numerator: tuple[float, ...], denominator: tuple[float, ..
 
 def discretise(filt: FilterConfig, Ts: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
     """(b, a) of G(z) with a[0] == 1 and len(b) == len(a): Tustin without prewarping, or ZOH."""
-    num_d, den_d, _ = cont2discrete(
-        (list(filt.numerator), list(filt.denominator)), Ts, method=_SCIPY_METHOD[filt.discretisation]
-    )
+    system = (list(filt.numerator), list(filt.denominator))
+    num_d, den_d, _ = cont2discrete(system, Ts, method=_SCIPY_METHOD[filt.discretisation])
     b = np.atleast_1d(np.squeeze(num_d)).astype(float)
     a = np.asarray(den_d, dtype=float)
     b = np.concatenate([np.zeros(len(a) - len(b)), b]) if len(b) < len(a) else b[-len(a):]
