@@ -58,6 +58,11 @@ class LinearFilter:
     def order(self) -> int:
         return len(self.a) - 1
 
+    def state_names(self) -> tuple[list[str], list[str]]:
+        """Names of its direct-form-I states: past inputs w1..wn and past outputs y1..yn."""
+        ks = range(1, self.order + 1)
+        return [f"{self.name}_w{k}" for k in ks], [f"{self.name}_y{k}" for k in ks]
+
 
 @dataclass(frozen=True)
 class StatusFlag:

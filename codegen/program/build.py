@@ -20,8 +20,8 @@ def direct_form_one(
 ) -> tuple[list[State], sp.Expr, dict[sp.Symbol, sp.Expr]]:
     """y = b0 w + sum b_k w_k - sum a_k y_k, with states w_k, y_k (zero initially)."""
     n = filt.order
-    ws = [signal(f"{filt.name}_w{k}") for k in range(1, n + 1)]
-    ys = [signal(f"{filt.name}_y{k}") for k in range(1, n + 1)]
+    w_names, y_names = filt.state_names()
+    ws, ys = [signal(name) for name in w_names], [signal(name) for name in y_names]
     states = [State(sym, sp.Integer(0), f"{filt.name} filter input, {k} step(s) back")
               for k, sym in enumerate(ws, 1)]
     states += [State(sym, sp.Integer(0), f"{filt.name} filter output, {k} step(s) back")

@@ -1,0 +1,168 @@
+"""The float64 reference: the sympy model evaluated as written, vectorised over a batch.
+
+It never goes through the step program, the power lowering or a printer: each model signal is
+`sympy.lambdify`-ed on its own, and the linear filters, which feed no state, are run afterwards
+over the whole record with `scipy.signal.lfilter`. A bug in the code generator therefore
+cannot hide in both the generated C and this reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+from scipy.signal import lfilter
+
+from codegen.model.blocks import LinearFilter, StepModel
+
+
+@dataclass
+class ReferenceResult:
+    """Outputs [T, B]; status [T, B]; states before each step [T, B] when recorded."""
+
+    outputs: dict[str, np.ndarray]
+    status: np.ndarray
+    states: dict[str, np.ndarray] | None
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    name: str
+    args: tuple[str, ...]
+    fn: Callable[..., np.ndarray]
+
+    def __call__(self, env: dict[str, object]) -> np.ndarray:
+        return self.fn(*[env[a] for a in self.args])
+
+
+def _first_true(condlist: list, choicelist: list, default: object = np.nan) -> np.ndarray:
+    """numpy.select with its semantics (the first true condition wins), as nested where:
+    several times faster on the small arrays of one step."""
+    result = default
+    for cond, choice in zip(reversed(condlist), reversed(choicelist), strict=True):
+        result = np.where(cond, choice, result)
+    return result
+
+
+_MODULES = [{"select": _first_true}, "numpy"]
+
+
+def _compile(symbol: sp.Symbol, expr: sp.Basic) -> _Compiled:
+    args = tuple(sorted(expr.free_symbols, key=lambda s: s.name))
+    fn = sp.lambdify(args, expr, modules=_MODULES)
+    return _Compiled(symbol.name, tuple(a.name for a in args), fn)
+
+
+def _depends_on(expr: sp.Basic, names: set[str]) -> bool:
+    return any(sym.name in names for sym in expr.free_symbols)
+
+
+def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
+                  record_states: bool = False) -> ReferenceResult:
+    """Run `model` over inputs of shape [T] or [T, B] (a batch of independent runs)."""
+    input_names = [sym.name for sym in model.inputs]
+    columns = np.broadcast_arrays(*(np.asarray(inputs[n], dtype=np.float64)
+                                    for n in input_names))
+    data = np.stack([c.reshape(c.shape[0], -1) for c in columns])  # [inputs, T, B]
+    n_steps, batch = data.shape[1:]
+
+    # Signals that need a filter output are computed after the loop, on whole records.
+    offline: set[str] = set()
+    loop_defs: list[tuple[sp.Symbol, sp.Basic]] = []
+    post_steps: list[_Compiled] = []
+    filters: list[LinearFilter] = []
+    for step in model.steps:
+        if isinstance(step, LinearFilter):
+            filters.append(step)
+            offline.add(step.output.name)
+        elif _depends_on(step.expr, offline):
+            offline.add(step.symbol.name)
+            post_steps.append(_compile(step.symbol, step.expr))
+        else:
+            loop_defs.append((step.symbol, step.expr))
+    for state, update in model.updates.items():
+        if _depends_on(update, offline):
+            raise ValueError(
+                f"state {state} depends on a filter output; the reference runs filters "
+                "offline and needs filters that feed no state"
+            )
+    initials = [_compile(s.symbol, s.initial) for s in model.states]
+    outputs = [_compile(sp.Symbol(name), expr) for name, expr in model.outputs.items()]
+    filter_inputs = [_compile(sp.Symbol(f"{f.name}_in"), f.input) for f in filters]
+    params = {sym.name: value for sym, value in model.parameters.items()}
+    needed = {a for c in [*post_steps, *outputs, *filter_inputs] for a in c.args}
+    defined = {sym.name: sym for sym, _ in loop_defs}
+    recorded = sorted(needed - offline - set(params) - set(input_names)
+                      - {s.symbol.name for s in model.states})
+    one_step = _fuse_step(model, loop_defs, [defined[n] for n in recorded])
+
+    env: dict[str, object] = dict(params)
+    env.update(zip(input_names, data[:, 0], strict=True))
+    state = [np.broadcast_to(np.asarray(c(env), dtype=np.float64), (batch,)).copy()
+             for c in initials]
+    state_names = [s.symbol.name for s in model.states]
+    record = {name: np.empty((n_steps, batch)) for name in recorded}
+    history = ({name: np.empty((n_steps, batch)) for name in state_names}
+               if record_states else None)
+    param_values = [params[sym.name] for sym in _sorted(model.parameters)]
+
+    with np.errstate(all="ignore"):
+        for k in range(n_steps):
+            if history is not None:
+                for name, value in zip(state_names, state, strict=True):
+                    history[name][k] = value
+            *state, signals = one_step(*param_values, *data[:, k], *state)
+            for name, value in zip(recorded, signals, strict=True):
+                record[name][k] = value
+
+        post: dict[str, object] = dict(params)
+        post.update(record)
+        post.update(zip(input_names, data, strict=True))
+        if history is not None:
+            post.update(history)
+        for filt, make_input in zip(filters, filter_inputs, strict=True):
+            w = np.broadcast_to(make_input(post), (n_steps, batch))
+            y = lfilter(filt.b, filt.a, w, axis=0)
+            post[filt.output.name] = y
+            if history is not None:
+                history.update(_filter_history(filt, w, y))
+        for c in post_steps:
+            post[c.name] = c(post)
+        result = {c.name: _full(c(post), n_steps, batch) for c in outputs}
+        raw: dict[str, object] = dict(params)
+        raw.update(zip(input_names, data, strict=True))
+        status = np.zeros((n_steps, batch), dtype=np.uint32)
+        for bit, flag in enumerate(model.flags):
+            hit = _full(_compile(sp.Symbol(flag.name), flag.condition)(raw), n_steps, batch)
+            status |= hit.astype(np.uint32) << np.uint32(bit)
+    return ReferenceResult(result, status, history)
+
+
+def _sorted(symbols: object) -> list[sp.Symbol]:
+    return sorted(symbols, key=lambda s: s.name)
+
+
+def _fuse_step(model: StepModel, loop_defs: list[tuple[sp.Symbol, sp.Basic]],
+               recorded: list[sp.Symbol]) -> Callable[..., list]:
+    """One Python function for the loop part of a step: the model's definitions in order
+    (lambdify prints them as assignments), returning the next states and recorded signals."""
+    args = [*_sorted(model.parameters), *model.inputs, *(s.symbol for s in model.states)]
+    results = [model.updates[s.symbol] for s in model.states] + [sp.Tuple(*recorded)]
+    return sp.lambdify(args, results, modules=_MODULES, cse=lambda exprs: (loop_defs, exprs))
+
+
+def _full(value: object, n_steps: int, batch: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=np.float64), (n_steps, batch)).copy()
+
+
+def _filter_history(filt: LinearFilter, w: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
+    """Direct-form-I states before each step: the inputs and outputs 1..n steps back."""
+    history = {}
+    for names, signal in zip(filt.state_names(), (w, y), strict=True):
+        for k, name in enumerate(names, start=1):
+            shifted = np.zeros((w.shape[0], w.shape[1]))
+            shifted[k:] = signal[:-k]
+            history[name] = shifted
+    return history
