@@ -1,0 +1,158 @@
+"""Build a generated target with cffi (API mode) and run `NAME_run` over numpy arrays.
+
+A build is keyed by a hash of the sources, flags and toolchain versions, and kept in a cache
+directory ($SMO_CFFI_CACHE, default ~/.cache/smo-codegen/cffi), so each distinct content is
+compiled once, not once per test.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import cffi
+import numpy as np
+
+#: Flags of the harness build. No contraction into FMA, so results are those of plain C99.
+HARNESS_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off")
+
+_NUMPY_OF_C = {"double": np.float64, "float": np.float32, "int32_t": np.int32,
+               "uint32_t": np.uint32}
+
+
+def cache_dir() -> Path:
+    return Path(os.environ.get("SMO_CFFI_CACHE", Path.home() / ".cache" / "smo-codegen" / "cffi"))
+
+
+def declarations(header_text: str) -> str:
+    """The header as cffi's cdef wants it: no preprocessor lines, no C++ guard."""
+    text = re.sub(r"#ifdef __cplusplus.*?#endif", "", header_text, flags=re.S)
+    return "\n".join(line for line in text.splitlines() if not line.lstrip().startswith("#"))
+
+
+def _one_step_source(name: str) -> str:
+    """A harness-only function: one step from each of `count` given states."""
+    return (
+        f"void {name}_one_step_each(const {name}_state_t *states, const {name}_input_t *in,\n"
+        f"    {name}_output_t *out, {name}_state_t *next, size_t count)\n"
+        "{\n    size_t i;\n    for (i = 0u; i < count; ++i) {\n"
+        f"        {name}_state_t s = states[i];\n        {name}_step(&s, &in[i], &out[i]);\n"
+        "        next[i] = s;\n    }\n}\n"
+    )
+
+
+def _load(module_name: str, directory: Path) -> ModuleType | None:
+    for candidate in sorted(directory.glob(f"{module_name}*.so")):
+        spec = importlib.util.spec_from_file_location(module_name, candidate)
+        if spec and spec.loader:
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            return module
+    return None
+
+
+@dataclass
+class CompiledEstimator:
+    """One estimator of one generated directory, compiled and ready to run."""
+
+    name: str
+    module: ModuleType
+
+    @property
+    def ffi(self) -> cffi.FFI:
+        return self.module.ffi
+
+    @property
+    def lib(self) -> object:
+        return self.module.lib
+
+    def dtype(self, struct: str) -> np.dtype:
+        """A numpy structured dtype with exactly the layout of the C struct."""
+        ctype = self.ffi.typeof(f"{self.name}_{struct}_t")
+        names, formats, offsets = [], [], []
+        for field_name, field in ctype.fields:
+            names.append(field_name)
+            formats.append(_NUMPY_OF_C[field.type.cname])
+            offsets.append(field.offset)
+        return np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                         "itemsize": self.ffi.sizeof(ctype)})
+
+    def _array(self, struct: str, count: int) -> tuple[object, np.ndarray]:
+        cdata = self.ffi.new(f"{self.name}_{struct}_t[]", max(count, 1))
+        view = np.frombuffer(self.ffi.buffer(cdata), dtype=self.dtype(struct))[:count]
+        return cdata, view
+
+    def _inputs(self, inputs: dict[str, np.ndarray]) -> tuple[object, int]:
+        count = len(next(iter(inputs.values())))
+        cdata, view = self._array("input", count)
+        for field in view.dtype.names:
+            view[field] = inputs[field]
+        return cdata, count
+
+    def run(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """init with the first sample, then NAME_run over all; returns output columns."""
+        c_in, count = self._inputs(inputs)
+        c_out, out_view = self._array("output", count)
+        state = self.ffi.new(f"{self.name}_state_t *")
+        getattr(self.lib, f"{self.name}_init")(state, c_in)
+        getattr(self.lib, f"{self.name}_run")(state, c_in, c_out, count)
+        return {field: out_view[field].copy() for field in out_view.dtype.names}
+
+    def one_step(self, states: dict[str, np.ndarray], inputs: dict[str, np.ndarray]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """For each k, one step from states[k] with inputs[k]: (outputs, next states)."""
+        c_in, count = self._inputs(inputs)
+        c_states, state_view = self._array("state", count)
+        for field in state_view.dtype.names:
+            state_view[field] = states[field]
+        c_out, out_view = self._array("output", count)
+        c_next, next_view = self._array("state", count)
+        getattr(self.lib, f"{self.name}_one_step_each")(c_states, c_in, c_out, c_next, count)
+        return ({f: out_view[f].copy() for f in out_view.dtype.names},
+                {f: next_view[f].copy() for f in next_view.dtype.names})
+
+
+def build(directory: str | Path, name: str) -> CompiledEstimator:
+    """Compile `directory/name.c` (and the directory's support .c files) once per content."""
+    directory = Path(directory)
+    header = (directory / f"{name}.h").read_text()
+    support = [p for p in sorted(directory.glob("*.c")) if not _is_estimator(p)]
+    sources = [directory / f"{name}.c", *support]
+    digest = hashlib.sha256()
+    for part in [header, *(p.read_text() for p in sources), *HARNESS_FLAGS, cffi.__version__,
+                 sys.version, _one_step_source(name)]:
+        digest.update(part.encode())
+    module_name = f"_smo_{name}_{digest.hexdigest()[:16]}"
+    cache = cache_dir()
+    module = _load(module_name, cache)
+    if module is None:
+        cache.mkdir(parents=True, exist_ok=True)
+        ffi = cffi.FFI()
+        ffi.cdef(declarations(header))
+        ffi.cdef(f"void {name}_one_step_each(const {name}_state_t *, const {name}_input_t *, "
+                 f"{name}_output_t *, {name}_state_t *, size_t);")
+        ffi.set_source(
+            module_name,
+            f'#include "{name}.h"\n' + _one_step_source(name),
+            sources=[str(p.resolve()) for p in sources],
+            include_dirs=[str(directory.resolve())],
+            extra_compile_args=list(HARNESS_FLAGS),
+            libraries=["m"],
+        )
+        ffi.compile(tmpdir=str(cache), verbose=False)
+        module = _load(module_name, cache)
+        if module is None:
+            raise RuntimeError(f"cffi built {module_name} but it cannot be found in {cache}")
+    return CompiledEstimator(name, module)
+
+
+def _is_estimator(source: Path) -> bool:
+    """A .c file with a header of the same name that declares an estimator API."""
+    header = source.with_suffix(".h")
+    return header.exists() and f"{source.stem}_step(" in header.read_text()
