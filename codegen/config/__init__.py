@@ -143,7 +143,8 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
 
 
 def _suggest(name: str, allowed: list[str]) -> str:
-    close = difflib.get_close_matches(name, allowed, n=1)
+    same_letters = [a for a in allowed if a.lower() == name.lower()]
+    close = same_letters or difflib.get_close_matches(name, allowed, n=1)
     hint = f"; did you mean '{close[0]}'?" if close else ""
     return f"allowed: {', '.join(allowed)}{hint}"
 

@@ -1,0 +1,51 @@
+"""Shared fixtures: the default configuration, the paper scenarios (20 s each), the models,
+their float64 reference runs and the compiled generated targets. All built once per session."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from codegen.config import Config, load_config
+from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.reference import ReferenceResult, run_reference
+from firmware_sim.harness import CompiledEstimator, build
+from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+GENERATED = ROOT / "generated"
+ESTIMATOR_NAMES = {"sta": "sta_observer", "hosm": "hosm_observer"}
+OUTPUTS = ("force", "velocity", "acceleration", "friction")
+
+
+@cache
+def default_config() -> Config:
+    return load_config()
+
+
+@cache
+def paper_scenario(name: str) -> Scenario:
+    return PAPER_SCENARIOS[name](default_config(), duration=20.0)
+
+
+@cache
+def model(estimator: str):
+    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
+    return builder(default_config())
+
+
+@cache
+def reference(estimator: str, scenario: str) -> ReferenceResult:
+    return run_reference(model(estimator), paper_scenario(scenario).inputs(),
+                         record_states=True)
+
+
+def compiled(target: str, estimator: str) -> CompiledEstimator:
+    return build(GENERATED / target, ESTIMATOR_NAMES[estimator])
+
+
+@pytest.fixture(scope="session")
+def config() -> Config:
+    return default_config()

@@ -1,0 +1,110 @@
+"""Configuration: the defaults are the paper's, and every rule gives one clear message."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from codegen.config import config_from_dict, default_hosm_gains, load_config
+from codegen.errors import UserError
+
+
+def test_defaults_are_the_papers_table_1(config):
+    assert (config.plant.m, config.plant.A, config.plant.n) == (1.7, 0.0013, 0.585)
+    fr = config.friction
+    assert (fr.Fc, fr.Fs, fr.V, fr.delta, fr.s, fr.sigma, fr.alpha, fr.tau) == (
+        135.0, 360.0, 0.006, 1.5, 150.0, 350.0, 3.0, 0.005)
+    assert config.fs == 2000.0
+    assert config.sta.k2 == pytest.approx(3.41)
+    assert config.sta.k1 == pytest.approx(2.028 * math.sqrt(3.41))
+    assert round(config.sta.k1, 3) == 3.745
+    assert config.hosm.gains == (4.1, 6.3, 4.3, 1.1)
+    assert config.hosm.L == 1040.0 and config.hosm.order == 4
+
+
+def test_binomial_gain_rule_gives_the_papers_values():
+    assert default_hosm_gains(4) == (4.1, 6.3, 4.3, 1.1)
+    assert len(default_hosm_gains(5)) == 5
+
+
+BAD = [
+    ({"plant": {"M": 2.0}}, ["plant.M", "did you mean 'm'"]),
+    ({"friction": {"sigmaa": 2.0}}, ["friction.sigmaa", "did you mean 'sigma'"]),
+    ({"frction": {}}, ["[frction]", "did you mean 'friction'"]),
+    ({"plant": {"m": "heavy"}}, ["plant.m", "not a number"]),
+    ({"plant": {"m": math.nan}}, ["plant.m", "not finite"]),
+    ({"plant": {"m": math.inf}}, ["plant.m", "not finite"]),
+    ({"friction": {"Fs": 100.0}}, ["friction.Fs = 100", "Fs >= Fc"]),
+    ({"friction": {"tau": 0.0}}, ["friction.tau = 0", "> 0"]),
+    ({"friction": {"V": -0.1}}, ["friction.V = -0.1", "> 0"]),
+    ({"sta": {"L": 0.0}}, ["sta.L = 0", "> 0"]),
+    ({"hosm": {"L": -5.0}}, ["hosm.L = -5", "> 0"]),
+    ({"sampling": {"fs": 0.0}}, ["sampling.fs = 0", "> 0"]),
+    ({"sampling": {"fs": 90.0}}, ["sampling.fs = 90", "2*friction.tau", "fs > 100"]),
+    ({"hosm": {"order": 2}}, ["hosm.order = 2", "integer >= 3"]),
+    ({"hosm": {"order": 3.5}}, ["hosm.order = 3.5", "integer >= 3"]),
+    ({"hosm": {"gains": [1.0, 2.0]}}, ["hosm.gains has 2 values", "needs 4"]),
+    ({"hosm": {"discretisation": "rk4"}}, ["hosm.discretisation = 'rk4'", "euler"]),
+    ({"filter": {"denominator": [1.0, -132.4, 8775.0]}}, ["filter.denominator", "poles",
+                                                          "left half-plane"]),
+    ({"filter": {"numerator": [0.002, 4.28, 9000.0]}}, ["DC gain", "1.02", "allowed: 1"]),
+    ({"filter": {"denominator": [1.0, 3.0, 3.0, 1.0], "numerator": [1.0]}}, ["order 3"]),
+    ({"ranges": {"x": [0.3, 0.1]}}, ["ranges.x", "min must be below max"]),
+    ({"sta": {"name": "9lives"}}, ["sta.name", "C name"]),
+    ({"sta": {"name": "hosm_observer"}}, ["both 'hosm_observer'"]),
+]
+
+
+@pytest.mark.parametrize(("raw", "fragments"), BAD, ids=[str(b[0]) for b in BAD])
+def test_each_rule_names_key_value_and_what_is_allowed(raw, fragments):
+    with pytest.raises(UserError) as caught:
+        config_from_dict(raw, source="test.toml")
+    message = str(caught.value)
+    assert "test.toml" in message
+    for fragment in fragments:
+        assert fragment in message, (fragment, message)
+
+
+def _generate(tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "codegen", *args], cwd=tmp_path,
+                          capture_output=True, text=True, check=False)
+
+
+@pytest.mark.parametrize("text", [
+    "[friction]\nFs = 100.0\n",
+    "[plant]\nm = nan\n",
+    "[hosm]\norder = 2\n",
+    "[plant\nm = 1",  # not TOML
+    "[sampling]\nfs = 90.0\n",
+])
+def test_cli_refuses_bad_config_with_status_2_and_touches_nothing(tmp_path, text):
+    out = tmp_path / "out"
+    (out / "float64").mkdir(parents=True)
+    keep = out / "float64" / "sta_observer.c"
+    keep.write_text("previous output\n")
+    (tmp_path / "bad.toml").write_text(text)
+    result = _generate(tmp_path, "--target", "all", "--config", "bad.toml", "--out", "out")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "error" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert keep.read_text() == "previous output\n"
+    assert sorted(p.name for p in out.rglob("*")) == ["float64", "sta_observer.c"]
+
+
+def test_missing_config_file_is_reported(tmp_path):
+    result = _generate(tmp_path, "--target", "float64", "--config", "nope.toml", "--out", "o")
+    assert result.returncode == 2 and "nope.toml" in result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_valid_file_overrides_defaults(tmp_path):
+    path = tmp_path / "my.toml"
+    path.write_text("[sta]\nL = 5.0\n[hosm]\norder = 3\ndiscretisation = 'livne-levant'\n")
+    config = load_config(path)
+    assert config.sta.k2 == pytest.approx(5.5)
+    assert config.hosm.order == 3 and len(config.hosm.gains) == 3
+    assert config.source == "my.toml"
