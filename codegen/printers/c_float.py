@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
-from sympy.printing.c import C99CodePrinter
+from sympy.printing.c import C99CodePrinter, known_functions_C99
 
 from codegen.errors import UserError
 from codegen.program.powers import Cbrt, RootN, Sqrt
@@ -84,6 +84,14 @@ class FloatCPrinter(C99CodePrinter):
         full = name + self.ftype.suffix
         self.libm_used.add(full)
         return f"{full}({', '.join(self._print(a) for a in args)})"
+
+    def _print_math_func(self, expr: sp.Function, nest: bool = False,
+                         known: str | None = None) -> str:
+        """Every libm function sympy knows (tanh, atan, ...) in the target type's variant."""
+        name = known or self.known_functions.get(type(expr).__name__)
+        if not isinstance(name, str):
+            return self._print_Function(expr)
+        return self._libm(name, *expr.args)
 
     def _print_Sqrt(self, expr: Sqrt) -> str:
         return self._libm("sqrt", expr.args[0])
@@ -171,3 +179,10 @@ class FloatCPrinter(C99CodePrinter):
             ),
         }
         return [definitions[name] for name in sorted(self.helpers_used)]
+
+
+# sympy binds each known math function (tanh, atan, ...) to its own _print_math_func when its
+# class is made; bind them to ours, so every libm call is the target type's variant.
+for _name in known_functions_C99:
+    if f"_print_{_name}" not in FloatCPrinter.__dict__:
+        setattr(FloatCPrinter, f"_print_{_name}", FloatCPrinter._print_math_func)
