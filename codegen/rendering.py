@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.resources
+import importlib.util
 from functools import cache
 from pathlib import Path
 
@@ -12,9 +12,12 @@ import jinja2
 def templates_dir() -> Path:
     """The `codegen.templates` package data of an install, or templates/ of a checkout."""
     try:
-        return Path(str(importlib.resources.files("codegen.templates")))
+        spec = importlib.util.find_spec("codegen.templates")
     except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "templates"
+        spec = None
+    if spec is not None and spec.submodule_search_locations:
+        return Path(next(iter(spec.submodule_search_locations)))
+    return Path(__file__).resolve().parent.parent / "templates"
 
 
 @cache

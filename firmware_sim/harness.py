@@ -12,6 +12,7 @@ import importlib.util
 import os
 import re
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -97,12 +98,20 @@ class CompiledEstimator:
 
     def run(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """init with the first sample, then NAME_run over all; returns output columns."""
+        return self.run_timed(inputs)[0]
+
+    def run_timed(self, inputs: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], float]:
+        """As `run`, with the seconds spent in NAME_init + NAME_run alone (no packing)."""
         c_in, count = self._inputs(inputs)
         c_out, out_view = self._array("output", count)
         state = self.ffi.new(f"{self.name}_state_t *")
-        getattr(self.lib, f"{self.name}_init")(state, c_in)
-        getattr(self.lib, f"{self.name}_run")(state, c_in, c_out, count)
-        return {field: out_view[field].copy() for field in out_view.dtype.names}
+        init = getattr(self.lib, f"{self.name}_init")
+        run = getattr(self.lib, f"{self.name}_run")
+        start = time.perf_counter()
+        init(state, c_in)
+        run(state, c_in, c_out, count)
+        seconds = time.perf_counter() - start
+        return {field: out_view[field].copy() for field in out_view.dtype.names}, seconds
 
     def one_step(self, states: dict[str, np.ndarray], inputs: dict[str, np.ndarray]
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:

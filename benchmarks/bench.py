@@ -1,0 +1,121 @@
+"""Speed and accuracy figures of smo-codegen, as JSON (the numbers README quotes).
+
+    python benchmarks/bench.py [--json FILE] [--quick]
+
+Speed: `generate --target all` wall time; the float64 and float32 estimators through cffi
+(NAME_run alone, samples/s); the batched float64 reference (sample-steps/s at batch 256).
+Accuracy: RMS, bias, max and 99th percentile of F_hat - F against the simulated truth on the
+paper scenarios (20 s), for the reference and the generated float64 and float32 C.
+Goals (issue 2): generate < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at 256.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from codegen.config import load_config  # noqa: E402
+from codegen.model.estimators import hosm_estimator, sta_estimator  # noqa: E402
+from codegen.reference import run_reference  # noqa: E402
+from firmware_sim.harness import build  # noqa: E402
+from firmware_sim.metrics import error_metrics  # noqa: E402
+from firmware_sim.scenarios import PAPER_SCENARIOS  # noqa: E402
+
+BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
+NAMES = {"sta": "sta_observer", "hosm": "hosm_observer"}
+#: figure: (goal, "at most" or "at least")
+GOALS = {"generate_all_s": (5.0, "at most"), "float64_sta_samples_per_s": (1e7, "at least"),
+         "reference_sample_steps_per_s_batch256": (1e6, "at least")}
+
+
+def time_generate(repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "codegen", "--target", "all", "--out", out],
+                           check=True, capture_output=True, cwd=ROOT)
+            times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def time_c(target: str, estimator: str, inputs: dict, repeats: int) -> float:
+    lib = build(ROOT / "generated" / target, NAMES[estimator])
+    count = len(inputs["x"])
+    best = min(lib.run_timed(inputs)[1] for _ in range(repeats))
+    return count / best
+
+
+def time_reference(config, estimator: str, scenario, batch: int, steps: int) -> float:
+    inputs = {k: np.repeat(v[:steps, None], batch, axis=1) for k, v in scenario.inputs().items()}
+    start = time.perf_counter()
+    run_reference(BUILDERS[estimator](config), inputs)
+    return steps * batch / (time.perf_counter() - start)
+
+
+def accuracy(config) -> dict:
+    table = {}
+    for scenario_name, make in PAPER_SCENARIOS.items():
+        scenario = make(config, duration=20.0)
+        truth = scenario.truth["F"]
+        peak = float(np.max(np.abs(truth)))
+        for estimator in BUILDERS:
+            runs = {"reference": run_reference(BUILDERS[estimator](config),
+                                               scenario.inputs()).outputs["force"][:, 0]}
+            for target in ("float64", "float32"):
+                lib = build(ROOT / "generated" / target, NAMES[estimator])
+                runs[target] = lib.run(scenario.inputs())["force"]
+            for run, force in runs.items():
+                metrics = error_metrics(force, truth)
+                metrics["rms_percent_of_peak"] = 100 * metrics["rms"] / peak
+                table[f"{estimator}/{scenario_name}/{run}"] = metrics
+        table[f"peak_load/{scenario_name}"] = peak
+    return table
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="FILE", help="also write the figures to FILE")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats, no accuracy")
+    args = parser.parse_args()
+    config = load_config()
+    repeats = 1 if args.quick else 3
+    scenario = PAPER_SCENARIOS["trapezoid"](config, duration=20.0)
+    long_inputs = {k: np.tile(v, 25) for k, v in scenario.inputs().items()}  # 1e6 samples
+    speed = {"generate_all_s": time_generate(repeats)}
+    for target in ("float64", "float32"):
+        for estimator in BUILDERS:
+            speed[f"{target}_{estimator}_samples_per_s"] = time_c(target, estimator,
+                                                                  long_inputs, repeats)
+    for estimator in BUILDERS:
+        speed[f"reference_{estimator}_sample_steps_per_s_batch256"] = time_reference(
+            config, estimator, scenario, batch=256, steps=2000)
+    speed["reference_sample_steps_per_s_batch256"] = min(
+        speed[f"reference_{e}_sample_steps_per_s_batch256"] for e in BUILDERS)
+    goals = {}
+    for key, (goal, sense) in GOALS.items():
+        value = speed[key]
+        met = value <= goal if sense == "at most" else value >= goal
+        goals[key] = {"goal": f"{sense} {goal:g}", "measured": value, "met": bool(met)}
+    report = {"speed": speed, "goals": goals}
+    if not args.quick:
+        report["accuracy"] = accuracy(config)
+    text = json.dumps(report, indent=2, sort_keys=True)
+    print(text)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
