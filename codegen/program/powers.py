@@ -1,7 +1,8 @@
 """Rational powers lowered to square roots, cube roots and multiplies, as one would by hand.
 
 x^(3/4) becomes sqrt(x) * sqrt(sqrt(x)), x^(3/2) becomes x * sqrt(x), x^(2/3) becomes
-cbrt(x)^2; a root that neither chain expresses (1/5, say) is one RootN and multiplies.
+cbrt(x)^2; a root up to the 8th that neither chain expresses (1/5, say) is one RootN and
+multiplies; other exponents (1.7 = 17/10) stay a single pow().
 The root nodes are opaque functions, so sympy cannot fold them back into a power and common
 subexpression elimination shares each root between the terms that use it.
 """
@@ -29,6 +30,11 @@ class RootN(sp.Function):
     """x^(1/n) for an integer n that no sqrt/cbrt chain expresses."""
 
     nargs = 2
+
+
+#: Largest root taken as a root node; the HOSM orders need up to 8. An exponent such as
+#: 17/10 stays one pow() call, cheaper than a tenth root and seven multiplies.
+MAX_ROOT = 8
 
 
 def _as_fraction(exponent: sp.Expr) -> Fraction | None:
@@ -85,8 +91,10 @@ def lower_powers(expr: sp.Basic) -> sp.Basic:
     if isinstance(expr, sp.Pow):
         base, exponent = args
         frac = _as_fraction(exponent)
-        if frac is not None and frac.denominator != 1:
+        if frac is not None and 1 < frac.denominator <= MAX_ROOT:
             return _lower_power(base, frac)
+        if frac is not None and frac.denominator > MAX_ROOT:
+            return sp.Pow(base, exponent)
         if frac is not None:
             return base ** sp.Integer(frac.numerator)
         return sp.Pow(base, exponent)
