@@ -5,7 +5,8 @@
 Speed: `generate --target all` wall time; the float64 and float32 estimators through cffi
 (NAME_run alone, samples/s); the batched float64 reference (sample-steps/s at batch 256).
 Accuracy: RMS, bias, max and 99th percentile of F_hat - F against the simulated truth on the
-paper scenarios (20 s), for the reference and the generated float64 and float32 C.
+paper scenarios (20 s), for the reference and the generated float64 and float32 C, with the
+RMS split into standstill (true v == 0) and motion faster than 2 cm/s.
 Goals (issue 2): generate < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at 256.
 """
 
@@ -71,14 +72,22 @@ def accuracy(config) -> dict:
         truth = scenario.truth["F"]
         peak = float(np.max(np.abs(truth)))
         for estimator in BUILDERS:
-            runs = {"reference": run_reference(BUILDERS[estimator](config),
-                                               scenario.inputs()).outputs["force"][:, 0]}
+            ref = run_reference(BUILDERS[estimator](config), scenario.inputs()).outputs
+            runs = {"reference": {k: v[:, 0] for k, v in ref.items()}}
             for target in ("float64", "float32"):
                 lib = build(ROOT / "generated" / target, NAMES[estimator])
-                runs[target] = lib.run(scenario.inputs())["force"]
-            for run, force in runs.items():
+                runs[target] = lib.run(scenario.inputs())
+            still = scenario.truth["v"] == 0.0
+            moving = np.abs(scenario.truth["v"]) > 0.02
+            for run, outputs in runs.items():
+                force = outputs["force"]
                 metrics = error_metrics(force, truth)
+                metrics["velocity_rms"] = error_metrics(outputs["velocity"],
+                                                        scenario.truth["v"])["rms"]
                 metrics["rms_percent_of_peak"] = 100 * metrics["rms"] / peak
+                metrics["rms_at_standstill"] = error_metrics(force[still], truth[still])["rms"]
+                metrics["rms_moving_over_2cm_s"] = error_metrics(force[moving],
+                                                                 truth[moving])["rms"]
                 table[f"{estimator}/{scenario_name}/{run}"] = metrics
         table[f"peak_load/{scenario_name}"] = peak
     return table

@@ -44,7 +44,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "sta": {
         "name": Key("name", "sta_observer", "-", "C name prefix of the STA estimator"),
-        "L": Key("number", 3.1, "m/s^2", "bound of |x''| (eq. 10)", positive=True),
+        "L": Key("number", 3.1, "m/s^2", "bound of the acceleration x'' (eq. 10)", positive=True),
         "k1": Key("optional_number", None, "-", "STA gain k1; default 2.028*sqrt(k2) (eq. 10)",
                   positive=True),
         "k2": Key("optional_number", None, "-", "STA gain k2; default 1.1*L (eq. 10)",
@@ -53,7 +53,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "hosm": {
         "name": Key("name", "hosm_observer", "-", "C name prefix of the HOSM estimator"),
         "order": Key("number", 4, "-", "number of differentiator states N = r + 1, N >= 3"),
-        "L": Key("number", 1040.0, "m/s^N", "bound of |x^(N)| (eq. 24)", positive=True),
+        "L": Key("number", 1040.0, "m/s^N", "bound of the N-th derivative of x (eq. 24)",
+                 positive=True),
         "gains": Key("optional_numbers", None, "-",
                      "k1..kN; default C(N,i)*1.1^(i/N) rounded to 0.1 (the paper's 4.1, 6.3, "
                      "4.3, 1.1 for N = 4)", positive=True),
@@ -75,3 +76,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "p_l": Key("range", (0.0, 25.0e6), "Pa", "declared rod-side chamber pressure range"),
     },
 }
+
+
+def _shown(value: Any) -> str:
+    if value is None:
+        return "derived"
+    if isinstance(value, tuple):
+        return "[" + ", ".join(f"{v:g}" for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return f"{value:g}"
+
+
+def reference_table() -> str:
+    """The Markdown table of every key that README.md carries (a test keeps them equal)."""
+    rows = ["| key | default | unit | meaning |", "|---|---|---|---|"]
+    for section, keys in SCHEMA.items():
+        for name, spec in keys.items():
+            choices = f" (`{'`, `'.join(spec.choices)}`)" if spec.choices else ""
+            rows.append(f"| `{section}.{name}` | {_shown(spec.default)} | {spec.unit} | "
+                        f"{spec.meaning}{choices} |")
+    return "\n".join(rows)
