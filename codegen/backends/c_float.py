@@ -64,7 +64,8 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
         "estimator_float.c.jinja",
         **context,
         includes=["<math.h>"] if printer.libm_used else [],
-        libm=sorted(printer.libm_used),
+        source_notes=([f"libm functions used: {', '.join(sorted(printer.libm_used))}."]
+                      if printer.libm_used else []),
         helpers=printer.helper_definitions(),
         init_statements=init,
         step_statements=step,

@@ -3,7 +3,6 @@
  * Estimator: HOSM load-force estimator, Levant differentiator with N = 4 states, euler (Ruderman, Fridman, Pasolli 2019, eqs. 24-29).
  * Configuration: built-in default (paper Table 1, SPEC.md), values digest c3638d2d650b88d5.
  * Regenerate with: generate --target float32
- *
  * libm functions used: expf, fabsf, logf, sqrtf.
  */
 #include "hosm_observer.h"

@@ -3,7 +3,6 @@
  * Estimator: STA load-force estimator with equivalent output injection (Ruderman, Fridman, Pasolli 2019, eqs. 8-10, 15-17, 23).
  * Configuration: built-in default (paper Table 1, SPEC.md), values digest c3638d2d650b88d5.
  * Regenerate with: generate --target float32
- *
  * libm functions used: expf, fabsf, logf, sqrtf.
  */
 #include "sta_observer.h"
