@@ -108,3 +108,20 @@ def test_a_valid_file_overrides_defaults(tmp_path):
     assert config.sta.k2 == pytest.approx(5.5)
     assert config.hosm.order == 3 and len(config.hosm.gains) == 3
     assert config.source == "my.toml"
+
+
+@pytest.mark.parametrize("content", [b"\xff\xfe[plant]\n", b"[[plant]]\nm = 1\n",
+                                     b"plant = 3\n", b"[sta]\nname = 7\n"])
+def test_odd_files_get_one_message(tmp_path, content):
+    (tmp_path / "odd.toml").write_bytes(content)
+    result = _generate(tmp_path, "--target", "float64", "--config", "odd.toml", "--out", "o")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_output_path_that_is_a_file(tmp_path):
+    (tmp_path / "o").write_text("not a directory\n")
+    result = _generate(tmp_path, "--target", "float64", "--out", "o")
+    assert result.returncode == 2 and "nothing was changed" in result.stderr
+    assert (tmp_path / "o").read_text() == "not a directory\n"

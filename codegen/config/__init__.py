@@ -119,6 +119,8 @@ def load_config(path: str | Path | None = None) -> Config:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise UserError(f"cannot read configuration file {path}: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not UTF-8 text; a TOML file is needed") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
