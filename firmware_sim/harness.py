@@ -127,37 +127,41 @@ class CompiledEstimator:
                 {f: next_view[f].copy() for f in next_view.dtype.names})
 
 
-def build(directory: str | Path, name: str) -> CompiledEstimator:
-    """Compile `directory/name.c` (and the directory's support .c files) once per content."""
-    directory = Path(directory)
-    header = (directory / f"{name}.h").read_text()
-    support = [p for p in sorted(directory.glob("*.c")) if not _is_estimator(p)]
-    sources = [directory / f"{name}.c", *support]
+def compile_cached(prefix: str, cdef: str, source: str, sources: list[Path],
+                   include_dirs: list[Path]) -> ModuleType:
+    """A cffi API-mode module of `source` (+ `sources`), compiled once per content hash."""
     digest = hashlib.sha256()
-    for part in [header, *(p.read_text() for p in sources), *HARNESS_FLAGS, cffi.__version__,
-                 sys.version, _one_step_source(name)]:
+    for part in [cdef, source, *(p.read_text() for p in sources),
+                 *(p.read_text() for d in include_dirs for p in sorted(d.glob("*.h"))),
+                 *HARNESS_FLAGS, cffi.__version__, sys.version]:
         digest.update(part.encode())
-    module_name = f"_smo_{name}_{digest.hexdigest()[:16]}"
+    module_name = f"_smo_{prefix}_{digest.hexdigest()[:16]}"
     cache = cache_dir()
     module = _load(module_name, cache)
     if module is None:
         cache.mkdir(parents=True, exist_ok=True)
         ffi = cffi.FFI()
-        ffi.cdef(declarations(header))
-        ffi.cdef(f"void {name}_one_step_each(const {name}_state_t *, const {name}_input_t *, "
-                 f"{name}_output_t *, {name}_state_t *, size_t);")
-        ffi.set_source(
-            module_name,
-            f'#include "{name}.h"\n' + _one_step_source(name),
-            sources=[str(p.resolve()) for p in sources],
-            include_dirs=[str(directory.resolve())],
-            extra_compile_args=list(HARNESS_FLAGS),
-            libraries=["m"],
-        )
+        ffi.cdef(cdef)
+        ffi.set_source(module_name, source, sources=[str(p.resolve()) for p in sources],
+                       include_dirs=[str(d.resolve()) for d in include_dirs],
+                       extra_compile_args=list(HARNESS_FLAGS), libraries=["m"])
         ffi.compile(tmpdir=str(cache), verbose=False)
         module = _load(module_name, cache)
         if module is None:
             raise RuntimeError(f"cffi built {module_name} but it cannot be found in {cache}")
+    return module
+
+
+def build(directory: str | Path, name: str) -> CompiledEstimator:
+    """Compile `directory/name.c` (and the directory's support .c files) once per content."""
+    directory = Path(directory)
+    header = (directory / f"{name}.h").read_text()
+    support = [p for p in sorted(directory.glob("*.c")) if not _is_estimator(p)]
+    cdef = declarations(header) + (
+        f"\nvoid {name}_one_step_each(const {name}_state_t *, const {name}_input_t *, "
+        f"{name}_output_t *, {name}_state_t *, size_t);")
+    module = compile_cached(name, cdef, f'#include "{name}.h"\n' + _one_step_source(name),
+                            [directory / f"{name}.c", *support], [directory])
     return CompiledEstimator(name, module)
 
 

@@ -1,0 +1,87 @@
+"""Q formats as value objects, and rounding as an enum chosen per operation.
+
+A format is printed unambiguously as `s<word>.<frac>`: "s32.27" is a signed 32-bit word
+whose value is the integer / 2^27 (vendors read "Qm.n" differently; this does not).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+
+class Rounding(enum.Enum):
+    """How a right shift drops bits. NEAREST rounds half up (floor(x + 1/2)); FLOOR truncates
+    toward minus infinity, which is what a plain arithmetic shift does."""
+
+    NEAREST = "nearest"
+    FLOOR = "floor"
+
+    @property
+    def c_name(self) -> str:
+        return f"SMO_ROUND_{self.name}"
+
+
+@dataclass(frozen=True, order=True)
+class QFormat:
+    """A signed two's-complement word of `word_bits` with `frac_bits` fractional bits.
+
+    frac_bits may be negative (a coarse format for large values) or exceed word_bits - 1
+    (a format for small values); the value of integer k is k * 2^-frac_bits.
+    """
+
+    frac_bits: int
+    word_bits: int = 32
+
+    def __post_init__(self) -> None:
+        if not 2 <= self.word_bits <= 64:
+            raise ValueError(f"word_bits = {self.word_bits}: allowed 2 to 64")
+
+    def __str__(self) -> str:
+        return f"s{self.word_bits}.{self.frac_bits}"
+
+    @property
+    def min_int(self) -> int:
+        return -(1 << (self.word_bits - 1))
+
+    @property
+    def max_int(self) -> int:
+        return (1 << (self.word_bits - 1)) - 1
+
+    @property
+    def lsb(self) -> float:
+        return math.ldexp(1.0, -self.frac_bits)
+
+    @property
+    def min_value(self) -> float:
+        return self.min_int * self.lsb
+
+    @property
+    def max_value(self) -> float:
+        return self.max_int * self.lsb
+
+    def holds(self, low: float, high: float) -> bool:
+        """Whether every value of [low, high] is inside the format's range."""
+        return self.min_value <= low and high <= self.max_value
+
+    @classmethod
+    def for_range(cls, low: float, high: float, word_bits: int = 32) -> QFormat:
+        """The format with the most fractional bits that still holds [low, high]."""
+        if not (math.isfinite(low) and math.isfinite(high)) or low > high:
+            raise ValueError(f"range [{low}, {high}] is not a finite interval")
+        magnitude = max(abs(low), abs(high))
+        if magnitude == 0.0:
+            return cls(word_bits - 1, word_bits)
+        frac = word_bits - 1 - math.frexp(magnitude)[1]
+        candidate = cls(frac + 1, word_bits)
+        return candidate if candidate.holds(low, high) else cls(frac, word_bits)
+
+    def quantize(self, value: float, rounding: Rounding = Rounding.NEAREST) -> int:
+        """The integer of `value`, rounded as asked and saturated to the word."""
+        scaled = math.ldexp(value, self.frac_bits)
+        integer = math.floor(scaled + 0.5) if rounding is Rounding.NEAREST else math.floor(scaled)
+        return max(self.min_int, min(self.max_int, integer))
+
+    def to_float(self, integer: int) -> float:
+        return math.ldexp(float(integer), -self.frac_bits)

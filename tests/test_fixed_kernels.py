@@ -1,0 +1,265 @@
+"""The fixed-point kernels: C and Python twins equal bit for bit on edge values and on
+hypothesis-generated inputs, and each within its documented error against exact or
+high-precision references (densely measured)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from codegen.fixed import Rounding
+from codegen.fixed import kernels as py
+from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
+from codegen.fixed.coefficients import ERROR_BOUNDS, LOG_FRAC
+from firmware_sim.harness import compile_cached
+
+I32 = st.integers(-(2**31), 2**31 - 1)
+EDGES = np.array([-(2**31), -(2**31) + 1, -(2**30), -3, -2, -1, 0, 1, 2, 3, 2**30,
+                  2**31 - 2, 2**31 - 1], dtype=np.int64)
+ROUNDINGS = [Rounding.NEAREST, Rounding.FLOOR]
+
+# name: (C expression over x[i], a[i], b[i] and parameters p, q, k, r; the element type)
+WRAPPERS = {
+    "floor_shr": ("smo_floor_shr(x[i], (uint32_t)p)", "int64_t"),
+    "shr_round": ("smo_shr_round(x[i], (uint32_t)p, (smo_rounding_t)r)", "int64_t"),
+    "sat32": ("smo_sat32(x[i])", "int64_t"),
+    "sadd": ("smo_sadd(a[i], b[i])", "int32_t"),
+    "ssub": ("smo_ssub(a[i], b[i])", "int32_t"),
+    "mul": ("smo_mul(a[i], b[i], (uint32_t)p, (smo_rounding_t)r)", "int32_t"),
+    "requant": ("smo_requant(a[i], (int32_t)p, (smo_rounding_t)r)", "int32_t"),
+    "abs_sat": ("smo_abs(a[i])", "int32_t"),
+    "sign": ("smo_sign(a[i])", "int32_t"),
+    "clamp": ("smo_clamp(a[i], (int32_t)p, (int32_t)q)", "int32_t"),
+    "sqrt": ("smo_sqrt(a[i], (uint32_t)p, (smo_rounding_t)r)", "int32_t"),
+    "log2": ("smo_log2(a[i], (uint32_t)p)", "int32_t"),
+    "ln": ("smo_ln(a[i], (uint32_t)p)", "int32_t"),
+    "exp2_core": ("smo_exp2(x[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)", "int64_t"),
+    "exp": ("smo_exp(a[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)", "int32_t"),
+    "power": ("smo_power(a[i], (uint32_t)p, (int32_t)k, (uint32_t)q, (smo_rounding_t)r)",
+              "int32_t"),
+    "msb": ("(int64_t)smo_msb(x[i])", "int64_t"),
+}
+
+
+@pytest.fixture(scope="module")
+def c(tmp_path_factory):
+    directory = tmp_path_factory.mktemp("kernels")
+    (directory / HEADER_NAME).write_text(kernel_header())
+    cdefs, bodies = [], []
+    for name, (expr, _) in WRAPPERS.items():
+        signature = (f"void v_{name}(const int64_t *x, const int32_t *a, const int32_t *b, "
+                     "int64_t *out, size_t n, int64_t p, int64_t q, int64_t k, int r)")
+        cdefs.append(signature + ";")
+        bodies.append(signature + " { size_t i; for (i = 0; i < n; ++i) out[i] = (int64_t)"
+                      f"({expr}); }}")
+    cdefs.append("uint64_t isqrt64(uint64_t n);")
+    bodies.append("uint64_t isqrt64(uint64_t n) { return smo_isqrt64(n); }")
+    source = f'#include "{HEADER_NAME}"\n' + "\n".join(bodies)
+    return compile_cached("kernels", "\n".join(cdefs), source, [], [directory])
+
+
+def run_c(c, name, a=None, b=None, x=None, p=0, q=0, k=0, rounding=Rounding.NEAREST):
+    n = len(next(v for v in (a, b, x) if v is not None))
+    arrays = {}
+    for key, value, dtype in (("x", x, np.int64), ("a", a, np.int32), ("b", b, np.int32)):
+        arrays[key] = np.ascontiguousarray(value if value is not None else np.zeros(n),
+                                           dtype=dtype)
+    out = np.zeros(n, dtype=np.int64)
+    ffi = c.ffi
+
+    def pointer(array: np.ndarray, ctype: str) -> object:
+        return ffi.cast(f"{ctype} *", array.ctypes.data)
+
+    getattr(c.lib, f"v_{name}")(
+        pointer(arrays["x"], "int64_t"), pointer(arrays["a"], "int32_t"),
+        pointer(arrays["b"], "int32_t"), pointer(out, "int64_t"),
+        n, p, q, k, 0 if rounding is Rounding.NEAREST else 1)
+    return out
+
+
+def pairs(values):
+    a, b = np.meshgrid(values, values)
+    return a.ravel(), b.ravel()
+
+
+# --- bit for bit, edge values ------------------------------------------------------------
+@pytest.mark.parametrize("rounding", ROUNDINGS)
+def test_mul_and_requant_edges(c, rounding):
+    a, b = pairs(EDGES)
+    for s in (0, 1, 15, 30, 31, 32, 45, 62):
+        np.testing.assert_array_equal(run_c(c, "mul", a=a, b=b, p=s, rounding=rounding),
+                                      py.mul(a, b, s, rounding), err_msg=f"s={s}")
+    for shift in (-32, -5, -1, 0, 1, 2, 31, 40, 62):
+        np.testing.assert_array_equal(run_c(c, "requant", a=EDGES, p=shift, rounding=rounding),
+                                      py.requant(EDGES, shift, rounding))
+
+
+@pytest.mark.parametrize("rounding", ROUNDINGS)
+def test_rounding_ties(c, rounding):
+    """Exact halves round up (NEAREST) or down (FLOOR), for both signs."""
+    for s in (1, 3, 17, 40):
+        half = 1 << (s - 1)
+        x = np.array([half, -half, 3 * half, -3 * half, half - 1, -half + 1], dtype=np.int64)
+        out = run_c(c, "shr_round", x=x, p=s, rounding=rounding)
+        np.testing.assert_array_equal(out, py.shr_round(x, s, rounding))
+        exact = [math.floor(v / 2**s + (0.5 if rounding is Rounding.NEAREST else 0.0))
+                 for v in x.tolist()]
+        assert out.tolist() == exact
+
+
+def test_saturating_and_simple_kernels_edges(c):
+    a, b = pairs(EDGES)
+    np.testing.assert_array_equal(run_c(c, "sadd", a=a, b=b), py.sadd(a, b))
+    np.testing.assert_array_equal(run_c(c, "ssub", a=a, b=b), py.ssub(a, b))
+    assert py.sadd(2**31 - 1, 1) == 2**31 - 1 and py.ssub(-(2**31), 1) == -(2**31)
+    np.testing.assert_array_equal(run_c(c, "abs_sat", a=EDGES), py.abs_sat(EDGES))
+    assert py.abs_sat(-(2**31)) == 2**31 - 1
+    np.testing.assert_array_equal(run_c(c, "sign", a=EDGES), py.sign(EDGES))
+    np.testing.assert_array_equal(run_c(c, "clamp", a=EDGES, p=-5, q=7), py.clamp(EDGES, -5, 7))
+    wide = np.array([-(2**62), -(2**31) - 1, -(2**31), 0, 2**31 - 1, 2**31, 2**62], np.int64)
+    np.testing.assert_array_equal(run_c(c, "sat32", x=wide), py.sat32(wide))
+    np.testing.assert_array_equal(run_c(c, "floor_shr", x=wide, p=3), py.floor_shr(wide, 3))
+
+
+def test_isqrt_is_exact(c):
+    values = [0, 1, 2, 3, 4, 15, 16, 17, 2**32 - 1, 2**32, 2**62, 2**63, 2**64 - 1,
+              (2**32 - 1) ** 2, (2**32 - 1) ** 2 - 1, 12345678901234567890]
+    rng = np.random.default_rng(0)
+    values += [int(v) for v in rng.integers(0, 2**63, 2000, dtype=np.uint64)]
+    twin = py.isqrt64(np.array(values, dtype=np.uint64))
+    for value, root in zip(values, twin.tolist(), strict=True):
+        assert root == math.isqrt(value) == c.lib.isqrt64(value)
+
+
+@pytest.mark.parametrize("rounding", ROUNDINGS)
+def test_sqrt_is_correctly_rounded(c, rounding):
+    rng = np.random.default_rng(1)
+    a = np.concatenate([EDGES, rng.integers(0, 2**31, 5000)])
+    for shift in (0, 1, 31, 32, 33):
+        out = run_c(c, "sqrt", a=a, p=shift, rounding=rounding)
+        np.testing.assert_array_equal(out, py.sqrt(a, shift, rounding))
+        for value, root in zip(a.tolist(), out.tolist(), strict=True):
+            n = max(value, 0) << shift
+            floor = math.isqrt(n)
+            expected = floor + (rounding is Rounding.NEAREST and n - floor * floor > floor)
+            assert root == min(expected, 2**31 - 1)
+
+
+def test_log_exp_power_edges(c):
+    positive = EDGES[EDGES > 0]
+    for f in (0, 1, 26, 30, 31):
+        np.testing.assert_array_equal(run_c(c, "log2", a=EDGES, p=f), py.log2(EDGES, f))
+        np.testing.assert_array_equal(run_c(c, "ln", a=EDGES, p=f), py.ln(EDGES, f))
+    for f_x, f_out in ((0, 30), (27, 30), (31, 31), (32, 0), (20, 10)):
+        for rounding in ROUNDINGS:
+            np.testing.assert_array_equal(
+                run_c(c, "exp", a=EDGES, p=f_x, q=f_out, rounding=rounding),
+                py.exp(EDGES, f_x, f_out, rounding))
+    big = np.array([-(2**62), -(2**40), -1, 0, 1, 2**40, 2**62], dtype=np.int64)
+    for f_y in (0, 30, 31, 56, 62):
+        np.testing.assert_array_equal(run_c(c, "exp2_core", x=big, p=f_y, q=30),
+                                      py.exp2_core(big, f_y, 30, Rounding.NEAREST))
+    for num, den in ((1, 2), (3, 4), (1, 3), (2, 3), (4, 5), (3, 2)):
+        k = py.power_constant(num, den)
+        np.testing.assert_array_equal(run_c(c, "power", a=EDGES, p=31, q=31, k=k),
+                                      py.power(EDGES, 31, k, 31, Rounding.NEAREST))
+    assert np.all(py.log2(EDGES[EDGES <= 0], 31) == -(2**31))
+    assert np.all(py.power(EDGES[EDGES <= 0], 31, 2**29, 31, Rounding.NEAREST) == 0)
+    np.testing.assert_array_equal(run_c(c, "msb", x=positive), py.msb(positive))
+
+
+# --- bit for bit, hypothesis ---------------------------------------------------------------
+@settings(max_examples=300, deadline=None)
+@given(a=st.lists(I32, min_size=1, max_size=40), b=st.lists(I32, min_size=40, max_size=40),
+       s=st.integers(0, 62), shift=st.integers(-32, 62), rounding=st.sampled_from(ROUNDINGS))
+def test_arithmetic_kernels_agree(c, a, b, s, shift, rounding):
+    a = np.array(a)
+    b = np.array(b[: len(a)])
+    np.testing.assert_array_equal(run_c(c, "mul", a=a, b=b, p=s, rounding=rounding),
+                                  py.mul(a, b, s, rounding))
+    np.testing.assert_array_equal(run_c(c, "requant", a=a, p=shift, rounding=rounding),
+                                  py.requant(a, shift, rounding))
+    np.testing.assert_array_equal(run_c(c, "sadd", a=a, b=b), py.sadd(a, b))
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=st.lists(I32, min_size=1, max_size=40), f=st.integers(0, 31),
+       f_out=st.integers(0, 31), num=st.integers(1, 15), den=st.integers(8, 8),
+       rounding=st.sampled_from(ROUNDINGS))
+def test_transcendental_kernels_agree(c, a, f, f_out, num, den, rounding):
+    a = np.array(a)
+    np.testing.assert_array_equal(run_c(c, "log2", a=a, p=f), py.log2(a, f))
+    np.testing.assert_array_equal(run_c(c, "ln", a=a, p=f), py.ln(a, f))
+    np.testing.assert_array_equal(run_c(c, "exp", a=a, p=f, q=f_out, rounding=rounding),
+                                  py.exp(a, f, f_out, rounding))
+    k = py.power_constant(num, den)
+    np.testing.assert_array_equal(run_c(c, "power", a=a, p=f, q=f_out, k=k, rounding=rounding),
+                                  py.power(a, f, k, f_out, rounding))
+    np.testing.assert_array_equal(run_c(c, "sqrt", a=a, p=2 * f_out - f if 0 <= 2 * f_out - f
+                                        <= 33 else 0, rounding=rounding),
+                                  py.sqrt(a, 2 * f_out - f if 0 <= 2 * f_out - f <= 33 else 0,
+                                          rounding))
+
+
+# --- accuracy, dense --------------------------------------------------------------------------
+def _log_uniform_positive(count: int) -> np.ndarray:
+    rng = np.random.default_rng(2)
+    values = np.exp2(rng.uniform(0, 31, count)).astype(np.int64)
+    return np.unique(np.clip(np.concatenate([values, np.arange(1, 5000)]), 1, 2**31 - 1))
+
+
+@pytest.mark.parametrize("f_in", [31, 20, 0])
+def test_log2_and_ln_error(f_in):
+    a = _log_uniform_positive(2_000_000)
+    value = a / 2.0**f_in
+    lsb = 2.0**-LOG_FRAC
+    log2_error = np.max(np.abs(py.log2(a, f_in) * lsb - np.log2(value))) / lsb
+    ln_error = np.max(np.abs(py.ln(a, f_in) * lsb - np.log(value))) / lsb
+    assert log2_error <= ERROR_BOUNDS["log2"], log2_error
+    assert ln_error <= ERROR_BOUNDS["ln"], ln_error
+
+
+def test_exp2_polynomial_error():
+    y = np.arange(-(2**30), 2**30, 537, dtype=np.int64)  # [-1, 1) in s32.30, dense
+    out = py.exp2_core(y, 30, 30, Rounding.NEAREST)
+    exact = np.exp2(y / 2.0**30) * 2.0**30
+    assert np.max(np.abs(out - exact)) <= ERROR_BOUNDS["exp2"] + 0.5
+
+
+@pytest.mark.parametrize(("f_x", "f_out"), [(27, 30), (26, 31)])
+def test_exp_of_non_positive_arguments(f_x, f_out):
+    """The Stribeck curve's exp(-(|v|/V)^delta): arguments from 0 down to -15."""
+    x = np.arange(int(-15 * 2**f_x), 1, 997, dtype=np.int64)
+    out = py.exp(x, f_x, f_out, Rounding.NEAREST)
+    exact = np.exp(x / 2.0**f_x) * 2.0**f_out
+    assert np.max(np.abs(out - exact)) <= ERROR_BOUNDS["exp2"] + 1.0
+
+
+@pytest.mark.parametrize(("num", "den"), [(1, 2), (3, 4), (1, 4), (1, 3), (2, 3), (1, 5),
+                                          (4, 5), (3, 2)])
+def test_power_error(num, den):
+    a = _log_uniform_positive(500_000)
+    k = py.power_constant(num, den)
+    out = py.power(a, 31, k, 31, Rounding.NEAREST).astype(np.float64)
+    exact = np.minimum((a / 2.0**31) ** (num / den) * 2.0**31, 2**31 - 1)
+    allowed = 0.5 + ERROR_BOUNDS["power"] * 2.0**-30 * exact
+    assert np.all(np.abs(out - exact) <= allowed)
+
+
+def test_power_refuses_exponents_it_cannot_hold():
+    with pytest.raises(ValueError, match="2/1"):
+        py.power_constant(2, 1)
+
+
+def test_polynomial_coefficients_are_the_fit():
+    """The committed coefficients reproduce from the documented fit."""
+    from codegen.fixed.coefficients import EXP2_Q30, LOG2_Q30, fit_polynomial
+    exp2_fit = fit_polynomial(lambda f: np.exp2(f), 0.0, 1.0, len(EXP2_Q30) - 1)
+    log2_fit = fit_polynomial(lambda t: np.log2(1 + t), math.sqrt(0.5) - 1, math.sqrt(2) - 1,
+                              len(LOG2_Q30) - 1)
+    assert max(abs(a - b) for a, b in zip(exp2_fit, EXP2_Q30, strict=True)) <= 2
+    assert max(abs(a - b) for a, b in zip(log2_fit, LOG2_Q30, strict=True)) <= 2
