@@ -22,26 +22,25 @@ EDGES = np.array([-(2**31), -(2**31) + 1, -(2**30), -3, -2, -1, 0, 1, 2, 3, 2**3
                   2**31 - 2, 2**31 - 1], dtype=np.int64)
 ROUNDINGS = [Rounding.NEAREST, Rounding.FLOOR]
 
-# name: (C expression over x[i], a[i], b[i] and parameters p, q, k, r; the element type)
+# name: C expression over x[i], a[i], b[i] and the parameters p, q, k, r
 WRAPPERS = {
-    "floor_shr": ("smo_floor_shr(x[i], (uint32_t)p)", "int64_t"),
-    "shr_round": ("smo_shr_round(x[i], (uint32_t)p, (smo_rounding_t)r)", "int64_t"),
-    "sat32": ("smo_sat32(x[i])", "int64_t"),
-    "sadd": ("smo_sadd(a[i], b[i])", "int32_t"),
-    "ssub": ("smo_ssub(a[i], b[i])", "int32_t"),
-    "mul": ("smo_mul(a[i], b[i], (uint32_t)p, (smo_rounding_t)r)", "int32_t"),
-    "requant": ("smo_requant(a[i], (int32_t)p, (smo_rounding_t)r)", "int32_t"),
-    "abs_sat": ("smo_abs(a[i])", "int32_t"),
-    "sign": ("smo_sign(a[i])", "int32_t"),
-    "clamp": ("smo_clamp(a[i], (int32_t)p, (int32_t)q)", "int32_t"),
-    "sqrt": ("smo_sqrt(a[i], (uint32_t)p, (smo_rounding_t)r)", "int32_t"),
-    "log2": ("smo_log2(a[i], (uint32_t)p)", "int32_t"),
-    "ln": ("smo_ln(a[i], (uint32_t)p)", "int32_t"),
-    "exp2_core": ("smo_exp2(x[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)", "int64_t"),
-    "exp": ("smo_exp(a[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)", "int32_t"),
-    "power": ("smo_power(a[i], (uint32_t)p, (int32_t)k, (uint32_t)q, (smo_rounding_t)r)",
-              "int32_t"),
-    "msb": ("(int64_t)smo_msb(x[i])", "int64_t"),
+    "floor_shr": "smo_floor_shr(x[i], (uint32_t)p)",
+    "shr_round": "smo_shr_round(x[i], (uint32_t)p, (smo_rounding_t)r)",
+    "sat32": "smo_sat32(x[i])",
+    "sadd": "smo_sadd(a[i], b[i])",
+    "ssub": "smo_ssub(a[i], b[i])",
+    "mul": "smo_mul(a[i], b[i], (uint32_t)p, (smo_rounding_t)r)",
+    "requant": "smo_requant(a[i], (int32_t)p, (smo_rounding_t)r)",
+    "abs_sat": "smo_abs(a[i])",
+    "sign": "smo_sign(a[i])",
+    "clamp": "smo_clamp(a[i], (int32_t)p, (int32_t)q)",
+    "sqrt": "smo_sqrt(a[i], (uint32_t)p, (smo_rounding_t)r)",
+    "log2": "smo_log2(a[i], (uint32_t)p)",
+    "ln": "smo_ln(a[i], (uint32_t)p)",
+    "exp2_core": "smo_exp2(x[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)",
+    "exp": "smo_exp(a[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)",
+    "power": "smo_power(a[i], (uint32_t)p, (int32_t)k, (uint32_t)q, (smo_rounding_t)r)",
+    "msb": "(int64_t)smo_msb(x[i])",
 }
 
 
@@ -50,7 +49,7 @@ def c(tmp_path_factory):
     directory = tmp_path_factory.mktemp("kernels")
     (directory / HEADER_NAME).write_text(kernel_header())
     cdefs, bodies = [], []
-    for name, (expr, _) in WRAPPERS.items():
+    for name, expr in WRAPPERS.items():
         signature = (f"void v_{name}(const int64_t *x, const int32_t *a, const int32_t *b, "
                      "int64_t *out, size_t n, int64_t p, int64_t q, int64_t k, int r)")
         cdefs.append(signature + ";")

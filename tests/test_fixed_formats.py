@@ -1,0 +1,54 @@
+"""Q formats: unambiguous names, the tightest format for a range, quantisation."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from codegen.fixed import QFormat, Rounding
+
+
+def test_names_and_limits():
+    q = QFormat(27)
+    assert str(q) == "s32.27"
+    assert q.max_int == 2**31 - 1 and q.min_int == -(2**31)
+    assert q.lsb == 2.0**-27 and q.min_value == -16.0
+
+
+finite = st.floats(-1e12, 1e12, allow_nan=False)
+
+
+@given(low=finite, width=st.floats(0, 1e12))
+def test_for_range_is_the_tightest_format_that_holds(low, width):
+    high = low + width
+    q = QFormat.for_range(low, high)
+    assert q.holds(low, high)
+    if max(abs(low), abs(high)) > 0:
+        assert not QFormat(q.frac_bits + 1).holds(low, high)
+
+
+@given(value=st.floats(-15.9, 15.9), rounding=st.sampled_from(list(Rounding)))
+def test_quantize_is_within_one_lsb(value, rounding):
+    q = QFormat(27)
+    back = q.to_float(q.quantize(value, rounding))
+    limit = q.lsb / 2 if rounding is Rounding.NEAREST else q.lsb
+    assert abs(back - value) <= limit
+    if rounding is Rounding.FLOOR:
+        assert back <= value
+
+
+def test_quantize_saturates_and_ties_round_up():
+    q = QFormat(0)
+    assert q.quantize(1e20) == q.max_int and q.quantize(-1e20) == q.min_int
+    assert q.quantize(2.5) == 3 and q.quantize(-2.5) == -2
+    assert q.quantize(2.5, Rounding.FLOOR) == 2
+
+
+def test_bad_ranges_are_refused():
+    with pytest.raises(ValueError):
+        QFormat.for_range(1.0, 0.0)
+    with pytest.raises(ValueError):
+        QFormat.for_range(0.0, math.inf)
