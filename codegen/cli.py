@@ -18,7 +18,8 @@ def parser() -> argparse.ArgumentParser:
         "always gives byte-identical files; a failure leaves the previous output intact.",
     )
     p.add_argument("--target", required=True, choices=[*TARGETS, "all"],
-                   help="C target: float64 (double), float32 (float), or all of them")
+                   help="C target: float64 (double), float32 (float), q31 (int32 fixed "
+                   "point, no floating point, no libm), or all of them")
     p.add_argument("--config", metavar="FILE",
                    help="TOML configuration file (default: the built-in paper parameters)")
     p.add_argument("--out", metavar="DIR", default="generated",

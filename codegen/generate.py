@@ -5,24 +5,46 @@ from __future__ import annotations
 from pathlib import Path
 
 from codegen.backends.c_float import FLOAT_TYPES, render_float_target
+from codegen.backends.c_q31 import render_q31_target
 from codegen.config import Config
+from codegen.fixed.analysis import input_intervals, library_inputs, state_intervals
+from codegen.fixed.formats import Rounding
+from codegen.fixed.lower import FixedProgram, lower_program
+from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
-from codegen.program import build_program
+from codegen.program import StepProgram, build_program
 
-TARGETS = tuple(FLOAT_TYPES)
+TARGETS = (*FLOAT_TYPES, "q31")
 ESTIMATORS = ("sta", "hosm")
+
+
+def fixed_programs(config: Config, models: list[StepModel], programs: list[StepProgram]
+                   ) -> list[FixedProgram]:
+    """The q31 lowering of each program, with its range analysis."""
+    library = library_inputs(config)
+    rounding = Rounding(config.q31.rounding)
+    return [lower_program(program, rounding, input_intervals(config, program),
+                          state_intervals(config, model, program, library))
+            for model, program in zip(models, programs, strict=True)]
 
 
 def render_all(config: Config, targets: list[str], estimator: str = "all",
                friction: FrictionLaw | None = None) -> dict[Path, str]:
     """{relative path: text} of `<target>/<name>.{h,c}` for the selection, nothing written."""
-    programs = [build_program(m) for m in build_models(config, estimator, friction)]
+    models = build_models(config, estimator, friction)
+    programs = [build_program(m) for m in models]
     files: dict[Path, str] = {}
     for target in targets:
-        for program in programs:
-            for name, text in render_float_target(program, config, target).items():
+        if target == "q31":
+            fixed = fixed_programs(config, models, programs)
+            rendered = [render_q31_target(p, f, config) for p, f in zip(programs, fixed,
+                                                                         strict=True)]
+        else:
+            rendered = [render_float_target(p, config, target) for p in programs]
+        for texts in rendered:
+            for name, text in texts.items():
                 files[Path(target) / name] = text
     return files
 

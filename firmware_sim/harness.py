@@ -58,12 +58,31 @@ def _load(module_name: str, directory: Path) -> ModuleType | None:
     return None
 
 
+def frac_bits(header_text: str, name: str) -> dict[str, int]:
+    """The q31 header's NAME_<FIELD>_FRAC_BITS macros, as {field: bits} (empty for floats)."""
+    pattern = rf"#define {name.upper()}_(\w+)_FRAC_BITS (-?\d+)"
+    return {field.lower(): int(bits) for field, bits in re.findall(pattern, header_text)}
+
+
 @dataclass
 class CompiledEstimator:
     """One estimator of one generated directory, compiled and ready to run."""
 
     name: str
     module: ModuleType
+    frac_bits: dict[str, int]
+
+    def quantize(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Float inputs as the q31 input words (round to nearest, saturated)."""
+        return {field: np.clip(np.floor(np.asarray(v, dtype=np.float64)
+                                        * 2.0 ** self.frac_bits[field] + 0.5),
+                               -(2**31), 2**31 - 1).astype(np.int64)
+                for field, v in inputs.items()}
+
+    def to_float(self, outputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """q31 output words as values (the status word stays as it is)."""
+        return {field: v if field == "status" else v * 2.0 ** -self.frac_bits[field]
+                for field, v in outputs.items()}
 
     @property
     def ffi(self) -> cffi.FFI:
@@ -162,7 +181,7 @@ def build(directory: str | Path, name: str) -> CompiledEstimator:
         f"{name}_output_t *, {name}_state_t *, size_t);")
     module = compile_cached(name, cdef, f'#include "{name}.h"\n' + _one_step_source(name),
                             [directory / f"{name}.c", *support], [directory])
-    return CompiledEstimator(name, module)
+    return CompiledEstimator(name, module, frac_bits(header, name))
 
 
 def _is_estimator(source: Path) -> bool:

@@ -25,22 +25,30 @@ def test_strict_warnings(source, tmp_path):
 
 
 def test_there_is_something_to_compile():
-    assert {p.parent.name for p in SOURCES} == {"float64", "float32"}
-    assert len(SOURCES) == 4
+    assert {p.parent.name for p in SOURCES} == {"float64", "float32", "q31"}
+    assert len(SOURCES) == 6
 
 
-@pytest.mark.parametrize("target", ["float64", "float32"])
+@pytest.mark.parametrize("target", ["float64", "float32", "q31"])
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
 def test_sanitized_build_runs_clean_and_agrees(target, estimator):
     scenario = paper_scenario("saw")
     inputs = {k: v[:8000] for k, v in scenario.inputs().items()}
+    lib = compiled(target, estimator)
+    if target == "q31":
+        inputs = lib.quantize(inputs)
     sanitized = run_native(GENERATED / target, ESTIMATOR_NAMES[estimator], inputs)
-    plain = compiled(target, estimator).run(inputs)
+    plain = lib.run(inputs)
     for field, values in plain.items():
         np.testing.assert_array_equal(sanitized[field], values, err_msg=field)
 
 
-@pytest.mark.parametrize("source", SOURCES, ids=[f"{p.parent.name}/{p.name}" for p in SOURCES])
+FLOAT_SOURCES = [p for p in SOURCES if p.parent.name != "q31"]
+Q31_FILES = sorted((GENERATED / "q31").glob("*.[ch]"))
+
+
+@pytest.mark.parametrize("source", FLOAT_SOURCES,
+                         ids=[f"{p.parent.name}/{p.name}" for p in FLOAT_SOURCES])
 def test_code_is_what_one_would_write_by_hand(source):
     code = source.read_text()
     body = re.sub(r"/\*.*?\*/", "", code, flags=re.S)
@@ -54,3 +62,12 @@ def test_code_is_what_one_would_write_by_hand(source):
         assert all(name.endswith("f") for name in used)
         literals = re.findall(r"(?<![\w.])\d+\.\d*(?:e[+-]?\d+)?f?", body)
         assert literals and all(lit.endswith("f") for lit in literals), literals
+
+
+@pytest.mark.parametrize("path", Q31_FILES, ids=[p.name for p in Q31_FILES])
+def test_q31_has_no_floating_point_no_libm_no_division(path):
+    code = re.sub(r"/\*.*?\*/", "", path.read_text(), flags=re.S)
+    for word in ("float", "double", "math.h"):
+        assert word not in code, word
+    assert "/" not in code
+    assert not re.search(r"(?<!smo_)\b(sqrt|exp|log|pow|fabs|cbrt)f?\(", code)

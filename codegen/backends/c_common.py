@@ -34,9 +34,15 @@ def preamble(program: StepProgram, config: Config, target: str) -> list[str]:
     ]
 
 
-def header_context(program: StepProgram, config: Config, target: str, c_type: str) -> dict:
-    """Plain data for the header template: names, fields, status bits, parameters."""
+def header_context(program: StepProgram, config: Config, target: str, c_type: str,
+                   flags: list[tuple[str, int, str]] | None = None) -> dict:
+    """Plain data for the header template: names, fields, status bits, parameters.
+
+    `flags` (name, bit, meaning) replaces the program's own status flags when a target adds
+    some (q31 adds STATE_SATURATED)."""
     upper = program.name.upper()
+    if flags is None:
+        flags = [(f.name, f.bit, f.meaning) for f in program.flags]
     ranges = {name: getattr(config.ranges, name) for name in INPUT_UNITS}
     return {
         "preamble": preamble(program, config, target),
@@ -51,9 +57,7 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
         "outputs": [Field(n, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}")
                     for n in program.outputs],
         "states": [Field(s.name, s.meaning) for s in program.states],
-        "status_bits": [
-            (f"{upper}_STATUS_{flag.name}", f"0x{1 << flag.bit:X}u", flag.meaning)
-            for flag in program.flags
-        ],
+        "status_bits": [(f"{upper}_STATUS_{name}", f"0x{1 << bit:X}u", meaning)
+                        for name, bit, meaning in flags],
         "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters],
     }

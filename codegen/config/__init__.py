@@ -75,6 +75,12 @@ class FilterConfig:
 
 
 @dataclass(frozen=True)
+class Q31Config:
+    rounding: str
+    margin: float
+
+
+@dataclass(frozen=True)
 class Ranges:
     x: tuple[float, float]
     p_r: tuple[float, float]
@@ -91,6 +97,7 @@ class Config:
     sta: StaConfig
     hosm: HosmConfig
     filter: FilterConfig
+    q31: Q31Config
     ranges: Ranges
     source: str
 
@@ -139,7 +146,8 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     hosm = _resolve_hosm(values["hosm"], where)
     filt = FilterConfig(**values["filter"])
     ranges = Ranges(**values["ranges"])
-    config = Config(plant, friction, fs, sta, hosm, filt, ranges, source)
+    q31 = Q31Config(**values["q31"])
+    config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, source)
     _check_cross_rules(config, where)
     return config
 
@@ -302,6 +310,7 @@ __all__ = [
     "FrictionParams",
     "HosmConfig",
     "PlantParams",
+    "Q31Config",
     "Ranges",
     "StaConfig",
     "UserError",

@@ -70,6 +70,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "discretisation": Key("choice", "tustin", "-", "bilinear (Tustin, no prewarping) or "
                               "zero-order hold", choices=("tustin", "zoh")),
     },
+    "q31": {
+        "rounding": Key("choice", "nearest", "-", "how every right shift of the q31 target "
+                        "rounds", choices=("nearest", "floor")),
+        "margin": Key("number", 0.25, "-", "state ranges: simulated extremes widened by this "
+                      "fraction of their magnitude", positive=True),
+    },
     "ranges": {
         "x": Key("range", (0.0, 0.25), "m", "declared stroke range; inputs outside are clamped"),
         "p_r": Key("range", (0.0, 25.0e6), "Pa", "declared full-side chamber pressure range"),

@@ -27,15 +27,19 @@ def floor_shr(x: object, s: object) -> Array:
 
 
 def shr_round(x: object, s: object, rounding: Rounding) -> Array:
-    x, s = _i64(x), _i64(s)
+    x = _i64(x)
+    if isinstance(s, int):  # the usual case: a shift fixed by the generator
+        if rounding is Rounding.NEAREST and s > 0:
+            x = x + (1 << (s - 1))
+        return x >> s
+    s = _i64(s)
     if rounding is Rounding.NEAREST:
-        half = np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
-        x = x + half
+        x = x + np.where(s > 0, np.left_shift(np.int64(1), np.maximum(s - 1, 0)), 0)
     return x >> s
 
 
 def sat32(x: object) -> Array:
-    return np.clip(_i64(x), INT32_MIN, INT32_MAX)
+    return np.minimum(np.maximum(_i64(x), INT32_MIN), INT32_MAX)
 
 
 def sadd(a: object, b: object) -> Array:
@@ -56,6 +60,12 @@ def requant(a: object, shift: int, rounding: Rounding) -> Array:
     return sat32(_i64(a) * (np.int64(1) << np.int64(-shift)))
 
 
+def store(a: object, shift: int, rounding: Rounding) -> tuple[Array, Array]:
+    """a moved to a state's format: (saturated value, whether it saturated)."""
+    wide = shr_round(a, shift, rounding) if shift > 0 else _i64(a) * (np.int64(1) << -shift)
+    return sat32(wide), (wide > INT32_MAX) | (wide < INT32_MIN)
+
+
 def abs_sat(a: object) -> Array:
     a = _i64(a)
     return np.where(a == INT32_MIN, INT32_MAX, np.abs(a))
@@ -66,21 +76,24 @@ def sign(a: object) -> Array:
 
 
 def clamp(a: object, low: int, high: int) -> Array:
-    return np.clip(_i64(a), low, high)
+    return np.minimum(np.maximum(_i64(a), low), high)
 
 
 def isqrt64(n: object) -> Array:
-    """floor(sqrt(n)) of unsigned 64-bit n, digit by digit, 32 fixed rounds."""
-    n = np.asarray(n, dtype=np.uint64).copy()
-    result = np.zeros_like(n)
-    bit = np.uint64(1) << np.uint64(62)
-    for _ in range(32):
-        trial = result + bit
-        take = n >= trial
-        n = np.where(take, n - trial, n)
-        result = np.where(take, (result >> np.uint64(1)) + bit, result >> np.uint64(1))
-        bit = bit >> np.uint64(2)
-    return result
+    """floor(sqrt(n)) of unsigned 64-bit n, exactly, as the C's digit-by-digit loop gives it.
+
+    A float64 estimate is within one of the root (it has 53 bits, the root at most 32);
+    integer corrections make it exact. The twin needs the same result, not the same steps.
+    """
+    n = np.asarray(n, dtype=np.uint64)
+    top = np.uint64(2**32 - 1)
+    root = np.minimum(np.floor(np.sqrt(n.astype(np.float64))).astype(np.uint64), top)
+    one = np.uint64(1)
+    for _ in range(2):
+        root = root - (root * root > n).astype(np.uint64)
+    for _ in range(2):
+        root = root + ((root < top) & ((root + one) * (root + one) <= n)).astype(np.uint64)
+    return root
 
 
 def sqrt(a: object, shift: int, rounding: Rounding) -> Array:

@@ -1,0 +1,143 @@
+"""The Python integer model of a q31 estimator: the lowered program printed as one Python
+function over the numpy twins of the C kernels, vectorised over a batch of independent runs
+(int64 arrays [batch]). It is the C printer's twin: the same ops, the same kernels."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from codegen.fixed import kernels
+from codegen.fixed.lower import FixedProgram, Op
+
+_COMPARE = {"<": "np.less", "<=": "np.less_equal", ">": "np.greater",
+            ">=": "np.greater_equal", "==": "np.equal", "!=": "np.not_equal"}
+
+
+def _v(name: str) -> str:
+    return f"v_{name}"
+
+
+def _expression(op: Op) -> str:
+    a = op.args
+    match op.kind:
+        case "const":
+            return f"np.int64({a[0]})"
+        case "copy":
+            return _v(a[0])
+        case "add":
+            return f"k.sadd({_v(a[0])}, {_v(a[1])})"
+        case "neg":
+            return f"k.ssub(0, {_v(a[0])})"
+        case "mul":
+            return f"k.mul({_v(a[0])}, {_v(a[1])}, {a[2]}, R)"
+        case "requant":
+            return f"k.requant({_v(a[0])}, {a[1]}, R)"
+        case "abs":
+            return f"k.abs_sat({_v(a[0])})"
+        case "sign":
+            return f"k.sign({_v(a[0])}) * {1 << a[1]}"
+        case "sqrt":
+            return f"k.sqrt({_v(a[0])}, {a[1]}, R)"
+        case "exp":
+            return f"k.exp({_v(a[0])}, {a[1]}, {a[2]}, R)"
+        case "ln":
+            return f"k.ln({_v(a[0])}, {a[1]})"
+        case "power":
+            return f"k.power({_v(a[0])}, {a[1]}, {a[2]}, {a[3]}, R)"
+        case "select":
+            return f"np.where({_v(a[0])}, {_v(a[1])}, {_v(a[2])})"
+        case "cmpc":
+            return f"{_COMPARE[a[0]]}({_v(a[1])}, {a[2]})"
+        case "cmp":
+            common = max(a[2], a[4])
+            return (f"{_COMPARE[a[0]]}(np.int64({_v(a[1])}) << {common - a[2]}, "
+                    f"np.int64({_v(a[3])}) << {common - a[4]})")
+        case "and":
+            return f"np.logical_and.reduce([{', '.join(map(_v, a))}])"
+        case "or":
+            return f"np.logical_or.reduce([{', '.join(map(_v, a))}])"
+        case "not":
+            return f"np.logical_not({_v(a[0])})"
+    raise NotImplementedError(f"the integer model has no rule for op {op.kind}")
+
+
+def _lines(ops: list[Op]) -> list[str]:
+    lines = []
+    for op in ops:
+        if op.kind == "store":
+            lines.append(f"{_v(op.target)}, hit = k.store({_v(op.args[0])}, {op.args[1]}, R)")
+            lines.append("saturated = saturated | hit")
+        else:
+            lines.append(f"{_v(op.target)} = {_expression(op)}")
+    return lines
+
+
+def _compile(name: str, arguments: list[str], ops: list[Op], results: list[str],
+             rounding: object) -> Callable:
+    body = ["saturated = False", *_lines(ops), f"return ({', '.join(results)},), saturated"]
+    source = f"def {name}({', '.join(map(_v, arguments))}):\n" + "\n".join(
+        f"    {line}" for line in body)
+    namespace = {"np": np, "k": kernels, "R": rounding}
+    exec(compile(source, f"<integer model {name}>", "exec"), namespace)
+    return namespace[name]
+
+
+class IntegerModel:
+    """Runs a FixedProgram: integer inputs in, integer outputs and status out."""
+
+    def __init__(self, program: FixedProgram) -> None:
+        self.program = program
+        self.inputs = [s.name for s in program.inputs]
+        self.states = [s.name for s in program.states]
+        self.outputs = [s.name for s in program.outputs]
+        bits = {name: bit for name, bit, _ in program.flags}
+        self.saturated_bit = bits["STATE_SATURATED"]
+        self.flags = [(bits[name], operand) for name, operand in program.step_flags.items()]
+        self._init = _compile("init", self.inputs, program.init_ops,
+                              [_v(program.init_states[s]) for s in self.states],
+                              program.rounding)
+        step_results = ([_v(program.step_outputs[o]) for o in self.outputs]
+                        + [_v(program.step_states[s]) for s in self.states]
+                        + [_v(operand) for _, operand in self.flags])
+        self._step = _compile("step", self.inputs + self.states, program.step_ops,
+                              step_results, program.rounding)
+
+    def init(self, first: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        shape = np.shape(first[self.inputs[0]])
+        values, _ = self._init(*(np.asarray(first[n], dtype=np.int64) for n in self.inputs))
+        return {n: np.broadcast_to(v, shape).astype(np.int64) for n, v in
+                zip(self.states, values, strict=True)}
+
+    def step(self, state: dict[str, np.ndarray], sample: dict[str, np.ndarray]
+             ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
+        """One step: (outputs, next state, status) from a state and one sample."""
+        shape = np.shape(sample[self.inputs[0]])
+        values, saturated = self._step(*(np.asarray(sample[n], dtype=np.int64)
+                                         for n in self.inputs),
+                                       *(state[n] for n in self.states))
+        n_out, n_state = len(self.outputs), len(self.states)
+        outputs = {n: np.broadcast_to(v, shape) for n, v in
+                   zip(self.outputs, values[:n_out], strict=True)}
+        after = {n: np.broadcast_to(v, shape).astype(np.int64) for n, v in
+                 zip(self.states, values[n_out:n_out + n_state], strict=True)}
+        status = np.where(saturated, np.uint32(1 << self.saturated_bit), np.uint32(0))
+        for (bit, _), hit in zip(self.flags, values[n_out + n_state:], strict=True):
+            status = status | np.where(hit, np.uint32(1 << bit), np.uint32(0))
+        return outputs, after, np.broadcast_to(status, shape).astype(np.uint32)
+
+    def run(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """init with the first sample, then every sample: arrays [T] or [T, B] of integers."""
+        columns = {n: np.asarray(inputs[n], dtype=np.int64) for n in self.inputs}
+        steps = len(columns[self.inputs[0]])
+        state = self.init({n: v[0] for n, v in columns.items()})
+        shape = (steps, *np.shape(columns[self.inputs[0]][0]))
+        results = {n: np.empty(shape, dtype=np.int64) for n in self.outputs}
+        results["status"] = np.empty(shape, dtype=np.uint32)
+        for t in range(steps):
+            outputs, state, status = self.step(state, {n: v[t] for n, v in columns.items()})
+            for name, value in outputs.items():
+                results[name][t] = value
+            results["status"][t] = status
+        return results

@@ -1,0 +1,209 @@
+"""Interval arithmetic over step-program expressions: the range every signal can take.
+
+Given intervals for the inputs and states, `bound(expr, env, lsb)` is a sound enclosure of
+the expression's value. Inside a Piecewise branch, simple conditions on a signal (x < c,
+x >= c, ...) narrow that signal's interval; a strict one moves the end by the signal's LSB
+(in fixed point q > 0 means q >= 1 LSB), so log(q) in the branch 0 < q < 1 is bounded. An
+expression of one signal that appears several times (q (1 - ln q)) is bounded piecewise over
+a subdivision of that signal's interval, which defeats most of interval arithmetic's
+overestimate from the repeated variable.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import sympy as sp
+
+from codegen.program.powers import Cbrt, RootN, Sqrt
+
+
+@dataclass(frozen=True)
+class Interval:
+    low: float
+    high: float
+
+    def __post_init__(self) -> None:
+        if self.low > self.high:
+            raise ValueError(f"empty interval [{self.low}, {self.high}]")
+
+    @property
+    def magnitude(self) -> float:
+        return max(abs(self.low), abs(self.high))
+
+    def hull(self, other: Interval) -> Interval:
+        return Interval(min(self.low, other.low), max(self.high, other.high))
+
+    def __add__(self, other: Interval) -> Interval:
+        return Interval(self.low + other.low, self.high + other.high)
+
+    def __mul__(self, other: Interval) -> Interval:
+        products = [a * b for a in (self.low, self.high) for b in (other.low, other.high)]
+        return Interval(min(products), max(products))
+
+    def __neg__(self) -> Interval:
+        return Interval(-self.high, -self.low)
+
+    def power(self, n: int) -> Interval:
+        ends = [self.low**n, self.high**n]
+        if n % 2 == 0 and self.low < 0 < self.high:
+            return Interval(0.0, max(ends))
+        return Interval(min(ends), max(ends))
+
+    def absolute(self) -> Interval:
+        if self.low >= 0:
+            return self
+        if self.high <= 0:
+            return -self
+        return Interval(0.0, self.magnitude)
+
+    def monotone(self, fn) -> Interval:
+        return Interval(fn(self.low), fn(self.high))
+
+    def clip(self, low: float, high: float) -> Interval:
+        return Interval(min(max(self.low, low), high), max(min(self.high, high), low))
+
+
+BOOLEAN = Interval(0.0, 1.0)
+
+
+class UnboundedError(ValueError):
+    """An expression whose range analysis cannot bound (e.g. log near 0)."""
+
+
+SUBDIVISIONS = 48
+
+
+def narrow(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict:
+    """env with the signal of a simple condition `s op c` narrowed to where cond == truth."""
+    if not isinstance(cond, sp.core.relational.Relational):
+        return env
+    lhs, rhs, op = cond.lhs, cond.rhs, cond.rel_op
+    if lhs.is_Number and rhs.is_Symbol:
+        lhs, rhs = rhs, lhs
+        op = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}[op]
+    if not (lhs.is_Symbol and rhs.is_Number and lhs in env):
+        return env
+    if not truth:
+        op = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "==": "!=", "!=": "=="}[op]
+    step = lsb.get(lhs, 0.0)
+    now = env[lhs]
+    if op in ("<", "<="):
+        c = float(rhs) - (step if op == "<" else 0.0)
+        narrowed = Interval(now.low, min(now.high, c)) if now.low <= c else None
+    elif op in (">", ">="):
+        c = float(rhs) + (step if op == ">" else 0.0)
+        narrowed = Interval(max(now.low, c), now.high) if now.high >= c else None
+    else:
+        return env
+    return {**env, lhs: narrowed if narrowed is not None else now}
+
+
+def _pieces(whole: Interval) -> list[Interval]:
+    """Linear pieces, plus geometric ones toward the end nearest zero."""
+    low, high = whole.low, whole.high
+    cuts = {low + (high - low) * k / SUBDIVISIONS for k in range(SUBDIVISIONS + 1)}
+    if low >= 0:
+        cuts |= {low + (high - low) * 2.0**-k for k in range(1, 60)}
+    ordered = sorted(cuts)
+    return [Interval(a, b) for a, b in itertools.pairwise(ordered) if a < b]
+
+
+def bound(expr: sp.Basic, env: dict[sp.Symbol, Interval],
+          lsb: dict[sp.Symbol, float] | None = None, cache: dict | None = None) -> Interval:
+    """A sound interval of `expr`, given intervals of its free symbols (and their LSBs).
+
+    `cache` may carry bounds of subexpressions between calls with the same env and lsb."""
+    lsb = lsb or {}
+    cache = {} if cache is None else cache
+    if expr in cache:
+        return cache[expr]
+    free = expr.free_symbols
+    result = None
+    if (isinstance(expr, sp.Add | sp.Mul) and len(free) == 1
+            and expr.count(next(iter(free))) > 1):
+        symbol = next(iter(free))
+        whole = env[symbol]
+        if whole.low < whole.high:
+            for piece in _pieces(whole):
+                part = _bound(expr, {**env, symbol: piece}, lsb, None)
+                result = part if result is None else result.hull(part)
+    if result is None:
+        result = _bound(expr, env, lsb, cache)
+    cache[expr] = result
+    return result
+
+
+def _bound(expr: sp.Basic, env: dict[sp.Symbol, Interval], lsb: dict,
+           cache: dict | None) -> Interval:
+    """One node; with cache None (inside a subdivision) nothing is subdivided again."""
+    if cache is None:
+        return _node(expr, env, lsb, lambda e, here=env: _bound(e, here, lsb, None))
+    return _node(expr, env, lsb,
+                 lambda e, here=env: bound(e, here, lsb, cache if here is env else None))
+
+
+def _node(expr: sp.Basic, env: dict[sp.Symbol, Interval], lsb: dict, sub) -> Interval:
+    """The interval of one node from the intervals of its children, given by `sub`."""
+    if expr.is_Symbol:
+        return env[expr]
+    if expr.is_Number:
+        value = float(expr)
+        return Interval(value, value)
+    if isinstance(expr, sp.logic.boolalg.Boolean):
+        return BOOLEAN
+    if isinstance(expr, sp.Add):
+        total = Interval(0.0, 0.0)
+        for arg in expr.args:
+            total = total + sub(arg)
+        return total
+    if isinstance(expr, sp.Mul):
+        product = Interval(1.0, 1.0)
+        for arg in expr.args:
+            product = product * sub(arg)
+        return product
+    if isinstance(expr, sp.Pow) and expr.exp.is_Integer and expr.exp > 0:
+        return sub(expr.base).power(int(expr.exp))
+    if isinstance(expr, sp.Abs):
+        return sub(expr.args[0]).absolute()
+    if isinstance(expr, sp.sign):
+        inner = sub(expr.args[0])
+        return Interval(-1.0 if inner.low < 0 else 0.0, 1.0 if inner.high > 0 else 0.0)
+    if isinstance(expr, Sqrt):
+        return sub(expr.args[0]).clip(0.0, math.inf).monotone(math.sqrt)
+    if isinstance(expr, Cbrt):
+        return sub(expr.args[0]).monotone(math.cbrt)
+    if isinstance(expr, RootN):
+        n = int(expr.args[1])
+        return sub(expr.args[0]).clip(0.0, math.inf).monotone(lambda v: v ** (1 / n))
+    if isinstance(expr, sp.exp):
+        inner = sub(expr.args[0])
+        if inner.high > 700:
+            raise UnboundedError(f"exp of up to {inner.high:g} in {expr}")
+        return inner.monotone(math.exp)
+    if isinstance(expr, sp.log):
+        inner = sub(expr.args[0])
+        if inner.low <= 0:
+            raise UnboundedError(f"log of an argument that reaches {inner.low:g} in {expr}")
+        return inner.monotone(math.log)
+    if isinstance(expr, sp.Piecewise):
+        result = None
+        branch_env = env
+        for value, cond in expr.args:
+            here = narrow(cond, branch_env, True, lsb) if cond is not sp.true else branch_env
+            try:
+                part = sub(value, here)
+            except UnboundedError:
+                if cond is sp.true or here is branch_env:
+                    raise
+                part = None
+            if part is not None:
+                result = part if result is None else result.hull(part)
+            if cond is not sp.true:
+                branch_env = narrow(cond, branch_env, False, lsb)
+        if result is None:
+            raise UnboundedError(f"no branch of {expr} can be bounded")
+        return result
+    raise UnboundedError(f"range analysis has no rule for {type(expr).__name__} in {expr}")

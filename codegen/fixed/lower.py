@@ -1,0 +1,345 @@
+"""The fixed-point lowering: a step program becomes three-address integer operations.
+
+Every signal gets its own 32-bit format, the tightest that holds its interval (inputs: their
+declared range; states: simulated extremes widened by a margin; every other signal: interval
+analysis of one step, so no intermediate can overflow for inputs in range). Constants are
+quantised in the format that keeps their precision, products are formed in 64 bits, every
+right shift rounds as configured, and state stores saturate at the state's format and say
+so in the status word. The C printer and the Python integer model both execute the result.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import sympy as sp
+
+from codegen.fixed.formats import QFormat, Rounding
+from codegen.fixed.intervals import Interval, bound, narrow
+from codegen.fixed.kernels import power_constant
+from codegen.program import StepProgram
+from codegen.program.powers import Cbrt, RootN, Sqrt
+
+#: Fractional bits of the kernels' log results and of sign(), as produced.
+LN_FRAC = 26
+SIGN_FRAC = 30
+
+
+@dataclass(frozen=True)
+class Op:
+    """One operation: `target = kind(args)`; fmt None for a boolean result."""
+
+    target: str
+    kind: str
+    args: tuple
+    fmt: QFormat | None
+
+
+@dataclass(frozen=True)
+class Operand:
+    name: str
+    fmt: QFormat | None
+    interval: Interval
+
+
+@dataclass
+class Signal:
+    """A signal of the fixed-point program: an input, state or output with its format."""
+
+    name: str
+    fmt: QFormat
+    interval: Interval
+    source: str
+
+
+@dataclass
+class FixedProgram:
+    """The lowered estimator: formats of its interface and the op lists of init and step."""
+
+    name: str
+    rounding: Rounding
+    inputs: list[Signal]
+    states: list[Signal]
+    outputs: list[Signal]
+    flags: list[tuple[str, int, str]]  # (name, bit, meaning)
+    init_ops: list[Op] = field(default_factory=list)
+    init_states: dict[str, str] = field(default_factory=dict)  # state -> operand name
+    step_ops: list[Op] = field(default_factory=list)
+    step_outputs: dict[str, str] = field(default_factory=dict)
+    step_states: dict[str, str] = field(default_factory=dict)
+    step_flags: dict[str, str] = field(default_factory=dict)  # flag name -> boolean operand
+    temporaries: list[Signal] = field(default_factory=list)
+
+    def op_count(self) -> dict[str, int]:
+        counts: dict[str, int] = {}
+        for op in self.step_ops:
+            counts[op.kind] = counts.get(op.kind, 0) + 1
+        return counts
+
+
+class Lowering:
+    """Lowers the expressions of one section (init or step) into `ops`."""
+
+    def __init__(self, rounding: Rounding, env: dict[sp.Symbol, Operand]) -> None:
+        self.rounding = rounding
+        self.env = dict(env)
+        self.ops: list[Op] = []
+        self.counter = 0
+        self.memo: dict[sp.Basic, Operand] = {}
+        self.bounds_env: dict | None = None
+        self.bounds_cache: dict = {}
+
+    # --- helpers -------------------------------------------------------------------------
+    def _name(self) -> str:
+        self.counter += 1
+        return f"q{self.counter}"
+
+    def emit(self, kind: str, args: tuple, fmt: QFormat | None, interval: Interval,
+             target: str | None = None) -> Operand:
+        name = target or self._name()
+        self.ops.append(Op(name, kind, args, fmt))
+        return Operand(name, fmt, interval)
+
+    def intervals(self) -> dict[sp.Symbol, Interval]:
+        return {s: o.interval for s, o in self.env.items()}
+
+    def lsbs(self) -> dict[sp.Symbol, float]:
+        return {s: o.fmt.lsb for s, o in self.env.items() if o.fmt is not None}
+
+    def interval_of(self, expr: sp.Basic) -> Interval:
+        if self.bounds_env is not self.env:
+            self.bounds_env, self.bounds_cache = self.env, {}
+        return bound(expr, self.intervals(), self.lsbs(), self.bounds_cache)
+
+    def to_format(self, operand: Operand, fmt: QFormat) -> Operand:
+        if operand.fmt == fmt:
+            return operand
+        shift = operand.fmt.frac_bits - fmt.frac_bits
+        if not -32 <= shift <= 62:
+            raise ValueError(f"cannot move {operand.name} from {operand.fmt} to {fmt}")
+        return self.emit("requant", (operand.name, shift), fmt, operand.interval)
+
+    def constant(self, value: float, fmt: QFormat | None = None) -> Operand:
+        fmt = fmt or QFormat.for_range(value, value)
+        return self.emit("const", (fmt.quantize(value, Rounding.NEAREST),), fmt,
+                         Interval(value, value))
+
+    # --- expressions -------------------------------------------------------------------------
+    def lower(self, expr: sp.Basic, target: str | None = None) -> Operand:
+        if expr.is_Symbol:
+            operand = self.env[expr]
+            if target is None:
+                return operand
+            return self.emit("copy", (operand.name,), operand.fmt, operand.interval, target)
+        if expr in self.memo and target is None:
+            return self.memo[expr]
+        operand = self._lower(expr, target)
+        self.memo[expr] = operand
+        return operand
+
+    def _lower(self, expr: sp.Basic, target: str | None) -> Operand:
+        if isinstance(expr, sp.logic.boolalg.Boolean) and not expr.is_Symbol:
+            return self._boolean(expr, target)
+        interval = self.interval_of(expr)
+        fmt = QFormat.for_range(interval.low, interval.high)
+        if expr.is_Number:
+            return self.emit("const", (fmt.quantize(float(expr)),), fmt, interval, target)
+        return self.finish(self._operation(expr, fmt, interval), fmt, target)
+
+    def _operation(self, expr: sp.Basic, fmt: QFormat, interval: Interval) -> Operand:
+        """The operation of one node, its result in some format (`_lower` moves it to fmt)."""
+        if isinstance(expr, sp.Add):
+            return self._sum(expr, fmt, interval)
+        if isinstance(expr, sp.Mul):
+            return self._product(expr.as_coeff_mul(), fmt, interval)
+        if isinstance(expr, sp.Pow) and expr.exp.is_Integer and expr.exp > 1:
+            return self._product((sp.Integer(1), (expr.base,) * int(expr.exp)), fmt, interval)
+        if isinstance(expr, sp.Abs):
+            inner = self.lower(expr.args[0])
+            return self.emit("abs", (inner.name,), inner.fmt, interval)
+        if isinstance(expr, sp.sign):
+            inner = self.lower(expr.args[0])
+            return self.emit("sign", (inner.name, SIGN_FRAC), QFormat(SIGN_FRAC), interval)
+        if isinstance(expr, Sqrt):
+            return self._sqrt(expr, fmt, interval)
+        if isinstance(expr, Cbrt | RootN):
+            n = 3 if isinstance(expr, Cbrt) else int(expr.args[1])
+            inner = self._bounded_frac(self.lower(expr.args[0]), 31)
+            return self.emit("power", (inner.name, inner.fmt.frac_bits, power_constant(1, n),
+                                       fmt.frac_bits), fmt, interval)
+        if isinstance(expr, sp.exp):
+            inner = self._bounded_frac(self.lower(expr.args[0]), 32)
+            return self.emit("exp", (inner.name, inner.fmt.frac_bits, fmt.frac_bits), fmt,
+                             interval)
+        if isinstance(expr, sp.log):
+            inner = self._bounded_frac(self.lower(expr.args[0]), 31)
+            return self.emit("ln", (inner.name, inner.fmt.frac_bits), QFormat(LN_FRAC), interval)
+        if isinstance(expr, sp.Piecewise):
+            return self._select(expr, fmt, interval)
+        raise NotImplementedError(
+            f"the q31 lowering has no rule for {type(expr).__name__} in {expr}; add one to "
+            "codegen/fixed/lower.py (and its C and Python executors)"
+        )
+
+    def _bounded_frac(self, operand: Operand, most: int) -> Operand:
+        """The operand with at most `most` (and at least 0) fractional bits, for a kernel."""
+        frac = min(max(operand.fmt.frac_bits, 0), most)
+        return self.to_format(operand, QFormat(frac)) if frac != operand.fmt.frac_bits else operand
+
+    def finish(self, operand: Operand, fmt: QFormat, target: str | None) -> Operand:
+        """The operand in `fmt`, under the name `target` when one is asked for."""
+        operand = self.to_format(operand, fmt)
+        if target is None or operand.name == target:
+            return operand
+        return self.emit("copy", (operand.name,), fmt, operand.interval, target)
+
+    def _sum(self, expr: sp.Add, fmt: QFormat, interval: Interval) -> Operand:
+        terms = [self.constant(float(arg), fmt) if arg.is_Number
+                 else self.to_format(self.lower(arg), fmt) for arg in expr.args]
+        result = terms[0]
+        for term in terms[1:]:
+            result = self.emit("add", (result.name, term.name), fmt, interval)
+        return result
+
+    def _product(self, coeff_factors: tuple, fmt: QFormat, interval: Interval) -> Operand:
+        coefficient, factors = coeff_factors
+        negate = coefficient == -1
+        operands = [self.lower(f) for f in factors]
+        if not negate and coefficient != 1:
+            operands.insert(0, self.constant(float(coefficient)))
+        result = operands[0]
+        for operand in operands[1:]:
+            partial = result.interval * operand.interval
+            part_fmt = QFormat.for_range(partial.low, partial.high)
+            shift = result.fmt.frac_bits + operand.fmt.frac_bits - part_fmt.frac_bits
+            if shift < 0:  # the exact product already fits: keep all its bits
+                part_fmt, shift = QFormat(result.fmt.frac_bits + operand.fmt.frac_bits), 0
+            result = self.emit("mul", (result.name, operand.name, shift), part_fmt, partial)
+        if negate:
+            result = self.emit("neg", (self.to_format(result, fmt).name,), fmt, interval)
+        return result
+
+    def _sqrt(self, expr: Sqrt, fmt: QFormat, interval: Interval) -> Operand:
+        inner = self.lower(expr.args[0])
+        g = fmt.frac_bits
+        if 2 * g < inner.fmt.frac_bits:
+            inner = self.to_format(inner, QFormat(2 * g))
+        g = min(g, (33 + inner.fmt.frac_bits) // 2)  # the radicand has 64 bits at most
+        return self.emit("sqrt", (inner.name, 2 * g - inner.fmt.frac_bits), QFormat(g),
+                         interval)
+
+    def _select(self, expr: sp.Piecewise, fmt: QFormat, interval: Interval) -> Operand:
+        """Nested selects; each branch's value is lowered where its conditions hold (all
+        branches are computed, as in the integer model; every kernel saturates, so values
+        computed outside their branch are harmless)."""
+        branches = []
+        outer_env, outer_memo = self.env, self.memo
+        reached = self.intervals()
+        for value, cond in expr.args:
+            here = reached if cond is sp.true else narrow(cond, reached, True, self.lsbs())
+            self.env = {s: Operand(o.name, o.fmt, here.get(s, o.interval))
+                        for s, o in outer_env.items()}
+            self.memo = {} if here != self.intervals() else outer_memo
+            operand = (self.constant(float(value), fmt) if value.is_Number
+                       else self.to_format(self.lower(value), fmt))
+            self.env, self.memo = outer_env, outer_memo
+            branches.append((operand, None if cond is sp.true else self.lower(cond)))
+            if cond is not sp.true:
+                reached = narrow(cond, reached, False, self.lsbs())
+        result = branches[-1][0]
+        for operand, cond in reversed(branches[:-1]):
+            result = self.emit("select", (cond.name, operand.name, result.name), fmt, interval)
+        return result
+
+    # --- booleans --------------------------------------------------------------------------
+    def _boolean(self, expr: sp.Basic, target: str | None) -> Operand:
+        flag = Interval(0.0, 1.0)
+        if isinstance(expr, sp.And | sp.Or):
+            args = tuple(self.lower(a).name for a in expr.args)
+            return self.emit("and" if isinstance(expr, sp.And) else "or", args, None, flag,
+                             target)
+        if isinstance(expr, sp.Not):
+            return self.emit("not", (self.lower(expr.args[0]).name,), None, flag, target)
+        if isinstance(expr, sp.core.relational.Relational):
+            return self._compare(expr, target)
+        raise NotImplementedError(f"the q31 lowering has no rule for {expr}")
+
+    def _compare(self, expr: sp.core.relational.Relational, target: str | None) -> Operand:
+        flag = Interval(0.0, 1.0)
+        lhs, rhs, op = expr.lhs, expr.rhs, expr.rel_op
+        if lhs.is_Number and not rhs.is_Number:
+            lhs, rhs = rhs, lhs
+            op = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}[op]
+        left = self.lower(lhs)
+        if rhs.is_Number:
+            # x op c on the integer k of x (value k 2^-f), exactly: compare k with c 2^f.
+            scaled = Fraction(float(rhs)) * Fraction(2) ** left.fmt.frac_bits
+            op, limit = _integer_comparison(op, scaled)
+            return self.emit("cmpc", (op, left.name, limit), None, flag, target)
+        right = self.lower(rhs)
+        return self.emit("cmp", (op, left.name, left.fmt.frac_bits, right.name,
+                                 right.fmt.frac_bits), None, flag, target)
+
+
+def _integer_comparison(op: str, scaled: Fraction) -> tuple[str, int]:
+    """An integer comparison `k op' n` equivalent to `k op scaled` for every integer k."""
+    if scaled.denominator == 1:
+        return op, int(scaled)
+    floor = math.floor(scaled)
+    never, always = ("<", -(2**62)), (">", -(2**62))
+    return {"<": ("<=", floor), "<=": ("<=", floor), ">": (">", floor), ">=": (">", floor),
+            "==": never, "!=": always}[op]
+
+
+def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
+                  states: dict[str, tuple[Interval, str]], output_intervals: bool = True
+                  ) -> FixedProgram:
+    """Lower `program` with the given input and state intervals (and where they came from)."""
+    def signal(name: str, interval: Interval, source: str) -> Signal:
+        return Signal(name, QFormat.for_range(interval.low, interval.high), interval, source)
+
+    input_signals = [signal(n, inputs[n], "declared range") for n in program.inputs]
+    state_signals = [signal(s.name, *states[s.name]) for s in program.states]
+    fixed = FixedProgram(program.name, rounding, input_signals, state_signals, [],
+                         [(f.name, f.bit, f.meaning) for f in program.flags])
+    fixed.flags.append(("STATE_SATURATED", len(program.flags),
+                        "a state reached the bound of its format and was saturated"))
+    base = {sp.Symbol(s.name, real=True): Operand(s.name, s.fmt, s.interval)
+            for s in [*input_signals, *state_signals]}
+
+    init = Lowering(rounding, {k: v for k, v in base.items() if k.name in program.inputs})
+    for symbol, expr in program.init.temporaries:
+        init.env[symbol] = init.lower(expr, target=symbol.name)
+    for name, expr in program.init.results:
+        state = next(s for s in state_signals if s.name == name)
+        value = init.to_format(init.lower(expr), state.fmt)
+        fixed.init_states[name] = value.name
+    fixed.init_ops = init.ops
+
+    step = Lowering(rounding, base)
+    for symbol, expr in program.step.temporaries:
+        operand = step.lower(expr, target=symbol.name)
+        step.env[symbol] = operand
+        if operand.fmt is not None:
+            fixed.temporaries.append(Signal(symbol.name, operand.fmt, operand.interval,
+                                            "interval analysis"))
+    for name, expr in program.results("out"):
+        operand = step.lower(expr)
+        interval = operand.interval
+        out_signal = next((s for s in state_signals if s.name == getattr(expr, "name", "")),
+                          None)
+        fmt = out_signal.fmt if out_signal else QFormat.for_range(interval.low, interval.high)
+        fixed.outputs.append(Signal(name, fmt, interval, "interval analysis"))
+        fixed.step_outputs[name] = step.to_format(operand, fmt).name
+    for name, expr in program.results("flag"):
+        fixed.step_flags[name] = step.lower(expr).name
+    for name, expr in program.results("state"):
+        state = next(s for s in state_signals if s.name == name)
+        value = step.lower(expr)
+        stored = step.emit("store", (value.name, value.fmt.frac_bits - state.fmt.frac_bits),
+                           state.fmt, state.interval)
+        fixed.step_states[name] = stored.name
+    fixed.step_ops = step.ops
+    return fixed
