@@ -7,7 +7,10 @@ import sys
 
 from codegen.config import load_config
 from codegen.errors import UserError
-from codegen.generate import ESTIMATORS, TARGETS, generate
+from codegen.fixed.explain import explain
+from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, generate
+from codegen.model.estimators import build_models
+from codegen.program import build_program
 
 
 def parser() -> argparse.ArgumentParser:
@@ -27,15 +30,25 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--estimator", choices=[*ESTIMATORS, "all"], default="all",
                    help="which estimator: sta (super-twisting), hosm (higher-order) or all "
                    "(default: all)")
+    p.add_argument("--explain", action="store_true",
+                   help="with a q31 target: print each signal's range, format (s32.f: value = "
+                   "integer / 2^f), LSB and the source of its range, and the step's operations")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    p = parser()
+    args = p.parse_args(argv)
+    targets = list(TARGETS) if args.target == "all" else [args.target]
+    if args.explain and "q31" not in targets:
+        p.error("--explain describes the q31 formats: use it with --target q31 or all")
     try:
         config = load_config(args.config)
-        targets = list(TARGETS) if args.target == "all" else [args.target]
         written = generate(config, args.out, targets, args.estimator)
+        if args.explain:
+            models = build_models(config, args.estimator)
+            programs = [build_program(m) for m in models]
+            print("\n\n".join(explain(f) for f in fixed_programs(config, models, programs)))
     except UserError as err:
         print(f"generate: error: {err}", file=sys.stderr)
         return 2

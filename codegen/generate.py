@@ -7,9 +7,10 @@ from pathlib import Path
 from codegen.backends.c_float import FLOAT_TYPES, render_float_target
 from codegen.backends.c_q31 import render_q31_target
 from codegen.config import Config
+from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, library_inputs, state_intervals
 from codegen.fixed.formats import Rounding
-from codegen.fixed.lower import FixedProgram, lower_program
+from codegen.fixed.lower import FixedProgram, FormatError, lower_program
 from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
@@ -25,9 +26,12 @@ def fixed_programs(config: Config, models: list[StepModel], programs: list[StepP
     """The q31 lowering of each program, with its range analysis."""
     library = library_inputs(config)
     rounding = Rounding(config.q31.rounding)
-    return [lower_program(program, rounding, input_intervals(config, program),
-                          state_intervals(config, model, program, library))
-            for model, program in zip(models, programs, strict=True)]
+    try:
+        return [lower_program(program, rounding, input_intervals(config, program),
+                              state_intervals(config, model, program, library))
+                for model, program in zip(models, programs, strict=True)]
+    except FormatError as err:
+        raise UserError(f"q31 refused, nothing written: {err}") from None
 
 
 def render_all(config: Config, targets: list[str], estimator: str = "all",

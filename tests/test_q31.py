@@ -3,6 +3,8 @@ and the fixed-point estimates stay close to float64 and to the truth."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import tempfile
 from functools import cache
 
@@ -104,3 +106,32 @@ def test_formats_are_in_the_header():
         assert macro in header
         assert str(signal.fmt) in header
     assert "STA_OBSERVER_STATUS_STATE_SATURATED" in header
+
+
+def _generate(tmp_path, *args):
+    return subprocess.run([sys.executable, "-m", "codegen", *args], cwd=tmp_path,
+                          capture_output=True, text=True, check=False)
+
+
+def test_explain_prints_the_format_table(tmp_path):
+    result = _generate(tmp_path, "--target", "q31", "--estimator", "sta", "--explain",
+                       "--out", "o")
+    assert result.returncode == 0, result.stderr
+    for fragment in ("x1_hat", "s32.32", "declared range", "simulation + 25%",
+                     "interval analysis", "STATE_SATURATED", "operations"):
+        assert fragment in result.stdout
+    assert _generate(tmp_path, "--target", "float32", "--explain").returncode == 2
+
+
+@pytest.mark.parametrize(("toml", "fragments"), [
+    ("[ranges]\np_r = [0.0, 1e12]\np_l = [0.0, 1e12]\n", ["force output", "36 bits",
+                                                          "narrower pressure"]),
+    ("[hosm]\nL = 1e22\n", ["hosm_observer", "z4_hat", "32-bit words"]),
+])
+def test_unholdable_ranges_are_refused_and_nothing_is_written(tmp_path, toml, fragments):
+    (tmp_path / "c.toml").write_text(toml)
+    result = _generate(tmp_path, "--target", "all", "--config", "c.toml", "--out", "o")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    for fragment in fragments:
+        assert fragment in result.stderr, result.stderr
+    assert not (tmp_path / "o").exists()

@@ -17,7 +17,7 @@ from fractions import Fraction
 import sympy as sp
 
 from codegen.fixed.formats import QFormat, Rounding
-from codegen.fixed.intervals import Interval, bound, narrow
+from codegen.fixed.intervals import Interval, UnboundedError, bound, narrow
 from codegen.fixed.kernels import power_constant
 from codegen.program import StepProgram
 from codegen.program.powers import Cbrt, RootN, Sqrt
@@ -25,6 +25,16 @@ from codegen.program.powers import Cbrt, RootN, Sqrt
 #: Fractional bits of the kernels' log results and of sign(), as produced.
 LN_FRAC = 26
 SIGN_FRAC = 30
+#: The coarsest force output accepted: 1/16 N, sixteen times finer than the 1 N RMS that the
+#: q31 estimate is to keep from float64.
+FORCE_LSB_LIMIT = 2.0**-4
+#: A state that tracks an input (initialised from it, as x1_hat tracks x) must resolve the
+#: input's declared range to this many bits, or e = x - x1_hat loses its meaning.
+TRACKING_BITS = 20
+
+
+class FormatError(ValueError):
+    """A signal cannot be held in 32 bits with the precision it needs: what and what to do."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +100,7 @@ class Lowering:
         self.memo: dict[sp.Basic, Operand] = {}
         self.bounds_env: dict | None = None
         self.bounds_cache: dict = {}
+        self.context = "a signal"
 
     # --- helpers -------------------------------------------------------------------------
     def _name(self) -> str:
@@ -118,7 +129,10 @@ class Lowering:
             return operand
         shift = operand.fmt.frac_bits - fmt.frac_bits
         if not -32 <= shift <= 62:
-            raise ValueError(f"cannot move {operand.name} from {operand.fmt} to {fmt}")
+            raise FormatError(
+                f"{self.context}: a term in {operand.fmt} would need a shift of {shift} bits to join a sum in "
+                f"{fmt}: the values meeting there span more than 32-bit words can carry; "
+                "narrow the declared [ranges], or the L or gains that make them so large")
         return self.emit("requant", (operand.name, shift), fmt, operand.interval)
 
     def constant(self, value: float, fmt: QFormat | None = None) -> Operand:
@@ -294,9 +308,40 @@ def _integer_comparison(op: str, scaled: Fraction) -> tuple[str, int]:
 
 
 def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
-                  states: dict[str, tuple[Interval, str]], output_intervals: bool = True
-                  ) -> FixedProgram:
-    """Lower `program` with the given input and state intervals (and where they came from)."""
+                  states: dict[str, tuple[Interval, str]]) -> FixedProgram:
+    """Lower `program` with the given input and state intervals (and where they came from).
+
+    Raises FormatError when a signal cannot be held with the precision it needs."""
+    try:
+        fixed = _lower_program(program, rounding, inputs, states)
+    except UnboundedError as err:
+        raise FormatError(f"{program.name}: range analysis cannot bound a signal: {err}; "
+                          "narrow the declared [ranges]") from None
+    for name, expr in program.init.results:
+        tracked = [s for s in fixed.inputs if sp.Symbol(s.name, real=True) in expr.free_symbols]
+        state = next(s for s in fixed.states if s.name == name)
+        for source in tracked:
+            needed = (source.interval.high - source.interval.low) * 2.0**-TRACKING_BITS
+            if state.fmt.lsb > needed:
+                raise FormatError(
+                    f"{program.name}: state {name} tracks input {source.name} but its range "
+                    f"[{state.interval.low:.4g}, {state.interval.high:.4g}] leaves it "
+                    f"{state.fmt} (LSB {state.fmt.lsb:.3g}), coarser than {TRACKING_BITS} bits "
+                    f"of {source.name}'s declared range (LSB {needed:.3g}); lower the "
+                    "differentiator's L or gains, or narrow the declared range")
+    force = next(s for s in fixed.outputs if s.name == "force")
+    if force.fmt.lsb > FORCE_LSB_LIMIT:
+        needed = math.ceil(math.log2(force.interval.magnitude / FORCE_LSB_LIMIT)) + 1
+        raise FormatError(
+            f"{program.name}: the force output spans [{force.interval.low:.4g}, "
+            f"{force.interval.high:.4g}] N, which needs {needed} bits at an LSB of "
+            f"{FORCE_LSB_LIMIT:g} N but gets {force.fmt} (LSB {force.fmt.lsb:g} N) in 32; "
+            "declare narrower pressure [ranges] (p_r, p_l)")
+    return fixed
+
+
+def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
+                   states: dict[str, tuple[Interval, str]]) -> FixedProgram:
     def signal(name: str, interval: Interval, source: str) -> Signal:
         return Signal(name, QFormat.for_range(interval.low, interval.high), interval, source)
 
@@ -314,29 +359,34 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
         init.env[symbol] = init.lower(expr, target=symbol.name)
     for name, expr in program.init.results:
         state = next(s for s in state_signals if s.name == name)
+        init.context = f"{program.name}, initial value of state {name}"
         value = init.to_format(init.lower(expr), state.fmt)
         fixed.init_states[name] = value.name
     fixed.init_ops = init.ops
 
     step = Lowering(rounding, base)
     for symbol, expr in program.step.temporaries:
+        step.context = f"{program.name}, signal {symbol.name}"
         operand = step.lower(expr, target=symbol.name)
         step.env[symbol] = operand
         if operand.fmt is not None:
             fixed.temporaries.append(Signal(symbol.name, operand.fmt, operand.interval,
                                             "interval analysis"))
     for name, expr in program.results("out"):
+        step.context = f"{program.name}, output {name}"
         operand = step.lower(expr)
         interval = operand.interval
         out_signal = next((s for s in state_signals if s.name == getattr(expr, "name", "")),
                           None)
         fmt = out_signal.fmt if out_signal else QFormat.for_range(interval.low, interval.high)
-        fixed.outputs.append(Signal(name, fmt, interval, "interval analysis"))
+        source = f"state {out_signal.name}" if out_signal else "interval analysis"
+        fixed.outputs.append(Signal(name, fmt, interval, source))
         fixed.step_outputs[name] = step.to_format(operand, fmt).name
     for name, expr in program.results("flag"):
         fixed.step_flags[name] = step.lower(expr).name
     for name, expr in program.results("state"):
         state = next(s for s in state_signals if s.name == name)
+        step.context = f"{program.name}, next value of state {name}"
         value = step.lower(expr)
         stored = step.emit("store", (value.name, value.fmt.frac_bits - state.fmt.frac_bits),
                            state.fmt, state.interval)

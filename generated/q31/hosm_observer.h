@@ -46,9 +46,9 @@ extern "C" {
 #define HOSM_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define HOSM_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define HOSM_OBSERVER_FORCE_FRAC_BITS 17 /* output force: s32.17, range [-12460.2, 13327.1], LSB 7.63e-06, from interval analysis */
-#define HOSM_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from interval analysis */
-#define HOSM_OBSERVER_ACCELERATION_FRAC_BITS 31 /* output acceleration: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from interval analysis */
-#define HOSM_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-449.356, 449.381], LSB 2.38e-07, from interval analysis */
+#define HOSM_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from state z2_hat */
+#define HOSM_OBSERVER_ACCELERATION_FRAC_BITS 31 /* output acceleration: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from state z3_hat */
+#define HOSM_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-449.356, 449.381], LSB 2.38e-07, from state fr_f */
 #define HOSM_OBSERVER_Z1_HAT_FRAC_BITS 32 /* state z1_hat: s32.32, range [-0.0625, 0.3125], LSB 2.33e-10, from simulation + 25% */
 #define HOSM_OBSERVER_Z2_HAT_FRAC_BITS 32 /* state z2_hat: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from simulation + 25% */
 #define HOSM_OBSERVER_Z3_HAT_FRAC_BITS 31 /* state z3_hat: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from simulation + 25% */

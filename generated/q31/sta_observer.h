@@ -43,9 +43,9 @@ extern "C" {
 #define STA_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define STA_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-19442, 32930.4], LSB 3.05e-05, from interval analysis */
-#define STA_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from interval analysis */
+#define STA_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from state x2_hat */
 #define STA_OBSERVER_ACCELERATION_FRAC_BITS 29 /* output acceleration: s32.29, range [-2.74979, 2.74666], LSB 1.86e-09, from interval analysis */
-#define STA_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from interval analysis */
+#define STA_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from state fr_f */
 #define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.0625, 0.3125], LSB 2.33e-10, from simulation + 25% */
 #define STA_OBSERVER_X2_HAT_FRAC_BITS 32 /* state x2_hat: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from simulation + 25% */
 #define STA_OBSERVER_FR_F_FRAC_BITS 22 /* state fr_f: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from simulation + 25% */
