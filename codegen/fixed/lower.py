@@ -130,8 +130,8 @@ class Lowering:
         shift = operand.fmt.frac_bits - fmt.frac_bits
         if not -32 <= shift <= 62:
             raise FormatError(
-                f"{self.context}: a term in {operand.fmt} would need a shift of {shift} bits to join a sum in "
-                f"{fmt}: the values meeting there span more than 32-bit words can carry; "
+                f"{self.context}: a term in {operand.fmt} would need a shift of {shift} bits "
+                f"to join {fmt}: the values meeting there span more than 32-bit words carry; "
                 "narrow the declared [ranges], or the L or gains that make them so large")
         return self.emit("requant", (operand.name, shift), fmt, operand.interval)
 
