@@ -7,7 +7,10 @@ Speed: `generate --target all` wall time; the float64 and float32 estimators thr
 Accuracy: RMS, bias, max and 99th percentile of F_hat - F against the simulated truth on the
 paper scenarios (20 s), for the reference and the generated float64 and float32 C, with the
 RMS split into standstill (true v == 0) and motion faster than 2 cm/s.
-Goals (issue 2): generate < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at 256.
+q31: `generate --target q31` wall time (range analysis included), the Python integer model
+(sample-steps/s at batch 256), the q31 C through cffi, and the operations of one step.
+Goals: generate all < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at batch 256
+(issue 2); generate q31 < 10 s, integer model >= 2e5 at batch 256 (issue 3).
 """
 
 from __future__ import annotations
@@ -27,7 +30,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from codegen.config import load_config  # noqa: E402
+from codegen.fixed.integer_model import IntegerModel  # noqa: E402
+from codegen.generate import fixed_programs  # noqa: E402
 from codegen.model.estimators import hosm_estimator, sta_estimator  # noqa: E402
+from codegen.program import build_program  # noqa: E402
 from codegen.reference import run_reference  # noqa: E402
 from firmware_sim.harness import build  # noqa: E402
 from firmware_sim.metrics import error_metrics  # noqa: E402
@@ -37,15 +43,17 @@ BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 NAMES = {"sta": "sta_observer", "hosm": "hosm_observer"}
 #: figure: (goal, "at most" or "at least")
 GOALS = {"generate_all_s": (5.0, "at most"), "float64_sta_samples_per_s": (1e7, "at least"),
-         "reference_sample_steps_per_s_batch256": (1e6, "at least")}
+         "reference_sample_steps_per_s_batch256": (1e6, "at least"),
+         "generate_q31_s": (10.0, "at most"),
+         "integer_model_sample_steps_per_s_batch256": (2e5, "at least")}
 
 
-def time_generate(repeats: int) -> float:
+def time_generate(repeats: int, target: str = "all") -> float:
     times = []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "codegen", "--target", "all", "--out", out],
+            subprocess.run([sys.executable, "-m", "codegen", "--target", target, "--out", out],
                            check=True, capture_output=True, cwd=ROOT)
             times.append(time.perf_counter() - start)
     return statistics.median(times)
@@ -65,6 +73,24 @@ def time_reference(config, estimator: str, scenario, batch: int, steps: int) -> 
     return steps * batch / (time.perf_counter() - start)
 
 
+def q31_figures(config, scenario) -> dict:
+    """Integer model speed at batch 256 and operation counts of one step, per estimator."""
+    models = [BUILDERS[e](config) for e in BUILDERS]
+    fixed = fixed_programs(config, models, [build_program(m) for m in models])
+    figures = {}
+    for estimator, program in zip(BUILDERS, fixed, strict=True):
+        lib = build(ROOT / "generated" / "q31", NAMES[estimator])
+        words = lib.quantize({k: v[:400] for k, v in scenario.inputs().items()})
+        batch = {k: np.repeat(v[:, None], 256, axis=1) for k, v in words.items()}
+        start = time.perf_counter()
+        IntegerModel(program).run(batch)
+        figures[f"integer_model_{estimator}_sample_steps_per_s_batch256"] = (
+            400 * 256 / (time.perf_counter() - start))
+        figures[f"q31_{estimator}_operations_per_step"] = {
+            "total": len(program.step_ops), **program.op_count()}
+    return figures
+
+
 def accuracy(config) -> dict:
     table = {}
     for scenario_name, make in PAPER_SCENARIOS.items():
@@ -74,9 +100,12 @@ def accuracy(config) -> dict:
         for estimator in BUILDERS:
             ref = run_reference(BUILDERS[estimator](config), scenario.inputs()).outputs
             runs = {"reference": {k: v[:, 0] for k, v in ref.items()}}
-            for target in ("float64", "float32"):
+            for target in ("float64", "float32", "q31"):
                 lib = build(ROOT / "generated" / target, NAMES[estimator])
-                runs[target] = lib.run(scenario.inputs())
+                if target == "q31":
+                    runs[target] = lib.to_float(lib.run(lib.quantize(scenario.inputs())))
+                else:
+                    runs[target] = lib.run(scenario.inputs())
             still = scenario.truth["v"] == 0.0
             moving = np.abs(scenario.truth["v"]) > 0.02
             for run, outputs in runs.items():
@@ -102,7 +131,8 @@ def main() -> None:
     repeats = 1 if args.quick else 3
     scenario = PAPER_SCENARIOS["trapezoid"](config, duration=20.0)
     long_inputs = {k: np.tile(v, 25) for k, v in scenario.inputs().items()}  # 1e6 samples
-    speed = {"generate_all_s": time_generate(repeats)}
+    speed = {"generate_all_s": time_generate(repeats),
+             "generate_q31_s": time_generate(repeats, "q31")}
     for target in ("float64", "float32"):
         for estimator in BUILDERS:
             speed[f"{target}_{estimator}_samples_per_s"] = time_c(target, estimator,
@@ -112,12 +142,21 @@ def main() -> None:
             config, estimator, scenario, batch=256, steps=2000)
     speed["reference_sample_steps_per_s_batch256"] = min(
         speed[f"reference_{e}_sample_steps_per_s_batch256"] for e in BUILDERS)
+    q31 = q31_figures(config, scenario)
+    speed.update({k: v for k, v in q31.items() if k.endswith("per_s_batch256")})
+    speed["integer_model_sample_steps_per_s_batch256"] = min(
+        speed[f"integer_model_{e}_sample_steps_per_s_batch256"] for e in BUILDERS)
+    lib = build(ROOT / "generated" / "q31", NAMES["sta"])
+    speed["q31_sta_samples_per_s"] = len(long_inputs["x"]) / min(
+        lib.run_timed(lib.quantize(long_inputs))[1] for _ in range(repeats))
     goals = {}
     for key, (goal, sense) in GOALS.items():
         value = speed[key]
         met = value <= goal if sense == "at most" else value >= goal
         goals[key] = {"goal": f"{sense} {goal:g}", "measured": value, "met": bool(met)}
-    report = {"speed": speed, "goals": goals}
+    report = {"speed": speed, "goals": goals,
+              "q31_operations_per_step": {k: v for k, v in q31.items()
+                                          if k.endswith("operations_per_step")}}
     if not args.quick:
         report["accuracy"] = accuracy(config)
     text = json.dumps(report, indent=2, sort_keys=True)
