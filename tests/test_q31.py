@@ -18,6 +18,7 @@ from codegen.model.estimators import build_models
 from codegen.program import build_program
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
+from firmware_sim.native import run_native
 from tests.conftest import GENERATED, compiled, default_config, paper_scenario, reference
 
 ORDERS = {"sta": {}, "hosm4": {}, "hosm3": {"hosm": {"order": 3, "L": 60.0}},
@@ -135,3 +136,12 @@ def test_unholdable_ranges_are_refused_and_nothing_is_written(tmp_path, toml, fr
     for fragment in fragments:
         assert fragment in result.stderr, result.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_stress_inputs_run_clean_under_sanitizers(estimator):
+    lib = compiled("q31", estimator)
+    words = _stress(6000, lib)
+    sanitized = run_native(GENERATED / "q31", lib.name, words)
+    for field, values in lib.run(words).items():
+        np.testing.assert_array_equal(sanitized[field], values, err_msg=field)
