@@ -9,6 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from codegen.fixed import QFormat, Rounding
+from codegen.fixed.formats import TINY
 
 
 def test_names_and_limits():
@@ -26,8 +27,10 @@ def test_for_range_is_the_tightest_format_that_holds(low, width):
     high = low + width
     q = QFormat.for_range(low, high)
     assert q.holds(low, high)
-    if max(abs(low), abs(high)) > 0:
+    if max(abs(low), abs(high)) >= TINY:
         assert not QFormat(q.frac_bits + 1).holds(low, high)
+    else:
+        assert q == QFormat(31)
 
 
 @given(value=st.floats(-15.9, 15.9), rounding=st.sampled_from(list(Rounding)))

@@ -23,6 +23,10 @@ class Rounding(enum.Enum):
         return f"SMO_ROUND_{self.name}"
 
 
+#: Below this magnitude a range is treated as zero by QFormat.for_range.
+TINY = 2.0**-60
+
+
 @dataclass(frozen=True, order=True)
 class QFormat:
     """A signed two's-complement word of `word_bits` with `frac_bits` fractional bits.
@@ -55,11 +59,11 @@ class QFormat:
 
     @property
     def min_value(self) -> float:
-        return self.min_int * self.lsb
+        return math.ldexp(float(self.min_int), -self.frac_bits)
 
     @property
     def max_value(self) -> float:
-        return self.max_int * self.lsb
+        return math.ldexp(float(self.max_int), -self.frac_bits)
 
     def holds(self, low: float, high: float) -> bool:
         """Whether every value of [low, high] is inside the format's range."""
@@ -67,11 +71,14 @@ class QFormat:
 
     @classmethod
     def for_range(cls, low: float, high: float, word_bits: int = 32) -> QFormat:
-        """The format with the most fractional bits that still holds [low, high]."""
+        """The format with the most fractional bits that still holds [low, high].
+
+        Magnitudes below TINY (no signal of an estimator lives there) get the format of 0,
+        s<word>.<word - 1>, rather than one with thousands of fractional bits."""
         if not (math.isfinite(low) and math.isfinite(high)) or low > high:
             raise ValueError(f"range [{low}, {high}] is not a finite interval")
         magnitude = max(abs(low), abs(high))
-        if magnitude == 0.0:
+        if magnitude < TINY:
             return cls(word_bits - 1, word_bits)
         frac = word_bits - 1 - math.frexp(magnitude)[1]
         candidate = cls(frac + 1, word_bits)
