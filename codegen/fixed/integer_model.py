@@ -76,7 +76,8 @@ def _lines(ops: list[Op]) -> list[str]:
 
 def _compile(name: str, arguments: list[str], ops: list[Op], results: list[str],
              rounding: object) -> Callable:
-    body = ["saturated = False", *_lines(ops), f"return ({', '.join(results)},), saturated"]
+    values = "".join(f"{r}, " for r in results)
+    body = ["saturated = False", *_lines(ops), f"return ({values}), saturated"]
     source = f"def {name}({', '.join(map(_v, arguments))}):\n" + "\n".join(
         f"    {line}" for line in body)
     namespace = {"np": np, "k": kernels, "R": rounding}

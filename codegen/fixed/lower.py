@@ -250,12 +250,14 @@ class Lowering:
         computed outside their branch are harmless)."""
         branches = []
         outer_env, outer_memo = self.env, self.memo
-        reached = self.intervals()
+        outer = self.intervals()
+        reached = outer
         for value, cond in expr.args:
             here = reached if cond is sp.true else narrow(cond, reached, True, self.lsbs())
             self.env = {s: Operand(o.name, o.fmt, here.get(s, o.interval))
                         for s, o in outer_env.items()}
-            self.memo = {} if here != self.intervals() else outer_memo
+            # Operands lowered under narrowed intervals must not serve outside the branch.
+            self.memo = outer_memo if here == outer else {}
             operand = (self.constant(float(value), fmt) if value.is_Number
                        else self.to_format(self.lower(value), fmt))
             self.env, self.memo = outer_env, outer_memo
