@@ -43,6 +43,12 @@ def test_quantize_is_within_one_lsb(value, rounding):
         assert back <= value
 
 
+def test_just_below_a_power_of_two():
+    """s32.31 stops at 1 - 2^-31, so 0.9999999999999998 needs s32.30 (found by hypothesis)."""
+    assert QFormat.for_range(-2.220446049250313e-16, 0.9999999999999998) == QFormat(30)
+    assert QFormat.for_range(-1.0, 0.5) == QFormat(31)
+
+
 def test_quantize_saturates_and_ties_round_up():
     q = QFormat(0)
     assert q.quantize(1e20) == q.max_int and q.quantize(-1e20) == q.min_int

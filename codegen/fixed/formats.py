@@ -80,9 +80,10 @@ class QFormat:
         magnitude = max(abs(low), abs(high))
         if magnitude < TINY:
             return cls(word_bits - 1, word_bits)
-        frac = word_bits - 1 - math.frexp(magnitude)[1]
-        candidate = cls(frac + 1, word_bits)
-        return candidate if candidate.holds(low, high) else cls(frac, word_bits)
+        frac = word_bits - math.frexp(magnitude)[1]  # one more than can hold it, at most
+        while not cls(frac, word_bits).holds(low, high):
+            frac -= 1
+        return cls(frac, word_bits)
 
     def quantize(self, value: float, rounding: Rounding = Rounding.NEAREST) -> int:
         """The integer of `value`, rounded as asked and saturated to the word."""
