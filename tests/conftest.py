@@ -3,16 +3,24 @@ their float64 reference runs and the compiled generated targets. All built once 
 
 from __future__ import annotations
 
+import os
 from functools import cache
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from codegen.config import Config, load_config
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.reference import ReferenceResult, run_reference
 from firmware_sim.harness import CompiledEstimator, build
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+
+# CI replays a fixed sequence of examples (a red CI is then reproducible); local runs explore
+# new ones each time and record failures in .hypothesis/.
+settings.register_profile("ci", derandomize=True, deadline=None)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
