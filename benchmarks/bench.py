@@ -91,6 +91,47 @@ def q31_figures(config, scenario) -> dict:
     return figures
 
 
+def equivalence(config) -> dict:
+    """How the generated C departs from the float64 reference on the paper scenarios (20 s):
+    float64 closed loop (max |diff| / range per output, and when HOSM first exceeds 1e-9 of
+    range), float32 and q31 force spread against float64 (RMS, moving and at standstill), and
+    the share of samples where float32 decides sign(e) differently in one step."""
+    table = {}
+    for scenario_name, make in PAPER_SCENARIOS.items():
+        scenario = make(config, duration=20.0)
+        still = scenario.truth["v"] == 0.0
+        for estimator in BUILDERS:
+            ref = run_reference(BUILDERS[estimator](config), scenario.inputs(),
+                                record_states=True)
+            key = f"{estimator}/{scenario_name}"
+            c64 = build(ROOT / "generated" / "float64", NAMES[estimator]).run(scenario.inputs())
+            for field in ("force", "velocity", "acceleration", "friction"):
+                expected = ref.outputs[field][:, 0]
+                relative = np.abs(c64[field] - expected) / np.ptp(expected)
+                table[f"{key}/float64_max_diff_over_range/{field}"] = float(np.max(relative))
+                beyond = np.nonzero(relative > 1e-9)[0]
+                table[f"{key}/float64_first_1e-9_excursion_s/{field}"] = (
+                    float(scenario.t[beyond[0]]) if len(beyond) else None)
+            f64 = ref.outputs["force"][:, 0]
+            lib32 = build(ROOT / "generated" / "float32", NAMES[estimator])
+            lib31 = build(ROOT / "generated" / "q31", NAMES[estimator])
+            spreads = {"float32": lib32.run(scenario.inputs())["force"],
+                       "q31": lib31.to_float(lib31.run(lib31.quantize(scenario.inputs())))["force"]}
+            for target, force in spreads.items():
+                diff = force - f64
+                table[f"{key}/{target}_minus_float64_force_rms"] = {
+                    "all": float(np.sqrt(np.mean(diff**2))),
+                    "moving": float(np.sqrt(np.mean(diff[~still] ** 2))),
+                    "standstill": float(np.sqrt(np.mean(diff[still] ** 2))),
+                    "p99.9": float(np.percentile(np.abs(diff), 99.9))}
+            first = "x1_hat" if estimator == "sta" else "z1_hat"
+            e64 = scenario.x - ref.states[first][:, 0]
+            e32 = np.float32(scenario.x) - ref.states[first][:, 0].astype(np.float32)
+            table[f"{key}/float32_sign_decisions_differing"] = float(
+                np.mean(np.sign(e64) != np.sign(e32.astype(np.float64))))
+    return table
+
+
 def accuracy(config) -> dict:
     table = {}
     for scenario_name, make in PAPER_SCENARIOS.items():
@@ -159,6 +200,7 @@ def main() -> None:
                                           if k.endswith("operations_per_step")}}
     if not args.quick:
         report["accuracy"] = accuracy(config)
+        report["equivalence"] = equivalence(config)
     text = json.dumps(report, indent=2, sort_keys=True)
     print(text)
     if args.json:
