@@ -34,6 +34,8 @@ WRAPPERS = {
     "abs_sat": "smo_abs(a[i])",
     "sign": "smo_sign(a[i])",
     "clamp": "smo_clamp(a[i], (int32_t)p, (int32_t)q)",
+    "minimum": "smo_min(a[i], b[i])",
+    "maximum": "smo_max(a[i], b[i])",
     "sqrt": "smo_sqrt(a[i], (uint32_t)p, (smo_rounding_t)r)",
     "log2": "smo_log2(a[i], (uint32_t)p)",
     "ln": "smo_ln(a[i], (uint32_t)p)",
@@ -119,6 +121,8 @@ def test_saturating_and_simple_kernels_edges(c):
     assert py.abs_sat(-(2**31)) == 2**31 - 1
     np.testing.assert_array_equal(run_c(c, "sign", a=EDGES), py.sign(EDGES))
     np.testing.assert_array_equal(run_c(c, "clamp", a=EDGES, p=-5, q=7), py.clamp(EDGES, -5, 7))
+    np.testing.assert_array_equal(run_c(c, "minimum", a=a, b=b), py.minimum(a, b))
+    np.testing.assert_array_equal(run_c(c, "maximum", a=a, b=b), py.maximum(a, b))
     wide = np.array([-(2**62), -(2**31) - 1, -(2**31), 0, 2**31 - 1, 2**31, 2**62], np.int64)
     np.testing.assert_array_equal(run_c(c, "sat32", x=wide), py.sat32(wide))
     np.testing.assert_array_equal(run_c(c, "floor_shr", x=wide, p=3), py.floor_shr(wide, 3))
@@ -183,6 +187,12 @@ def test_arithmetic_kernels_agree(c, a, b, s, shift, rounding):
     np.testing.assert_array_equal(run_c(c, "requant", a=a, p=shift, rounding=rounding),
                                   py.requant(a, shift, rounding))
     np.testing.assert_array_equal(run_c(c, "sadd", a=a, b=b), py.sadd(a, b))
+    np.testing.assert_array_equal(run_c(c, "ssub", a=a, b=b), py.ssub(a, b))
+    np.testing.assert_array_equal(run_c(c, "minimum", a=a, b=b), py.minimum(a, b))
+    np.testing.assert_array_equal(run_c(c, "maximum", a=a, b=b), py.maximum(a, b))
+    low, high = sorted((int(a[0]), int(b[0])))
+    np.testing.assert_array_equal(run_c(c, "clamp", a=a, p=low, q=high),
+                                  py.clamp(a, low, high))
 
 
 @settings(max_examples=300, deadline=None)

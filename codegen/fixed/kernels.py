@@ -75,6 +75,14 @@ def sign(a: object) -> Array:
     return np.sign(_i64(a))
 
 
+def minimum(a: object, b: object) -> Array:
+    return np.minimum(_i64(a), _i64(b))
+
+
+def maximum(a: object, b: object) -> Array:
+    return np.maximum(_i64(a), _i64(b))
+
+
 def clamp(a: object, low: int, high: int) -> Array:
     return np.minimum(np.maximum(_i64(a), low), high)
 
