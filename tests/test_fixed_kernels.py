@@ -59,6 +59,9 @@ def c(tmp_path_factory):
                       f"({expr}); }}")
     cdefs.append("uint64_t isqrt64(uint64_t n);")
     bodies.append("uint64_t isqrt64(uint64_t n) { return smo_isqrt64(n); }")
+    cdefs.append("int32_t store(int32_t a, int32_t shift, int r, uint32_t *status);")
+    bodies.append("int32_t store(int32_t a, int32_t shift, int r, uint32_t *status) "
+                  "{ return smo_store(a, shift, (smo_rounding_t)r, status, 4u); }")
     source = f'#include "{HEADER_NAME}"\n' + "\n".join(bodies)
     return compile_cached("kernels", "\n".join(cdefs), source, [], [directory])
 
@@ -126,6 +129,18 @@ def test_saturating_and_simple_kernels_edges(c):
     wide = np.array([-(2**62), -(2**31) - 1, -(2**31), 0, 2**31 - 1, 2**31, 2**62], np.int64)
     np.testing.assert_array_equal(run_c(c, "sat32", x=wide), py.sat32(wide))
     np.testing.assert_array_equal(run_c(c, "floor_shr", x=wide, p=3), py.floor_shr(wide, 3))
+
+
+@pytest.mark.parametrize("rounding", ROUNDINGS)
+def test_store_saturates_and_says_so(c, rounding):
+    for shift in (-32, -3, -1, 0, 1, 5, 62):
+        value, hit = py.store(EDGES, shift, rounding)
+        for a, v, h in zip(EDGES.tolist(), value.tolist(), hit.tolist(), strict=True):
+            status = c.ffi.new("uint32_t *", 1)
+            assert c.lib.store(a, shift, 0 if rounding is Rounding.NEAREST else 1, status) == v
+            assert status[0] == (1 | (4 if h else 0))  # other bits are kept
+    assert py.store(2**31 - 1, -1, Rounding.NEAREST)[1] and not py.store(5, -1,
+                                                                        Rounding.NEAREST)[1]
 
 
 def test_isqrt_is_exact(c):
