@@ -84,10 +84,13 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     rounding = fixed.rounding.c_name
     saturated = f"{upper}_STATUS_STATE_SATURATED"
     context = header_context(program, config, "q31", "int32_t", fixed.flags)
+    budget = {"output": "out.", "state": "state."}
     format_macros = [
         (f"{upper}_{signal.name.upper()}_FRAC_BITS", str(signal.fmt.frac_bits),
          f"{kind} {signal.name}: {signal.fmt}, range [{signal.interval.low:.6g}, "
-         f"{signal.interval.high:.6g}], LSB {signal.fmt.lsb:.3g}, from {signal.source}")
+         f"{signal.interval.high:.6g}], LSB {signal.fmt.lsb:.3g}, from {signal.source}"
+         + (f"; one-step error <= {fixed.step_errors[budget[kind] + signal.name]:.3g}"
+            if kind in budget else ""))
         for kind, group in (("input", fixed.inputs), ("output", fixed.outputs),
                             ("state", fixed.states))
         for signal in group

@@ -6,18 +6,26 @@ from __future__ import annotations
 from codegen.fixed.lower import FixedProgram, Signal
 
 
-def _row(kind: str, signal: Signal) -> str:
+def _row(kind: str, signal: Signal, error: float | None) -> str:
     interval = f"[{signal.interval.low:.6g}, {signal.interval.high:.6g}]"
+    bound = f"{error:.3g}" if error is not None else "-"
     return (f"  {kind:<11} {signal.name:<14} {interval:<32} {signal.fmt!s:<8} "
-            f"{signal.fmt.lsb:<10.3g} {signal.source}")
+            f"{signal.fmt.lsb:<10.3g} {bound:<11} {signal.source}")
 
 
 def explain(fixed: FixedProgram) -> str:
     lines = [f"{fixed.name}: q31, every right shift rounds {fixed.rounding.value}",
-             f"  {'kind':<11} {'signal':<14} {'range':<32} {'format':<8} {'LSB':<10} source"]
+             f"  {'kind':<11} {'signal':<14} {'range':<32} {'format':<8} {'LSB':<10} "
+             f"{'step error':<11} source"]
+    errors = {("output", n.split(".", 1)[1]) if n.startswith("out.") else
+              ("state", n.split(".", 1)[1]): e for n, e in fixed.step_errors.items()}
     for kind, group in (("input", fixed.inputs), ("state", fixed.states),
                         ("output", fixed.outputs), ("temporary", fixed.temporaries)):
-        lines += [_row(kind, signal) for signal in group]
+        lines += [_row(kind, signal, errors.get((kind, signal.name))) for signal in group]
+    lines.append("  step error: the error budget of one step from the float64 state (quantised "
+                 "to nearest) against float64, for outputs and next states, when every "
+                 f"decision agrees with float64's; the {len(fixed.decisions)} decisions are: "
+                 + ", ".join(sorted({str(d.expr) for d in fixed.decisions})))
     counts = fixed.op_count()
     lines.append(f"  one step: {len(fixed.step_ops)} operations: "
                  + ", ".join(f"{kind} {n}" for kind, n in sorted(counts.items())))

@@ -105,6 +105,17 @@ class IntegerModel:
         self._step = _compile("step", self.inputs + self.states, program.step_ops,
                               step_results, program.rounding)
 
+    def probe(self, state: dict[str, np.ndarray], sample: dict[str, np.ndarray],
+              names: list[str]) -> dict[str, np.ndarray]:
+        """The values of the named operations in one step (for tests that look inside)."""
+        program = self.program
+        step_probe = _compile("probe", self.inputs + self.states, program.step_ops,
+                              [_v(n) for n in names], program.rounding)
+        values, _ = step_probe(*(np.asarray(sample[n], dtype=np.int64) for n in self.inputs),
+                               *(state[n] for n in self.states))
+        shape = np.shape(sample[self.inputs[0]])
+        return {n: np.broadcast_to(v, shape) for n, v in zip(names, values, strict=True)}
+
     def init(self, first: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         shape = np.shape(first[self.inputs[0]])
         values, _ = self._init(*(np.asarray(first[n], dtype=np.int64) for n in self.inputs))

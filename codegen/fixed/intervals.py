@@ -11,6 +11,7 @@ overestimate from the repeated variable.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
 from dataclasses import dataclass
@@ -77,7 +78,13 @@ SUBDIVISIONS = 48
 
 
 def narrow(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict:
-    """env with the signal of a simple condition `s op c` narrowed to where cond == truth."""
+    """env with the signal of a simple condition `s op c` narrowed to where cond == truth.
+
+    A true And, or a false Or, narrows by each of its parts."""
+    if isinstance(cond, sp.And if truth else sp.Or):
+        for part in cond.args:
+            env = narrow(part, env, truth, lsb)
+        return env
     if not isinstance(cond, sp.core.relational.Relational):
         return env
     lhs, rhs, op = cond.lhs, cond.rhs, cond.rel_op
@@ -102,11 +109,14 @@ def narrow(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict:
 
 
 def _pieces(whole: Interval) -> list[Interval]:
-    """Linear pieces, plus geometric ones toward the end nearest zero."""
+    """Linear pieces, plus geometric ones toward zero (the low end of a non-negative
+    interval, or zero inside one that straddles it)."""
     low, high = whole.low, whole.high
     cuts = {low + (high - low) * k / SUBDIVISIONS for k in range(SUBDIVISIONS + 1)}
     if low >= 0:
         cuts |= {low + (high - low) * 2.0**-k for k in range(1, 60)}
+    elif high > 0:
+        cuts |= {0.0} | {c * 2.0**-k for k in range(1, 60) for c in (low, high)}
     ordered = sorted(cuts)
     return [Interval(a, b) for a, b in itertools.pairwise(ordered) if a < b]
 
@@ -166,6 +176,13 @@ def _node(expr: sp.Basic, env: dict[sp.Symbol, Interval], lsb: dict, sub) -> Int
         return product
     if isinstance(expr, sp.Pow) and expr.exp.is_Integer and expr.exp > 0:
         return sub(expr.base).power(int(expr.exp))
+    if isinstance(expr, sp.Pow) and expr.exp.is_Rational:
+        r = float(expr.exp)
+        # Integer powers keep the sign of their base; roots take a non-negative argument.
+        base = sub(expr.base) if expr.exp.is_Integer else sub(expr.base).clip(0.0, math.inf)
+        if r < 0 and base.low <= 0 <= base.high:
+            raise UnboundedError(f"negative power of an argument that reaches 0 in {expr}")
+        return Interval(*sorted((base.low**r, base.high**r)))
     if isinstance(expr, sp.Abs):
         return sub(expr.args[0]).absolute()
     if isinstance(expr, sp.sign):
@@ -207,3 +224,35 @@ def _node(expr: sp.Basic, env: dict[sp.Symbol, Interval], lsb: dict, sub) -> Int
             raise UnboundedError(f"no branch of {expr} can be bounded")
         return result
     raise UnboundedError(f"range analysis has no rule for {type(expr).__name__} in {expr}")
+
+
+def modulus(expr: sp.Basic, symbol: sp.Symbol, whole: Interval, error: float,
+            lsb: dict) -> float:
+    """A bound of |f(s + d) - f(s)| for s, s + d in `whole` and |d| <= error: over each piece
+    of a subdivision, the smaller of max |f'| * error and the variation of f over the piece
+    widened by `error`. Near zero the variation gives Hoelder bounds (|e|^(3/4) moves by at
+    most about error^(3/4)); elsewhere the derivative is tight. sign() is held constant: the
+    bound assumes the step's decisions come out as in exact arithmetic."""
+    sigma = sp.Symbol("held_sign", real=True)
+    held = expr.replace(sp.sign, lambda a: sigma)
+    smooth = held.replace(Sqrt, lambda a: sp.Pow(a, sp.Rational(1, 2))).replace(
+        Cbrt, lambda a: sp.Pow(a, sp.Rational(1, 3))).replace(
+        RootN, lambda a, n: sp.Pow(a, sp.Rational(1, int(n))))
+    try:
+        slope = sp.Abs(sp.diff(smooth, symbol))
+    except (TypeError, ValueError):
+        slope = None
+    worst = 0.0
+    for piece in _pieces(whole):
+        widened = Interval(max(piece.low - error, whole.low), min(piece.high + error, whole.high))
+        env = {symbol: widened, sigma: Interval(-1.0, 1.0)}
+        try:
+            values = _bound(held, env, lsb, None)
+            local = values.high - values.low
+        except UnboundedError:
+            local = math.inf
+        if slope is not None:
+            with contextlib.suppress(UnboundedError):
+                local = min(local, _bound(slope, env, lsb, None).high * error)
+        worst = max(worst, local)
+    return worst

@@ -16,8 +16,9 @@ from fractions import Fraction
 
 import sympy as sp
 
+from codegen.fixed.coefficients import ERROR_BOUNDS
 from codegen.fixed.formats import QFormat, Rounding
-from codegen.fixed.intervals import Interval, UnboundedError, bound, narrow
+from codegen.fixed.intervals import Interval, UnboundedError, bound, modulus, narrow
 from codegen.fixed.kernels import power_constant
 from codegen.program import StepProgram
 from codegen.program.powers import Cbrt, RootN, Sqrt
@@ -49,9 +50,24 @@ class Op:
 
 @dataclass(frozen=True)
 class Operand:
+    """A lowered value: its name, format, interval and error bound.
+
+    `error` bounds |value - exact value|, where exact means real arithmetic on the exact
+    inputs and states (the q31 ones being these quantised to nearest), assuming every
+    decision of the step (sign, comparison) comes out as in exact arithmetic."""
+
     name: str
     fmt: QFormat | None
     interval: Interval
+    error: float = 0.0
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A sign or comparison of the step: the operand that holds it and its expression."""
+
+    operand: str
+    expr: sp.Basic
 
 
 @dataclass
@@ -81,6 +97,10 @@ class FixedProgram:
     step_states: dict[str, str] = field(default_factory=dict)
     step_flags: dict[str, str] = field(default_factory=dict)  # flag name -> boolean operand
     temporaries: list[Signal] = field(default_factory=list)
+    #: one-step error bounds of outputs and next states ("out.<name>", "state.<name>"),
+    #: valid when every decision comes out as in float64 arithmetic
+    step_errors: dict[str, float] = field(default_factory=dict)
+    decisions: list[Decision] = field(default_factory=list)
 
     def op_count(self) -> dict[str, int]:
         counts: dict[str, int] = {}
@@ -101,6 +121,11 @@ class Lowering:
         self.bounds_env: dict | None = None
         self.bounds_cache: dict = {}
         self.context = "a signal"
+        self.by_name: dict[str, Operand] = {o.name: o for o in env.values()}
+        self.decisions: list[Decision] = []
+        #: the section's named temporaries, for error bounds through one signal
+        self.definitions: dict[sp.Symbol, sp.Basic] = {}
+        self.dry = False  # a throwaway lowering that only measures an error
 
     # --- helpers -------------------------------------------------------------------------
     def _name(self) -> str:
@@ -108,10 +133,63 @@ class Lowering:
         return f"q{self.counter}"
 
     def emit(self, kind: str, args: tuple, fmt: QFormat | None, interval: Interval,
-             target: str | None = None) -> Operand:
+             target: str | None = None, error: float | None = None) -> Operand:
         name = target or self._name()
         self.ops.append(Op(name, kind, args, fmt))
-        return Operand(name, fmt, interval)
+        if error is None:
+            error = self._error(kind, args, fmt)
+        operand = Operand(name, fmt, interval, error)
+        self.by_name[name] = operand
+        return operand
+
+    # --- error bounds ----------------------------------------------------------------------
+    def _rounding(self, fmt: QFormat | None, shift: int) -> float:
+        """The error a right shift into fmt adds: 1/2 LSB (nearest) or 1 LSB (floor)."""
+        if fmt is None or shift <= 0:
+            return 0.0
+        return fmt.lsb * (0.5 if self.rounding is Rounding.NEAREST else 1.0)
+
+    def _error(self, kind: str, args: tuple, fmt: QFormat | None) -> float:
+        """The error bound of one operation from its operands' bounds and intervals."""
+        def operand(i: int) -> Operand:
+            return self.by_name[args[i]]
+
+        def err(i: int) -> float:
+            return operand(i).error
+
+        def mag(i: int) -> float:
+            return operand(i).interval.magnitude
+
+        if kind in ("copy", "abs", "neg"):
+            return err(0)
+        if kind == "add":
+            return err(0) + err(1)
+        if kind == "mul":
+            return (mag(0) * err(1) + mag(1) * err(0) + err(0) * err(1)
+                    + self._rounding(fmt, args[2]))
+        if kind in ("requant", "store"):
+            return err(0) + self._rounding(fmt, args[1])
+        if kind == "sqrt":
+            low = operand(0).interval.low
+            slope = err(0) / (2 * math.sqrt(low)) if low > 0 else math.inf
+            return min(math.sqrt(err(0)), slope) + self._rounding(fmt, 1)
+        if kind == "exp":
+            top = math.exp(operand(0).interval.high)
+            kernel = (ERROR_BOUNDS["exp2"] + 1.0) * 2.0**-30 * top * (1.0 + mag(0))
+            return err(0) * top + kernel + self._rounding(fmt, 1)
+        if kind == "ln":
+            low = max(operand(0).interval.low, operand(0).fmt.lsb)
+            return err(0) / low + ERROR_BOUNDS["ln"] * 2.0**-LN_FRAC
+        if kind == "power":
+            exponent = args[2] / 2.0**30
+            low = max(operand(0).interval.low, operand(0).fmt.lsb)
+            slope = exponent * low ** (exponent - 1) * err(0)
+            top = mag(0) ** exponent
+            return (min(err(0) ** exponent, slope) + ERROR_BOUNDS["power"] * 2.0**-30 * top
+                    + self._rounding(fmt, 1))
+        if kind == "select":
+            return max(err(1), err(2))
+        return 0.0  # sign (exact when its decision is) and the booleans
 
     def intervals(self) -> dict[sp.Symbol, Interval]:
         return {s: o.interval for s, o in self.env.items()}
@@ -137,8 +215,9 @@ class Lowering:
 
     def constant(self, value: float, fmt: QFormat | None = None) -> Operand:
         fmt = fmt or QFormat.for_range(value, value)
-        return self.emit("const", (fmt.quantize(value, Rounding.NEAREST),), fmt,
-                         Interval(value, value))
+        integer = fmt.quantize(value, Rounding.NEAREST)
+        return self.emit("const", (integer,), fmt, Interval(value, value),
+                         error=abs(fmt.to_float(integer) - value))
 
     # --- expressions -------------------------------------------------------------------------
     def lower(self, expr: sp.Basic, target: str | None = None) -> Operand:
@@ -159,8 +238,66 @@ class Lowering:
         interval = self.interval_of(expr)
         fmt = QFormat.for_range(interval.low, interval.high)
         if expr.is_Number:
-            return self.emit("const", (fmt.quantize(float(expr)),), fmt, interval, target)
-        return self.finish(self._operation(expr, fmt, interval), fmt, target)
+            integer = fmt.quantize(float(expr))
+            return self.emit("const", (integer,), fmt, interval, target,
+                             error=abs(fmt.to_float(integer) - float(expr)))
+        result = self.finish(self._operation(expr, fmt, interval), fmt, target)
+        better = None if self.dry else self._through_one_signal(expr)
+        if better is not None and better < result.error:
+            result = Operand(result.name, result.fmt, result.interval, better)
+            self.by_name[result.name] = result
+        return result
+
+    def _through_one_signal(self, expr: sp.Basic) -> float | None:
+        """A tighter error bound when expr depends on one signal s only (directly, or
+        through this section's temporaries): the modulus of continuity of f at s's error,
+        plus f's own rounding, measured by lowering f again, as a dry run, with s exact. The
+        product rule pairs worst cases of factors that occur at different s (q and ln q in
+        q (1 - ln q); sqrt|e| and sqrt(sqrt|e|)); this does not."""
+        forms = [expr]  # as written: conditions on its own signal still narrow
+        expanded = expr
+        for _ in range(8):
+            inner = {sym: self.definitions[sym] for sym in expanded.free_symbols
+                     if sym in self.definitions and len(self._root(sym)) == 1}
+            if not inner:
+                break
+            expanded = expanded.xreplace(inner)
+            forms.append(expanded)
+        bounds = []
+        for form in forms:
+            if len(form.free_symbols) != 1:
+                continue
+            signal = next(iter(form.free_symbols))
+            operand = self.env.get(signal)
+            if operand is None or operand.error == 0.0:
+                continue
+            try:
+                moved = modulus(form, signal, operand.interval, operand.error, self.lsbs())
+                bounds.append(moved + self._dry_error(form, signal))
+            except (UnboundedError, FormatError):
+                continue  # this form cannot be bounded; the product rule's bound stands
+        return min(bounds) if bounds else None
+
+    def _dry_error(self, form: sp.Basic, signal: sp.Symbol) -> float:
+        """The error of lowering `form` with `signal` exact; the ops are thrown away."""
+        dry = Lowering(self.rounding, {})
+        dry.dry, dry.context = True, self.context
+        exact = self.env[signal]
+        dry.env = {**self.env, signal: Operand(exact.name, exact.fmt, exact.interval)}
+        dry.by_name = {**self.by_name, exact.name: dry.env[signal]}
+        dry.counter = 10**6  # names that cannot meet the real ones
+        return dry.lower(form).error
+
+    def _root(self, symbol: sp.Symbol) -> set[sp.Symbol]:
+        """The signals a temporary depends on when every single-signal temporary is inlined."""
+        expr = self.definitions.get(symbol)
+        if expr is None:
+            return {symbol}
+        roots: set[sp.Symbol] = set()
+        for sym in expr.free_symbols:
+            inner = self._root(sym)
+            roots |= inner if len(inner) == 1 else {sym}
+        return roots
 
     def _operation(self, expr: sp.Basic, fmt: QFormat, interval: Interval) -> Operand:
         """The operation of one node, its result in some format (`_lower` moves it to fmt)."""
@@ -175,7 +312,9 @@ class Lowering:
             return self.emit("abs", (inner.name,), inner.fmt, interval)
         if isinstance(expr, sp.sign):
             inner = self.lower(expr.args[0])
-            return self.emit("sign", (inner.name, SIGN_FRAC), QFormat(SIGN_FRAC), interval)
+            result = self.emit("sign", (inner.name, SIGN_FRAC), QFormat(SIGN_FRAC), interval)
+            self.decisions.append(Decision(result.name, expr))
+            return result
         if isinstance(expr, Sqrt):
             return self._sqrt(expr, fmt, interval)
         if isinstance(expr, Cbrt | RootN):
@@ -254,13 +393,16 @@ class Lowering:
         reached = outer
         for value, cond in expr.args:
             here = reached if cond is sp.true else narrow(cond, reached, True, self.lsbs())
-            self.env = {s: Operand(o.name, o.fmt, here.get(s, o.interval))
+            self.env = {s: Operand(o.name, o.fmt, here.get(s, o.interval), o.error)
                         for s, o in outer_env.items()}
+            outer_names = {o.name: self.by_name[o.name] for o in outer_env.values()}
+            self.by_name.update({o.name: o for o in self.env.values()})
             # Operands lowered under narrowed intervals must not serve outside the branch.
             self.memo = outer_memo if here == outer else {}
             operand = (self.constant(float(value), fmt) if value.is_Number
                        else self.to_format(self.lower(value), fmt))
             self.env, self.memo = outer_env, outer_memo
+            self.by_name.update(outer_names)
             branches.append((operand, None if cond is sp.true else self.lower(cond)))
             if cond is not sp.true:
                 reached = narrow(cond, reached, False, self.lsbs())
@@ -293,10 +435,13 @@ class Lowering:
             # x op c on the integer k of x (value k 2^-f), exactly: compare k with c 2^f.
             scaled = Fraction(float(rhs)) * Fraction(2) ** left.fmt.frac_bits
             op, limit = _integer_comparison(op, scaled)
-            return self.emit("cmpc", (op, left.name, limit), None, flag, target)
-        right = self.lower(rhs)
-        return self.emit("cmp", (op, left.name, left.fmt.frac_bits, right.name,
-                                 right.fmt.frac_bits), None, flag, target)
+            result = self.emit("cmpc", (op, left.name, limit), None, flag, target)
+        else:
+            right = self.lower(rhs)
+            result = self.emit("cmp", (op, left.name, left.fmt.frac_bits, right.name,
+                                       right.fmt.frac_bits), None, flag, target)
+        self.decisions.append(Decision(result.name, expr))
+        return result
 
 
 def _integer_comparison(op: str, scaled: Fraction) -> tuple[str, int]:
@@ -353,7 +498,8 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
                          [(f.name, f.bit, f.meaning) for f in program.flags])
     fixed.flags.append(("STATE_SATURATED", len(program.flags),
                         "a state reached the bound of its format and was saturated"))
-    base = {sp.Symbol(s.name, real=True): Operand(s.name, s.fmt, s.interval)
+    # Inputs and states start from float64 values quantised to nearest: 1/2 LSB.
+    base = {sp.Symbol(s.name, real=True): Operand(s.name, s.fmt, s.interval, s.fmt.lsb / 2)
             for s in [*input_signals, *state_signals]}
 
     init = Lowering(rounding, {k: v for k, v in base.items() if k.name in program.inputs})
@@ -367,6 +513,7 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
     fixed.init_ops = init.ops
 
     step = Lowering(rounding, base)
+    step.definitions = dict(program.step.temporaries)
     for symbol, expr in program.step.temporaries:
         step.context = f"{program.name}, signal {symbol.name}"
         operand = step.lower(expr, target=symbol.name)
@@ -383,7 +530,9 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
         fmt = out_signal.fmt if out_signal else QFormat.for_range(interval.low, interval.high)
         source = f"state {out_signal.name}" if out_signal else "interval analysis"
         fixed.outputs.append(Signal(name, fmt, interval, source))
-        fixed.step_outputs[name] = step.to_format(operand, fmt).name
+        final = step.to_format(operand, fmt)
+        fixed.step_outputs[name] = final.name
+        fixed.step_errors[f"out.{name}"] = final.error
     for name, expr in program.results("flag"):
         fixed.step_flags[name] = step.lower(expr).name
     for name, expr in program.results("state"):
@@ -393,5 +542,7 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
         stored = step.emit("store", (value.name, value.fmt.frac_bits - state.fmt.frac_bits),
                            state.fmt, state.interval)
         fixed.step_states[name] = stored.name
+        fixed.step_errors[f"state.{name}"] = stored.error
     fixed.step_ops = step.ops
+    fixed.decisions = step.decisions
     return fixed

@@ -45,23 +45,23 @@ extern "C" {
 #define HOSM_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define HOSM_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define HOSM_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
-#define HOSM_OBSERVER_FORCE_FRAC_BITS 17 /* output force: s32.17, range [-12460.2, 13327.1], LSB 7.63e-06, from interval analysis */
-#define HOSM_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from state z2_hat */
-#define HOSM_OBSERVER_ACCELERATION_FRAC_BITS 31 /* output acceleration: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from state z3_hat */
-#define HOSM_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-449.356, 449.381], LSB 2.38e-07, from state fr_f */
-#define HOSM_OBSERVER_Z1_HAT_FRAC_BITS 32 /* state z1_hat: s32.32, range [-0.0625, 0.3125], LSB 2.33e-10, from simulation + 25% */
-#define HOSM_OBSERVER_Z2_HAT_FRAC_BITS 32 /* state z2_hat: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from simulation + 25% */
-#define HOSM_OBSERVER_Z3_HAT_FRAC_BITS 31 /* state z3_hat: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from simulation + 25% */
-#define HOSM_OBSERVER_Z4_HAT_FRAC_BITS 27 /* state z4_hat: s32.27, range [-12.441, 13.585], LSB 7.45e-09, from simulation + 25% */
-#define HOSM_OBSERVER_FR_F_FRAC_BITS 22 /* state fr_f: s32.22, range [-449.356, 449.381], LSB 2.38e-07, from simulation + 25% */
-#define HOSM_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25% */
-#define HOSM_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25% */
-#define HOSM_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25% */
-#define HOSM_OBSERVER_FR_P_FRAC_BITS 26 /* state fr_p: s32.26, range [-19.5008, 22.5001], LSB 1.49e-08, from simulation + 25% */
-#define HOSM_OBSERVER_FORCE_BAR_W1_FRAC_BITS 18 /* state force_bar_w1: s32.18, range [-4125, 5011.38], LSB 3.81e-06, from simulation + 25% */
-#define HOSM_OBSERVER_FORCE_BAR_W2_FRAC_BITS 18 /* state force_bar_w2: s32.18, range [-4125, 5011.38], LSB 3.81e-06, from simulation + 25% */
-#define HOSM_OBSERVER_FORCE_BAR_Y1_FRAC_BITS 18 /* state force_bar_y1: s32.18, range [-4042.84, 4865.49], LSB 3.81e-06, from simulation + 25% */
-#define HOSM_OBSERVER_FORCE_BAR_Y2_FRAC_BITS 18 /* state force_bar_y2: s32.18, range [-4042.84, 4865.49], LSB 3.81e-06, from simulation + 25% */
+#define HOSM_OBSERVER_FORCE_FRAC_BITS 17 /* output force: s32.17, range [-12460.2, 13327.1], LSB 7.63e-06, from interval analysis; one-step error <= 2.75e-05 */
+#define HOSM_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from state z2_hat; one-step error <= 1.16e-10 */
+#define HOSM_OBSERVER_ACCELERATION_FRAC_BITS 31 /* output acceleration: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from state z3_hat; one-step error <= 2.33e-10 */
+#define HOSM_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-449.356, 449.381], LSB 2.38e-07, from state fr_f; one-step error <= 1.19e-07 */
+#define HOSM_OBSERVER_Z1_HAT_FRAC_BITS 32 /* state z1_hat: s32.32, range [-0.0625, 0.3125], LSB 2.33e-10, from simulation + 25%; one-step error <= 1.02e-07 */
+#define HOSM_OBSERVER_Z2_HAT_FRAC_BITS 32 /* state z2_hat: s32.32, range [-0.26067, 0.260576], LSB 2.33e-10, from simulation + 25%; one-step error <= 1.55e-06 */
+#define HOSM_OBSERVER_Z3_HAT_FRAC_BITS 31 /* state z3_hat: s32.31, range [-0.942089, 0.946681], LSB 4.66e-10, from simulation + 25%; one-step error <= 0.00154 */
+#define HOSM_OBSERVER_Z4_HAT_FRAC_BITS 27 /* state z4_hat: s32.27, range [-12.441, 13.585], LSB 7.45e-09, from simulation + 25%; one-step error <= 7.84e-09 */
+#define HOSM_OBSERVER_FR_F_FRAC_BITS 22 /* state fr_f: s32.22, range [-449.356, 449.381], LSB 2.38e-07, from simulation + 25%; one-step error <= 0.000632 */
+#define HOSM_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25%; one-step error <= 7.33e-07 */
+#define HOSM_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25%; one-step error <= 4.66e-10 */
+#define HOSM_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25%; one-step error <= 4.66e-10 */
+#define HOSM_OBSERVER_FR_P_FRAC_BITS 26 /* state fr_p: s32.26, range [-19.5008, 22.5001], LSB 1.49e-08, from simulation + 25%; one-step error <= 1.49e-08 */
+#define HOSM_OBSERVER_FORCE_BAR_W1_FRAC_BITS 18 /* state force_bar_w1: s32.18, range [-4125, 5011.38], LSB 3.81e-06, from simulation + 25%; one-step error <= 8.15e-05 */
+#define HOSM_OBSERVER_FORCE_BAR_W2_FRAC_BITS 18 /* state force_bar_w2: s32.18, range [-4125, 5011.38], LSB 3.81e-06, from simulation + 25%; one-step error <= 1.91e-06 */
+#define HOSM_OBSERVER_FORCE_BAR_Y1_FRAC_BITS 18 /* state force_bar_y1: s32.18, range [-4042.84, 4865.49], LSB 3.81e-06, from simulation + 25%; one-step error <= 2.75e-05 */
+#define HOSM_OBSERVER_FORCE_BAR_Y2_FRAC_BITS 18 /* state force_bar_y2: s32.18, range [-4042.84, 4865.49], LSB 3.81e-06, from simulation + 25%; one-step error <= 1.91e-06 */
 
 /* Estimator state: caller-owned, set by hosm_observer_init. */
 typedef struct {

@@ -42,21 +42,21 @@ extern "C" {
 #define STA_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define STA_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define STA_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
-#define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-19442, 32930.4], LSB 3.05e-05, from interval analysis */
-#define STA_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from state x2_hat */
-#define STA_OBSERVER_ACCELERATION_FRAC_BITS 29 /* output acceleration: s32.29, range [-2.74979, 2.74666], LSB 1.86e-09, from interval analysis */
-#define STA_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from state fr_f */
-#define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.0625, 0.3125], LSB 2.33e-10, from simulation + 25% */
-#define STA_OBSERVER_X2_HAT_FRAC_BITS 32 /* state x2_hat: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from simulation + 25% */
-#define STA_OBSERVER_FR_F_FRAC_BITS 22 /* state fr_f: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from simulation + 25% */
-#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25% */
-#define STA_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25% */
-#define STA_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25% */
-#define STA_OBSERVER_FR_P_FRAC_BITS 26 /* state fr_p: s32.26, range [-19.5015, 22.5033], LSB 1.49e-08, from simulation + 25% */
-#define STA_OBSERVER_CHI_BAR_W1_FRAC_BITS 28 /* state chi_bar_w1: s32.28, range [-4.2625, 4.2625], LSB 3.73e-09, from simulation + 25% */
-#define STA_OBSERVER_CHI_BAR_W2_FRAC_BITS 28 /* state chi_bar_w2: s32.28, range [-4.2625, 4.2625], LSB 3.73e-09, from simulation + 25% */
-#define STA_OBSERVER_CHI_BAR_Y1_FRAC_BITS 31 /* state chi_bar_y1: s32.31, range [-0.948751, 0.945617], LSB 4.66e-10, from simulation + 25% */
-#define STA_OBSERVER_CHI_BAR_Y2_FRAC_BITS 31 /* state chi_bar_y2: s32.31, range [-0.948751, 0.945617], LSB 4.66e-10, from simulation + 25% */
+#define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-19442, 32930.4], LSB 3.05e-05, from interval analysis; one-step error <= 8.15e-05 */
+#define STA_OBSERVER_VELOCITY_FRAC_BITS 32 /* output velocity: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from state x2_hat; one-step error <= 1.16e-10 */
+#define STA_OBSERVER_ACCELERATION_FRAC_BITS 29 /* output acceleration: s32.29, range [-2.74979, 2.74666], LSB 1.86e-09, from interval analysis; one-step error <= 6.19e-09 */
+#define STA_OBSERVER_FRICTION_FRAC_BITS 22 /* output friction: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from state fr_f; one-step error <= 1.19e-07 */
+#define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.0625, 0.3125], LSB 2.33e-10, from simulation + 25%; one-step error <= 2.89e-08 */
+#define STA_OBSERVER_X2_HAT_FRAC_BITS 32 /* state x2_hat: s32.32, range [-0.264275, 0.264275], LSB 2.33e-10, from simulation + 25%; one-step error <= 2.34e-10 */
+#define STA_OBSERVER_FR_F_FRAC_BITS 22 /* state fr_f: s32.22, range [-425.726, 424.786], LSB 2.38e-07, from simulation + 25%; one-step error <= 0.000635 */
+#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25%; one-step error <= 7.33e-07 */
+#define STA_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25%; one-step error <= 4.66e-10 */
+#define STA_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.25, 1.25], LSB 9.31e-10, from simulation + 25%; one-step error <= 4.66e-10 */
+#define STA_OBSERVER_FR_P_FRAC_BITS 26 /* state fr_p: s32.26, range [-19.5015, 22.5033], LSB 1.49e-08, from simulation + 25%; one-step error <= 1.49e-08 */
+#define STA_OBSERVER_CHI_BAR_W1_FRAC_BITS 28 /* state chi_bar_w1: s32.28, range [-4.2625, 4.2625], LSB 3.73e-09, from simulation + 25%; one-step error <= 2.94e-09 */
+#define STA_OBSERVER_CHI_BAR_W2_FRAC_BITS 28 /* state chi_bar_w2: s32.28, range [-4.2625, 4.2625], LSB 3.73e-09, from simulation + 25%; one-step error <= 1.86e-09 */
+#define STA_OBSERVER_CHI_BAR_Y1_FRAC_BITS 31 /* state chi_bar_y1: s32.31, range [-0.948751, 0.945617], LSB 4.66e-10, from simulation + 25%; one-step error <= 6.19e-09 */
+#define STA_OBSERVER_CHI_BAR_Y2_FRAC_BITS 31 /* state chi_bar_y2: s32.31, range [-0.948751, 0.945617], LSB 4.66e-10, from simulation + 25%; one-step error <= 2.33e-10 */
 
 /* Estimator state: caller-owned, set by sta_observer_init. */
 typedef struct {
