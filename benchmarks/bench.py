@@ -35,6 +35,7 @@ from codegen.generate import fixed_programs  # noqa: E402
 from codegen.model.estimators import hosm_estimator, sta_estimator  # noqa: E402
 from codegen.program import build_program  # noqa: E402
 from codegen.reference import run_reference  # noqa: E402
+from firmware_sim.budget import check_budget  # noqa: E402
 from firmware_sim.harness import build  # noqa: E402
 from firmware_sim.metrics import error_metrics  # noqa: E402
 from firmware_sim.scenarios import PAPER_SCENARIOS  # noqa: E402
@@ -132,6 +133,27 @@ def equivalence(config) -> dict:
     return table
 
 
+def error_budget(config) -> dict:
+    """Per estimator and scenario: the share of samples whose decisions agree with float64,
+    and per output and state the q31 one-step budget, the largest error seen, their ratio."""
+    models = [BUILDERS[e](config) for e in BUILDERS]
+    programs = [build_program(m) for m in models]
+    fixed = fixed_programs(config, models, programs)
+    table = {}
+    for scenario_name, make in PAPER_SCENARIOS.items():
+        scenario = make(config, duration=20.0)
+        for estimator, program, lowered, model in zip(BUILDERS, programs, fixed, models,
+                                                      strict=True):
+            ref = run_reference(model, scenario.inputs(), record_states=True)
+            check = check_budget(program, lowered, scenario.inputs(), ref)
+            key = f"{estimator}/{scenario_name}"
+            table[f"{key}/decisions_agree"] = float(check.agree.mean())
+            for field, (budget, worst, lsb) in check.fields.items():
+                table[f"{key}/{field}"] = {"budget": budget, "max_error": worst, "lsb": lsb,
+                                           "ratio": budget / worst if worst else None}
+    return table
+
+
 def accuracy(config) -> dict:
     table = {}
     for scenario_name, make in PAPER_SCENARIOS.items():
@@ -201,6 +223,7 @@ def main() -> None:
     if not args.quick:
         report["accuracy"] = accuracy(config)
         report["equivalence"] = equivalence(config)
+        report["q31_error_budget"] = error_budget(config)
     text = json.dumps(report, indent=2, sort_keys=True)
     print(text)
     if args.json:
