@@ -113,3 +113,16 @@ def test_plant_equation_round_trips():
     A, n, p_r, p_l, f, m, a = sp.symbols("A n p_r p_l f m a")
     u = hydraulic_force(A, n, p_r, p_l)
     assert sp.simplify(load_force(u, f, m, a) - (A * p_r - A * n * p_l - f - m * a)) == 0
+
+
+def test_generated_headers_document_the_filter():
+    """Each header states G(s), how it was discretised and the b, a it uses."""
+    from tests.conftest import GENERATED, model
+
+    for estimator, name in (("sta", "sta_observer"), ("hosm", "hosm_observer")):
+        filt = model(estimator).filters[0]
+        for target in ("float64", "float32", "q31"):
+            header = (GENERATED / target / f"{name}.h").read_text()
+            assert f"{filt.name}: G(s) = " in header
+            b = ", ".join(f"{c:.10g}" for c in filt.b)
+            assert f"tustin: b = [{b}]" in header

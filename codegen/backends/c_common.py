@@ -59,5 +59,6 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
         "states": [Field(s.name, s.meaning) for s in program.states],
         "status_bits": [(f"{upper}_STATUS_{name}", f"0x{1 << bit:X}u", meaning)
                         for name, bit, meaning in flags],
-        "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters],
+        "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters]
+        + list(program.filters),
     }

@@ -52,7 +52,15 @@ class LinearFilter:
     output: sp.Symbol
     b: tuple[float, ...]
     a: tuple[float, ...]
-    continuous: sp.Expr  # G(s) before discretisation, for documentation
+    continuous: sp.Expr  # G(s) before discretisation
+    method: str  # how it was discretised ("tustin" or "zoh")
+
+    def describe(self) -> str:
+        """One line for the generated header: G(s), the discretisation and G(z)."""
+        b = ", ".join(f"{c:.10g}" for c in self.b)
+        a = ", ".join(f"{c:.10g}" for c in self.a)
+        return (f"{self.name}: G(s) = {sp.sstr(self.continuous, full_prec=False)}, "
+                f"{self.method}: b = [{b}], a = [{a}]")
 
     @property
     def order(self) -> int:

@@ -43,4 +43,5 @@ def lowpass(filt: FilterConfig, Ts: float, name: str, input_expr: sp.Expr) -> Li
         b=b,
         a=a,
         continuous=transfer_function(filt.numerator, filt.denominator),
+        method=filt.discretisation,
     )

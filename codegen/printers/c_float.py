@@ -51,8 +51,6 @@ FLOAT32 = FloatType("float32", "float", "f", np.float32)
 class FloatCPrinter(C99CodePrinter):
     """Prints step-program expressions for one float type; see the module docstring."""
 
-    printmethod = "_smo_c_float"
-
     def __init__(self, ftype: FloatType, helper_prefix: str) -> None:
         super().__init__({"strict": False})
         self.ftype = ftype

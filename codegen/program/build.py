@@ -123,4 +123,5 @@ def build_program(model: StepModel) -> StepProgram:
         init=_section([], init_results, "i"),
         step=_section(named, step_results, "t"),
         parameters=tuple((sym.name, value) for sym, value in model.parameters.items()),
+        filters=tuple(f.describe() for f in model.filters),
     )

@@ -49,6 +49,7 @@ class StepProgram:
     init: Section  # results: state name -> initial value from the first sample's inputs
     step: Section  # results: "out.<name>", "flag.<name>" and "state.<name>" in that order
     parameters: tuple[tuple[str, float], ...]
+    filters: tuple[str, ...] = ()  # one line per linear filter: G(s), method, G(z)
 
     def results(self, kind: str) -> list[tuple[str, sp.Basic]]:
         """The step's results of one kind ("out", "flag" or "state"), names without the prefix."""
