@@ -2,8 +2,9 @@
 measure what a firmware engineer asks: outputs (bit for bit), instructions per step, code and
 data size, worst-case stack, and the library routines linked.
 
-Two cores: a Cortex-M4F on QEMU's `mps2-an386` machine and a Cortex-M0 on `microbit`. The
-toolchain is Debian's gcc-arm-none-eabi with newlib, the emulator qemu-system-arm.
+Three cores: a Cortex-M4F on QEMU's `mps2-an386` machine, a Cortex-M3 (ARMv7-M without the DSP
+extension: no QADD/QSUB) on `mps2-an385` and a Cortex-M0 on `microbit`. The toolchain is
+Debian's gcc-arm-none-eabi with newlib, the emulator qemu-system-arm.
 """
 
 from __future__ import annotations
@@ -46,6 +47,9 @@ class Core:
 CORES = {
     "m4": Core("Cortex-M4F", "cortex-m4", "mps2-an386",
                ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"),
+               (0x00000000, 0x400000), (0x20000000, 0x400000)),
+    "m3": Core("Cortex-M3", "cortex-m3", "mps2-an385",
+               ("-mcpu=cortex-m3", "-mthumb", "-mfloat-abi=soft"),
                (0x00000000, 0x400000), (0x20000000, 0x400000)),
     "m0": Core("Cortex-M0", "cortex-m0", "microbit",
                ("-mcpu=cortex-m0", "-mthumb", "-mfloat-abi=soft"),

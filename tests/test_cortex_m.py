@@ -1,7 +1,9 @@
 """The generated code on emulated Cortex-M cores: q31 bit for bit equal to the host build
-and the Python integer model on a Cortex-M4F (mps2-an386) and a Cortex-M0 (microbit), what
-float32 the same, and the library routines each build links. Every generated file is compiled
-for both cores with the strict warning set and -Werror on the way.
+and the Python integer model on a Cortex-M4F (mps2-an386), a Cortex-M3 (mps2-an385, ARMv7-M
+without the DSP extension) and a Cortex-M0 (microbit), float32 the same, and the library
+routines each build links. Every generated file is compiled for every core with the strict
+warning set and -Werror on the way. The q31 code is generated afresh (today's kernel header),
+not taken from generated/.
 
 CI installs the toolchain (.ci/run) and sets SMO_REQUIRE_EMBEDDED=1, so that missing tools
 fail there; elsewhere the tests install them when running as root, or skip saying how."""
@@ -57,7 +59,7 @@ def _scenario_inputs(count: int = 1500) -> dict[str, np.ndarray]:
 
 @cache
 def _q31_case(key: str):
-    directory, name, fixed = _lowered(key)
+    directory, name, fixed = _lowered(key, fresh=True)
     lib = build(directory, name)
     words = lib.quantize(_scenario_inputs())
     stress = _stress(400, lib)
@@ -67,7 +69,7 @@ def _q31_case(key: str):
 
 @pytest.mark.parametrize("core", list(CORES))
 @pytest.mark.parametrize("key", ["sta", "hosm4", "hosm3", "hosm5"])
-def test_q31_is_bit_exact_on_both_cores(key, core):
+def test_q31_is_bit_exact_on_every_core(key, core):
     directory, lib, fixed, words = _q31_case(key)
     firmware = build_firmware(Path(directory), lib, core, words, len(words["x"]), report=True)
     on_core = run_report(firmware, lib).outputs
@@ -81,7 +83,7 @@ def test_q31_is_bit_exact_on_both_cores(key, core):
 
 @pytest.mark.parametrize("core", list(CORES))
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
-def test_float32_on_both_cores_equals_the_host_bit_for_bit(estimator, core):
+def test_float32_on_every_core_equals_the_host_bit_for_bit(estimator, core):
     """With -ffp-contract=off and the target's own expf and logf (newlib's and glibc's round
     differently on some arguments), every output of every sample is the host's, bit for bit:
     the rest is IEEE-754 arithmetic and the correctly rounded sqrtf."""
@@ -99,13 +101,14 @@ def test_float32_on_both_cores_equals_the_host_bit_for_bit(estimator, core):
 def test_library_routines_linked(target, core):
     """q31 links no floating-point helper, no division helper and no libm; the float targets
     link only the libm functions their source names."""
-    lib = compiled(target, "sta")
+    directory = Path(_q31_case("sta")[0]) if target == "q31" else GENERATED / target
+    lib = build(directory, "sta_observer")
     inputs = {k: v[:64] for k, v in _scenario_inputs().items()}
     if target == "q31":
         inputs = lib.quantize(inputs)
-    firmware = build_firmware(GENERATED / target, lib, core, inputs, 64, report=False)
+    firmware = build_firmware(directory, lib, core, inputs, 64, report=False)
     routines = linked_library_routines(firmware)
-    used = set(re.findall(r"\b(\w+)\(", (GENERATED / target / "sta_observer.c").read_text()))
+    used = set(re.findall(r"\b(\w+)\(", (directory / "sta_observer.c").read_text()))
     if target == "q31":
         assert not [r for r in routines if FLOAT_HELPER.match(r) or DIVISION_HELPER.match(r)
                     or r in LIBM], routines

@@ -26,14 +26,16 @@ ORDERS = {"sta": {}, "hosm4": {}, "hosm3": {"hosm": {"order": 3, "L": 60.0}},
 
 
 @cache
-def _lowered(key: str):
-    """(directory, estimator name, FixedProgram) of one configuration, q31 generated."""
+def _lowered(key: str, fresh: bool = False):
+    """(directory, estimator name, FixedProgram) of one configuration, q31 generated. The
+    default configuration's is generated/q31 unless `fresh`: then, like the others, it is
+    generated now into a temporary directory (today's templates, not the committed output)."""
     raw = ORDERS[key]
     config = config_from_dict(raw) if raw else default_config()
     which = "sta" if key == "sta" else "hosm"
     models = build_models(config, which)
     fixed = fixed_programs(config, models, [build_program(m) for m in models])[0]
-    if raw:
+    if raw or fresh:
         directory = tempfile.mkdtemp(prefix=f"smo-{key}-")
         generate(config, directory, ["q31"], which)
         return f"{directory}/q31", models[0].name, fixed
