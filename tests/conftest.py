@@ -4,6 +4,9 @@ their float64 reference runs and the compiled generated targets. All built once 
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
+from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
 
@@ -59,6 +62,22 @@ def compiled(target: str, estimator: str) -> CompiledEstimator:
 @pytest.fixture(scope="session")
 def config() -> Config:
     return default_config()
+
+
+def require_debian_tools(missing: Callable[[], str | None], packages: Sequence[str]) -> None:
+    """Go on only when `missing()` says the tools are here. As root, apt-get installs
+    `packages` first; otherwise, or when that fails, skip saying how, or fail where
+    SMO_REQUIRE_EMBEDDED is set (CI sets it, so that its embedded tests never skip)."""
+    problem = missing()
+    if problem and os.geteuid() == 0 and shutil.which("apt-get"):
+        done = subprocess.run(f"apt-get update && apt-get install -y {' '.join(packages)}",
+                              shell=True, capture_output=True, text=True, check=False)
+        problem = missing() if done.returncode == 0 else problem
+    if problem:
+        if os.environ.get("SMO_REQUIRE_EMBEDDED"):
+            pytest.fail(f"embedded toolchain missing: {problem}")
+        pytest.skip(f"embedded toolchain missing: {problem} (as root: apt-get update && "
+                    f"apt-get install -y {' '.join(packages)})")
 
 
 def assert_nontrivial_png(path: Path) -> None:

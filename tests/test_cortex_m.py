@@ -10,10 +10,7 @@ fail there; elsewhere the tests install them when running as root, or skip sayin
 
 from __future__ import annotations
 
-import os
 import re
-import shutil
-import subprocess
 from functools import cache
 from pathlib import Path
 
@@ -21,40 +18,34 @@ import numpy as np
 import pytest
 
 from codegen.fixed.integer_model import IntegerModel
+from firmware_sim.bare_metal import Firmware, run_report
 from firmware_sim.cortex_m import (
     CORES,
     DIVISION_HELPER,
     FLOAT_HELPER,
-    INSTALL_HINT,
     LIBM,
     PACKAGES,
     build_firmware,
     linked_library_routines,
     missing_tools,
-    run_report,
 )
 from firmware_sim.harness import build
-from tests.conftest import GENERATED, compiled, paper_scenario
+from tests.conftest import GENERATED, compiled, paper_scenario, require_debian_tools
 from tests.test_q31 import _lowered, _stress
 
 
 @pytest.fixture(scope="module", autouse=True)
 def toolchain():
-    problem = missing_tools()
-    if problem and os.geteuid() == 0 and shutil.which("apt-get"):
-        done = subprocess.run(f"apt-get update && apt-get install -y {' '.join(PACKAGES)}",
-                              shell=True, capture_output=True, text=True, check=False)
-        problem = missing_tools() if done.returncode == 0 else problem
-    if problem:
-        if os.environ.get("SMO_REQUIRE_EMBEDDED"):
-            pytest.fail(f"embedded toolchain missing: {problem}")
-        pytest.skip(f"embedded toolchain missing: {problem} (as root: {INSTALL_HINT})")
+    require_debian_tools(missing_tools, PACKAGES)
 
 
 def _scenario_inputs(count: int = 1500) -> dict[str, np.ndarray]:
     """The first samples of both paper scenarios, one after the other."""
     parts = [paper_scenario(s).inputs() for s in ("trapezoid", "saw")]
     return {k: np.concatenate([p[k][:count] for p in parts]) for k in parts[0]}
+
+
+Q31_KEYS = ["sta", "hosm4", "hosm3", "hosm5"]  # the configurations of tests/test_q31.py
 
 
 @cache
@@ -67,11 +58,10 @@ def _q31_case(key: str):
     return directory, lib, fixed, words
 
 
-@pytest.mark.parametrize("core", list(CORES))
-@pytest.mark.parametrize("key", ["sta", "hosm4", "hosm3", "hosm5"])
-def test_q31_is_bit_exact_on_every_core(key, core):
-    directory, lib, fixed, words = _q31_case(key)
-    firmware = build_firmware(Path(directory), lib, core, words, len(words["x"]), report=True)
+def assert_q31_bit_exact(firmware: Firmware, key: str) -> None:
+    """Every output of every sample that `firmware` (built from _q31_case(key)) reports
+    equals the host build's and the Python integer model's."""
+    _, lib, fixed, words = _q31_case(key)
     on_core = run_report(firmware, lib).outputs
     host = lib.run(words)
     model = IntegerModel(fixed).run(words)
@@ -79,6 +69,14 @@ def test_q31_is_bit_exact_on_every_core(key, core):
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} vs host")
         np.testing.assert_array_equal(on_core[field], model[field], err_msg=f"{field} vs model")
     assert np.any(host["status"])  # the stress part reached the status bits
+
+
+@pytest.mark.parametrize("core", list(CORES))
+@pytest.mark.parametrize("key", Q31_KEYS)
+def test_q31_is_bit_exact_on_every_core(key, core):
+    directory, lib, _, words = _q31_case(key)
+    assert_q31_bit_exact(build_firmware(Path(directory), lib, core, words, len(words["x"]),
+                                        report=True), key)
 
 
 @pytest.mark.parametrize("core", list(CORES))

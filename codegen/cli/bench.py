@@ -14,6 +14,7 @@ q31: `generate --target q31` wall time (range analysis included), the Python int
 (sample-steps/s at batch 256), the q31 C through cffi, and the operations of one step.
 Faults: per sensor fault of firmware_sim/faults.py, the status bits, largest estimate and
 recovery time. Cortex-M: per target, estimator and core, the figures of firmware_sim/cortex_m.py.
+RISC-V: per estimator, q31 on RV32IMC (firmware_sim/riscv.py): instructions per step, code.
 Goals: generate all < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at batch 256
 (issue 2); generate q31 < 10 s, integer model >= 2e5 at batch 256 (issue 3); instructions
 per step, code, state and stack on the cores (issue 5), each reported met or not.
@@ -49,8 +50,9 @@ SUMMARY = "measure speed, accuracy and equivalence figures"
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
                "q31 integer model), accuracy against the simulated truth, equivalence of the "
                "targets, the q31 error budget, the sensor faults, and the cost on emulated "
-               "Cortex-M4F and M0 cores (instructions per step, code, state, stack, linked "
-               "routines); print them, or JSON with --json. --quick: speed only.")
+               "Cortex-M4F, M3 and M0 cores (instructions per step, code, state, stack, linked "
+               "routines) and of q31 on RV32IMC; print them, or JSON with --json. --quick: "
+               "speed only.")
 
 BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 #: figure: (goal, "at most" or "at least")
@@ -203,6 +205,7 @@ def cortex_m(config: Config, generated: Path) -> dict:
     QEMU, per function), the estimator's code and data bytes, its state, worst-case stack
     from -fstack-usage and the call graph, the painted stack's high-water mark of the whole
     test program, the library routines linked, and each goal met or not."""
+    from firmware_sim import bare_metal as bm
     from firmware_sim import cortex_m as cm
 
     problem = cm.missing_tools()
@@ -221,8 +224,8 @@ def cortex_m(config: Config, generated: Path) -> dict:
                 short = cm.build_firmware(generated / target, lib, core, inputs, 100, False)
                 long = cm.build_firmware(generated / target, lib, core, inputs, 200, False)
                 reporting = cm.build_firmware(generated / target, lib, core, inputs, 400, True)
-                per_step, by_function = cm.per_step_instructions(short, long)
-                sizes = cm.sizes(long, [name])
+                per_step, by_function = bm.per_step_instructions(short, long)
+                sizes = bm.sizes(long, [name])
                 stack, path = cm.worst_stack(long, f"{name}_step")
                 routines = cm.linked_library_routines(long)
                 figures = {
@@ -233,9 +236,9 @@ def cortex_m(config: Config, generated: Path) -> dict:
                     "data_bytes": sizes["estimator_data"] + sizes["estimator_bss"],
                     "state_bytes": lib.ffi.sizeof(f"{name}_state_t"),
                     "stack_bytes": stack, "stack_path": path,
-                    "program_stack_high_water_bytes": cm.run_report(reporting,
+                    "program_stack_high_water_bytes": bm.run_report(reporting,
                                                                     lib).stack_high_water,
-                    "functions_bytes": {k: v for k, v in cm.function_sizes(long).items()
+                    "functions_bytes": {k: v for k, v in bm.function_sizes(long).items()
                                         if k.startswith(name)},
                     "library_routines": routines,
                     "float_helpers": [r for r in routines if cm.FLOAT_HELPER.match(r)],
@@ -317,6 +320,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
 
+def riscv(config: Config, generated: Path) -> dict:
+    """Per estimator, q31 on RV32IMC: instructions per step (runs of 100 and 200 steps on
+    QEMU, per function), the estimator's code bytes and the test program's stack high-water
+    mark."""
+    from firmware_sim import bare_metal as bm
+    from firmware_sim import riscv as rv
+
+    problem = rv.missing_tools()
+    if problem:
+        return {"skipped": problem}
+    scenario = PAPER_SCENARIOS["trapezoid"](config, duration=1.0)
+    table = {}
+    for estimator in BUILDERS:
+        name = name_of(config, estimator)
+        lib = build(generated / "q31", name)
+        inputs = lib.quantize({k: v[:400] for k, v in scenario.inputs().items()})
+        short, long, reporting = (rv.build_firmware(generated / "q31", lib, inputs, steps,
+                                                    steps == 400) for steps in (100, 200, 400))
+        per_step, by_function = bm.per_step_instructions(short, long)
+        table[f"q31/{estimator}"] = {
+            "instructions_per_step": per_step,
+            "instructions_per_step_by_function": dict(sorted(by_function.items(),
+                                                             key=lambda kv: -kv[1])),
+            "code_bytes": bm.sizes(long, [name])["estimator_text"],
+            "program_stack_high_water_bytes": bm.run_report(reporting, lib).stack_high_water}
+    return table
+
+
 def measure(config: Config, config_path: str | None, generated: Path, quick: bool) -> dict:
     repeats = 1 if quick else 3
     scenario = PAPER_SCENARIOS["trapezoid"](config, duration=20.0)
@@ -353,6 +384,7 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         report["q31_error_budget"] = error_budget(config)
         report["faults"] = faults(config)
         report["cortex_m"] = cortex_m(config, generated)
+        report["riscv"] = riscv(config, generated)
     return report
 
 

@@ -4,12 +4,11 @@
 #include <stdint.h>
 
 #include "semihosting.h"
+#include "stack.h"
 
 extern uint32_t __data_load, __data_start, __data_end, __bss_start, __bss_end;
-extern uint32_t __stack_limit, __stack_top;
+extern uint32_t __stack_top;
 int main(void);
-
-#define STACK_PAINT 0xC5C5C5C5u
 
 void reset_handler(void) __attribute__((noreturn));
 void fault_handler(void) __attribute__((noreturn));
@@ -24,29 +23,12 @@ void reset_handler(void)
     for (to = &__bss_start; to < &__bss_end; ++to) {
         *to = 0u;
     }
-    {
-        /* paint from the stack limit up to a little below the current stack pointer */
-        uint32_t *paint = &__stack_limit;
-        uint32_t *here;
-        __asm__ volatile("mov %0, sp" : "=r"(here));
-        while (paint < here - 16) {
-            *paint++ = STACK_PAINT;
-        }
-    }
+    paint_stack();
 #if defined(__ARM_FP)
     *(volatile uint32_t *)0xE000ED88u |= 0xFu << 20; /* CPACR: CP10 and CP11 full access */
     __asm__ volatile("dsb\n\tisb");
 #endif
     sh_exit(main());
-}
-
-unsigned long stack_high_water(void)
-{
-    const uint32_t *paint = &__stack_limit;
-    while (paint < &__stack_top && *paint == STACK_PAINT) {
-        ++paint;
-    }
-    return (unsigned long)((const char *)&__stack_top - (const char *)paint);
 }
 
 void fault_handler(void)

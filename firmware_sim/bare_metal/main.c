@@ -7,6 +7,7 @@
 
 #include ESTIMATOR_HEADER
 #include "semihosting.h"
+#include "stack.h"
 
 #define PASTE(a, b) a##b
 #define JOIN(a, b) PASTE(a, b) /* expands ESTIMATOR before pasting */
@@ -14,7 +15,6 @@
 
 extern const API(_input_t) scenario[];
 extern const size_t scenario_count;
-unsigned long stack_high_water(void);
 
 #if REPORT
 static void write_hex(char *at, uint32_t word)
