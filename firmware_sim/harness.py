@@ -69,6 +69,14 @@ def frac_bits(header_text: str, name: str) -> dict[str, int]:
     return {field.lower(): int(bits) for field, bits in re.findall(pattern, header_text)}
 
 
+def quantize(inputs: dict[str, np.ndarray], bits: dict[str, int]) -> dict[str, np.ndarray]:
+    """Float inputs as q31 words of {field: fractional bits} (round to nearest, saturated),
+    as a q31 caller would convert its sensor values."""
+    return {field: np.clip(np.floor(np.asarray(v, dtype=np.float64) * 2.0 ** bits[field] + 0.5),
+                           -(2**31), 2**31 - 1).astype(np.int64)
+            for field, v in inputs.items()}
+
+
 @dataclass
 class CompiledEstimator:
     """One estimator of one generated directory, compiled and ready to run."""
@@ -79,10 +87,7 @@ class CompiledEstimator:
 
     def quantize(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Float inputs as the q31 input words (round to nearest, saturated)."""
-        return {field: np.clip(np.floor(np.asarray(v, dtype=np.float64)
-                                        * 2.0 ** self.frac_bits[field] + 0.5),
-                               -(2**31), 2**31 - 1).astype(np.int64)
-                for field, v in inputs.items()}
+        return quantize(inputs, self.frac_bits)
 
     def to_float(self, outputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """q31 output words as values (the status word stays as it is)."""
