@@ -15,6 +15,10 @@ q31: `generate --target q31` wall time (range analysis included), the Python int
 Faults: per sensor fault of firmware_sim/faults.py, the status bits, largest estimate and
 recovery time. Cortex-M: per target, estimator and core, the figures of firmware_sim/cortex_m.py.
 RISC-V: per estimator, q31 on RV32IMC (firmware_sim/riscv.py): instructions per step, code.
+Envelope: per estimator (STA, HOSM N = 3, 4, 5) and plant (paper, heavy), on the scenarios of
+firmware_sim/envelope_scenarios.py with their own configurations (not --config): RMS of
+F_hat - F for the float64 reference and the q31 integer model, their ratio, the samples with
+STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's.
 Goals: generate all < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at batch 256
 (issue 2); generate q31 < 10 s, integer model >= 2e5 at batch 256 (issue 3); instructions
 per step, code, state and stack on the cores (issue 5), each reported met or not.
@@ -41,6 +45,8 @@ from codegen.output import write_files
 from codegen.program import build_program
 from codegen.reference import run_reference
 from firmware_sim.budget import check_budget
+from firmware_sim.envelope_check import VARIANTS, run_envelope
+from firmware_sim.envelope_scenarios import PLANTS
 from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
@@ -49,7 +55,8 @@ from firmware_sim.scenarios import PAPER_SCENARIOS
 SUMMARY = "measure speed, accuracy and equivalence figures"
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
                "q31 integer model), accuracy against the simulated truth, equivalence of the "
-               "targets, the q31 error budget, the sensor faults, and the cost on emulated "
+               "targets, the q31 error budget, the sensor faults, q31 on the envelope "
+               "scenarios, and the cost on emulated "
                "Cortex-M4F, M3 and M0 cores (instructions per step, code, state, stack, linked "
                "routines) and of q31 on RV32IMC; print them, or JSON with --json. --quick: "
                "speed only.")
@@ -279,6 +286,28 @@ def faults(config: Config) -> dict:
     return table
 
 
+def envelope() -> dict:
+    """Per estimator and plant, on every envelope scenario (firmware_sim/envelope_check.py):
+    RMS of F_hat - F of the float64 reference and of the q31 integer model, their ratio and
+    the samples with STATE_SATURATED; per state, the largest ratio over the scenarios of the
+    float64 hull's magnitude to the q31 range's (1: the range is all used; 1/2^k: k bits of
+    precision spent on soundness; above 1: the range does not hold the hull) and where."""
+    table = {}
+    for variant in VARIANTS:
+        for plant in PLANTS:
+            results = run_envelope(plant, variant)
+            for r in results:
+                table[f"{variant}/{plant}/{r.scenario}"] = {
+                    "rms_float64": r.rms_float64, "rms_q31": r.rms_q31,
+                    "ratio": r.rms_q31 / r.rms_float64, "saturated_samples": r.saturated,
+                    "samples": r.samples}
+            for state in results[0].derived:
+                widest = max(results, key=lambda r, s=state: r.hull_ratio[s])
+                table[f"{variant}/{plant}/hull_over_range/{state}"] = {
+                    "ratio": widest.hull_ratio[state], "scenario": widest.scenario}
+    return table
+
+
 def accuracy(config: Config, generated: Path) -> dict:
     table = {}
     for scenario_name, make in PAPER_SCENARIOS.items():
@@ -314,8 +343,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="FILE",
                    help="TOML configuration (default: the built-in paper parameters)")
     p.add_argument("--quick", action="store_true",
-                   help="one repeat each, speed only (no accuracy, equivalence, budget, faults "
-                   "or Cortex-M)")
+                   help="one repeat each, speed only (no accuracy, equivalence, budget, faults, "
+                   "Cortex-M or envelope)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
@@ -385,6 +414,7 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         report["faults"] = faults(config)
         report["cortex_m"] = cortex_m(config, generated)
         report["riscv"] = riscv(config, generated)
+        report["envelope"] = envelope()
     return report
 
 
