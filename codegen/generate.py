@@ -8,10 +8,9 @@ from codegen.backends.c_float import FLOAT_TYPES, render_float_target
 from codegen.backends.c_q31 import render_q31_target
 from codegen.config import Config
 from codegen.errors import UserError
-from codegen.fixed.analysis import input_intervals, library_inputs, state_intervals
+from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
 from codegen.fixed.formats import Rounding
 from codegen.fixed.lower import FixedProgram, FormatError, lower_program
-from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
@@ -21,15 +20,13 @@ TARGETS = (*FLOAT_TYPES, "q31")
 ESTIMATORS = ("sta", "hosm")
 
 
-def fixed_programs(config: Config, models: list[StepModel], programs: list[StepProgram]
-                   ) -> list[FixedProgram]:
-    """The q31 lowering of each program, with its range analysis."""
-    library = library_inputs(config)
+def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedProgram]:
+    """The q31 lowering of each program, its formats derived from the declared envelope."""
     rounding = Rounding(config.q31.rounding)
     try:
         return [lower_program(program, rounding, input_intervals(config, program),
-                              state_intervals(config, model, program, library))
-                for model, program in zip(models, programs, strict=True)]
+                              state_ranges(config, program), output_ranges(config, program))
+                for program in programs]
     except FormatError as err:
         raise UserError(f"q31 refused, nothing written: {err}") from None
 
@@ -42,7 +39,7 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
     files: dict[Path, str] = {}
     for target in targets:
         if target == "q31":
-            fixed = fixed_programs(config, models, programs)
+            fixed = fixed_programs(config, programs)
             rendered = [render_q31_target(p, f, config) for p, f in zip(programs, fixed,
                                                                          strict=True)]
         else:

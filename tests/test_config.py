@@ -55,9 +55,28 @@ BAD = [
     ({"filter": {"numerator": [0.002, 4.28, 9000.0]}}, ["DC gain", "1.02", "allowed: 1"]),
     ({"filter": {"denominator": [1.0, 3.0, 3.0, 1.0], "numerator": [1.0]}}, ["order 3"]),
     ({"ranges": {"x": [0.3, 0.1]}}, ["ranges.x", "min must be below max"]),
+    ({"ranges": {"v": [0.1, 1.0]}}, ["ranges.v = [0.1, 1]", "excludes 0", "stand still"]),
+    ({"ranges": {"a": [-10.0, -1.0]}}, ["ranges.a = [-10, -1]", "excludes 0"]),
+    ({"ranges": {"v": [1.0, -1.0]}}, ["ranges.v", "min must be below max"]),
+    ({"ranges": {"derivatives": [1000.0, 5.0]}}, ["ranges.derivatives has 2 values",
+                                                  "hosm.order = 4 needs 1"]),
+    ({"ranges": {"derivatives": [-3.0]}}, ["ranges.derivatives[0] = -3", "> 0"]),
+    ({"ranges": {"F": [5000.0]}}, ["ranges.F", "[min, max]"]),
+    ({"ranges": {"F": [5000.0, -5000.0]}}, ["ranges.F", "min must be below max"]),
     ({"sta": {"name": "9lives"}}, ["sta.name", "C name"]),
     ({"sta": {"name": "hosm_observer"}}, ["both 'hosm_observer'"]),
 ]
+
+
+def test_derivative_bounds_follow_the_actuator_time_constant():
+    """Above the acceleration each bound is the one below over mu: 10 m/s^2 over the paper's
+    mu = 9.944 ms (the servo-valve, 1 / (0.8 * 125.7 rad/s)) is 1006 m/s^3, then 101 km/s^4."""
+    mu = 1.0 / (0.8 * 125.7)
+    bounds = config_from_dict({"hosm": {"order": 5}}).ranges.derivatives
+    assert bounds == pytest.approx((10.0 / mu, 10.0 / mu**2))
+    assert config_from_dict({"hosm": {"order": 3}}).ranges.derivatives == ()
+    declared = config_from_dict({"ranges": {"derivatives": [250.0]}}).ranges
+    assert declared.derivative(3) == (-250.0, 250.0) and declared.derivative(1) == (-1.0, 1.0)
 
 
 @pytest.mark.parametrize(("raw", "fragments"), BAD, ids=[str(b[0]) for b in BAD])

@@ -59,9 +59,11 @@ def c(tmp_path_factory):
                       f"({expr}); }}")
     cdefs.append("uint64_t isqrt64(uint64_t n);")
     bodies.append("uint64_t isqrt64(uint64_t n) { return smo_isqrt64(n); }")
-    cdefs.append("int32_t store(int32_t a, int32_t shift, int r, uint32_t *status);")
-    bodies.append("int32_t store(int32_t a, int32_t shift, int r, uint32_t *status) "
-                  "{ return smo_store(a, shift, (smo_rounding_t)r, status, 4u); }")
+    store = ("int32_t store(int32_t a, int32_t shift, int32_t lo, int32_t hi, int r, "
+             "uint32_t *status)")
+    cdefs.append(store + ";")
+    bodies.append(store + " { return smo_store(a, shift, lo, hi, (smo_rounding_t)r, status, "
+                  "4u); }")
     source = f'#include "{HEADER_NAME}"\n' + "\n".join(bodies)
     return compile_cached("kernels", "\n".join(cdefs), source, [], [directory])
 
@@ -132,15 +134,21 @@ def test_saturating_and_simple_kernels_edges(c):
 
 
 @pytest.mark.parametrize("rounding", ROUNDINGS)
-def test_store_saturates_and_says_so(c, rounding):
+@pytest.mark.parametrize(("low", "high"), [(-(2**31), 2**31 - 1), (-1000, 7), (-3, -3)])
+def test_store_holds_the_range_and_says_so(c, rounding, low, high):
     for shift in (-32, -3, -1, 0, 1, 5, 62):
-        value, hit = py.store(EDGES, shift, rounding)
+        value, hit = py.store(EDGES, shift, low, high, rounding)
         for a, v, h in zip(EDGES.tolist(), value.tolist(), hit.tolist(), strict=True):
             status = c.ffi.new("uint32_t *", 1)
-            assert c.lib.store(a, shift, 0 if rounding is Rounding.NEAREST else 1, status) == v
+            r = 0 if rounding is Rounding.NEAREST else 1
+            assert c.lib.store(a, shift, low, high, r, status) == v
             assert status[0] == (1 | (4 if h else 0))  # other bits are kept
-    assert py.store(2**31 - 1, -1, Rounding.NEAREST)[1] and not py.store(5, -1,
-                                                                        Rounding.NEAREST)[1]
+    # Independent of the twins: exact arithmetic on Python integers.
+    for a in (2**31 - 1, 5, -5, 1000, -2000):
+        wide = a * 2
+        held = min(max(wide, low), high)
+        value, hit = py.store(a, -1, low, high, Rounding.NEAREST)
+        assert int(value) == held and bool(hit) == (held != wide)
 
 
 def test_isqrt_is_exact(c):

@@ -34,7 +34,7 @@ def _lowered(key: str, fresh: bool = False):
     config = config_from_dict(raw) if raw else default_config()
     which = "sta" if key == "sta" else "hosm"
     models = build_models(config, which)
-    fixed = fixed_programs(config, models, [build_program(m) for m in models])[0]
+    fixed = fixed_programs(config, [build_program(m) for m in models])[0]
     if raw or fresh:
         directory = tempfile.mkdtemp(prefix=f"smo-{key}-")
         generate(config, directory, ["q31"], which)
@@ -139,7 +139,8 @@ def test_explain_prints_the_format_table(tmp_path):
     result = _generate(tmp_path, "--target", "q31", "--estimator", "sta", "--explain",
                        "--out", "o")
     assert result.returncode == 0, result.stderr
-    for fragment in ("x1_hat", "s32.32", "declared range", "simulation + 25%",
+    for fragment in ("x1_hat", "s32.32", "declared range", "envelope of d^1x/dt^1 + 25%",
+                     "z in [-1, 1] by the law", "times l1 gain", "simulated (paper)",
                      "interval analysis", "STATE_SATURATED", "operations"):
         assert fragment in result.stdout
     assert _generate(tmp_path, "--target", "float32", "--explain").returncode == 2

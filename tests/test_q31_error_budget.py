@@ -31,7 +31,7 @@ def _programs():
     config = default_config()
     models = build_models(config)
     programs = [build_program(m) for m in models]
-    return dict(zip(("sta", "hosm"), zip(programs, fixed_programs(config, models, programs),
+    return dict(zip(("sta", "hosm"), zip(programs, fixed_programs(config, programs),
                                          strict=True), strict=True))
 
 

@@ -67,7 +67,10 @@ def _expression(op: Op, rounding: str, saturated: str) -> str:
         case "not":
             return f"!{a[0]}"
         case "store":
-            return f"smo_store({a[0]}, {a[1]}, {rounding}, &status, {saturated})"
+            return (f"smo_store({a[0]}, {a[1]}, {_int(a[2])}, {_int(a[3])}, {rounding}, "
+                    f"&status, {saturated})")
+        case "clamp":
+            return f"smo_clamp({a[0]}, {_int(a[1])}, {_int(a[2])})"
     raise NotImplementedError(f"the q31 C printer has no rule for op {op.kind}")
 
 

@@ -104,7 +104,7 @@ def time_reference(config, estimator: str, scenario, batch: int, steps: int) -> 
 def q31_figures(config: Config, generated: Path, scenario) -> dict:
     """Integer model speed at batch 256 and operation counts of one step, per estimator."""
     models = [BUILDERS[e](config) for e in BUILDERS]
-    fixed = fixed_programs(config, models, [build_program(m) for m in models])
+    fixed = fixed_programs(config, [build_program(m) for m in models])
     figures = {}
     for estimator, program in zip(BUILDERS, fixed, strict=True):
         lib = build(generated / "q31", name_of(config, estimator))
@@ -184,7 +184,7 @@ def error_budget(config) -> dict:
     and per output and state the q31 one-step budget, the largest error seen, their ratio."""
     models = [BUILDERS[e](config) for e in BUILDERS]
     programs = [build_program(m) for m in models]
-    fixed = fixed_programs(config, models, programs)
+    fixed = fixed_programs(config, programs)
     table = {}
     for scenario_name, make in PAPER_SCENARIOS.items():
         scenario = make(config, duration=20.0)

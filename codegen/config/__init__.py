@@ -103,9 +103,24 @@ class TuneConfig:
 
 @dataclass(frozen=True)
 class Ranges:
+    """The declared physical envelope of the machine: the q31 formats follow from it."""
+
     x: tuple[float, float]
     p_r: tuple[float, float]
     p_l: tuple[float, float]
+    v: tuple[float, float]
+    a: tuple[float, float]
+    #: bounds of the 3rd, 4th, ... derivative of x: one per HOSM state above the acceleration
+    derivatives: tuple[float, ...]
+    #: the load force the estimate may report; None: derived from the pressures and areas
+    F: tuple[float, float] | None
+
+    def derivative(self, k: int) -> tuple[float, float]:
+        """The envelope of the k-th time derivative of the stroke (k = 0 is x itself)."""
+        if k < 3:
+            return (self.x, self.v, self.a)[k]
+        bound = self.derivatives[k - 3]
+        return (-bound, bound)
 
 
 @dataclass(frozen=True)
@@ -165,9 +180,9 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     sta = _resolve_sta(values["sta"])
     hosm = _resolve_hosm(values["hosm"], where)
     filt = FilterConfig(**values["filter"])
-    ranges = Ranges(**values["ranges"])
     q31 = Q31Config(**values["q31"])
     actuator = _resolve_actuator(values["actuator"], plant, friction, where)
+    ranges = _resolve_ranges(values["ranges"], hosm.order, actuator, where)
     tune = _resolve_tune(values["tune"], where)
     config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, actuator, tune, source)
     _check_cross_rules(config, where)
@@ -235,7 +250,9 @@ def _check_value(label: str, value: Any, spec: Key, where: str) -> Any:
         return tuple(
             _number(f"{label}[{i}]", v, where, spec.positive) for i, v in enumerate(value)
         )
-    if spec.kind == "range":
+    if spec.kind in ("range", "optional_range"):
+        if value is None and spec.kind == "optional_range":
+            return None
         if not isinstance(value, list | tuple) or len(value) != 2:
             raise UserError(f"{where}: {label} = {value!r} must be a list [min, max]")
         low, high = (_number(f"{label}[{i}]", v, where, False) for i, v in enumerate(value))
@@ -302,6 +319,37 @@ def _resolve_actuator(values: dict[str, Any], plant: PlantParams, friction: Fric
     return ActuatorConfig(values["omega_v"], values["zeta_v"],
                           omega_h if omega_h is not None else 5873.0,
                           zeta_h if zeta_h is not None else 0.5, values["K_omega"])
+
+
+def _resolve_ranges(values: dict[str, Any], order: int, actuator: ActuatorConfig,
+                    where: str) -> Ranges:
+    """The envelope, with the derivative bounds above the acceleration resolved.
+
+    Derived rule: |x^(k+1)| <= |x^(k)| / mu. The load force reaches the piston through the
+    servo-valve and the oil column, lags of time constant mu (eqs. 19-22), so the
+    acceleration cannot change faster than its own bound over mu, nor the jerk faster than
+    its bound over mu, and so on."""
+    for key in ("v", "a"):
+        low, high = values[key]
+        if not low <= 0.0 <= high:
+            raise UserError(f"{where}: ranges.{key} = [{low:g}, {high:g}] excludes 0; allowed: "
+                            "a range with min <= 0 <= max (the piston can stand still)")
+    needed = order - 3
+    derivatives = values["derivatives"]
+    if derivatives is None:
+        from codegen.design.actuator import chattering  # design imports config: not at the top
+
+        mu = chattering(actuator).mu
+        bound = max(abs(b) for b in values["a"])
+        derivatives = []
+        for _ in range(needed):
+            bound /= mu
+            derivatives.append(bound)
+    elif len(derivatives) != needed:
+        raise UserError(f"{where}: ranges.derivatives has {len(derivatives)} values; "
+                        f"hosm.order = {order} needs {needed} (the bounds of the derivatives "
+                        "of x from the 3rd to the order - 1st)")
+    return Ranges(**{**values, "derivatives": tuple(float(d) for d in derivatives)})
 
 
 def _resolve_tune(values: dict[str, Any], where: str) -> TuneConfig:

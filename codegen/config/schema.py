@@ -14,7 +14,8 @@ from typing import Any
 class Key:
     """One configuration key: its kind, default, unit and a one-line meaning."""
 
-    # one of: number, optional_number, numbers, optional_numbers, choice, name, range
+    # one of: number, optional_number, numbers, optional_numbers, choice, name, range,
+    # optional_range
     kind: str
     default: Any
     unit: str
@@ -73,8 +74,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "q31": {
         "rounding": Key("choice", "nearest", "-", "how every right shift of the q31 target "
                         "rounds", choices=("nearest", "floor")),
-        "margin": Key("number", 0.25, "-", "state ranges: simulated extremes widened by this "
-                      "fraction of their magnitude", positive=True),
+        "margin": Key("number", 0.25, "-", "differentiator state ranges: the envelope widened "
+                      "by this fraction of its size, for the estimate's transients",
+                      positive=True),
     },
     "actuator": {
         "omega_v": Key("number", 125.7, "rad/s", "servo-valve natural frequency w0,v (eq. 19)",
@@ -109,6 +111,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "x": Key("range", (0.0, 0.25), "m", "declared stroke range; inputs outside are clamped"),
         "p_r": Key("range", (0.0, 25.0e6), "Pa", "declared full-side chamber pressure range"),
         "p_l": Key("range", (0.0, 25.0e6), "Pa", "declared rod-side chamber pressure range"),
+        "v": Key("range", (-1.0, 1.0), "m/s", "piston velocity envelope; must contain 0"),
+        "a": Key("range", (-10.0, 10.0), "m/s^2", "piston acceleration envelope; must "
+                 "contain 0"),
+        "derivatives": Key("optional_numbers", None, "m/s^k",
+                           "bounds of the 3rd, 4th, ... derivative of x for the HOSM states "
+                           "above the acceleration (hosm.order - 3 values); default each the "
+                           "one below over the actuator time constant mu (eqs. 19-22)",
+                           positive=True),
+        "F": Key("optional_range", None, "N", "load-force envelope the estimate may report; "
+                 "default the hydraulic force of the pressure ranges, widened by the friction "
+                 "bound and m*a"),
     },
 }
 

@@ -1,47 +1,153 @@
-"""Where the q31 formats come from: declared input ranges, and state ranges from simulating
-the float64 reference over the scenario library, widened by a stated margin."""
+"""Where the q31 formats come from: the declared envelope of the machine, never a recording.
+
+Inputs: their declared `[ranges]`. States: the ranges the model's blocks derive from the
+envelope (the differentiators from the envelope of the derivatives they estimate plus their
+error band, the friction states from the friction law's own bounds), and a linear filter's
+states from its input: its input states hold the input's bound, its output states that
+bound times the filter's l1 gain. The force filter's input is the load estimate itself and
+holds the force envelope `ranges.F` (declared, or derived from the pressures and areas, the
+friction bound and m*a). Every other signal: interval analysis of one step
+(`codegen.fixed.intervals`). Simulating the paper scenarios (`simulated_hulls`) is only a
+cross-check that `--explain` prints beside the derived range.
+"""
 
 from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
 
 from codegen.config import Config
-from codegen.fixed.intervals import Interval, bound
+from codegen.fixed.intervals import Interval, UnboundedError, bound
 from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
-from codegen.reference import run_reference
 
-#: Seconds of each library scenario simulated for the state ranges: at least one period of
-#: every motion and load in the library.
+#: Every derived state range is widened by this fraction of its magnitude: room for the q31
+#: rounding of a value that the law keeps exactly at its bound (z = +-1), so that a state
+#: store never saturates on a value inside the envelope.
+ROUNDING_SLACK = 2.0**-10
+#: Seconds of each paper scenario simulated for the cross-check of `--explain`.
 SIMULATED_SECONDS = 6.0
+
+
+@dataclass(frozen=True)
+class DerivedRange:
+    """A signal's range and the rule it follows from."""
+
+    interval: Interval
+    source: str
 
 
 def input_intervals(config: Config, program: StepProgram) -> dict[str, Interval]:
     return {name: Interval(*getattr(config.ranges, name)) for name in program.inputs}
 
 
-def library_inputs(config: Config) -> dict[str, np.ndarray]:
-    """The scenario library as one batch of inputs [T, scenarios]."""
+def _widened(interval: Interval) -> Interval:
+    slack = ROUNDING_SLACK * interval.magnitude
+    return Interval(interval.low - slack, interval.high + slack)
+
+
+def force_envelope(config: Config, program: StepProgram,
+                   known: dict[sp.Symbol, Interval]) -> DerivedRange:
+    """`ranges.F` when declared; else u = A (p_r - n p_l) over the declared pressures, less
+    the friction output's bound and m times the acceleration envelope."""
+    if config.ranges.F is not None:
+        return DerivedRange(Interval(*config.ranges.F), "declared ranges.F")
+    plant = config.plant
+    p_r, p_l = Interval(*config.ranges.p_r), Interval(*config.ranges.p_l)
+    u = Interval(plant.A * p_r.low - plant.A * plant.n * p_l.high,
+                 plant.A * p_r.high - plant.A * plant.n * p_l.low)
+    friction = bound(dict(program.results("out"))["friction"], known)
+    inertia = Interval(*config.ranges.a) * Interval(plant.m, plant.m)
+    return DerivedRange(u + -friction + -inertia,
+                        "A (p_r - n p_l) - friction bound - m a, from ranges")
+
+
+def _through_temporaries(program: StepProgram, known: dict[sp.Symbol, Interval]
+                         ) -> dict[sp.Symbol, Interval]:
+    """`known` and the interval of every step temporary that it bounds, in program order;
+    those that need a state not bounded yet, or the LSBs of formats not chosen yet (log q
+    in 0 < q < 1), are left out, and so is whatever uses them."""
+    env = dict(known)
+    for symbol, expr in program.step.temporaries:
+        if expr.free_symbols <= env.keys():
+            with contextlib.suppress(UnboundedError):
+                env[symbol] = bound(expr, env)
+    return env
+
+
+def state_ranges(config: Config, program: StepProgram) -> dict[str, DerivedRange]:
+    """The range of every state, derived from the envelope (see the module docstring)."""
+    inputs = {sp.Symbol(n, real=True): i for n, i in input_intervals(config, program).items()}
+    ranges: dict[str, DerivedRange] = {}
+    for state in program.states:
+        if state.bound is not None:
+            ranges[state.name] = DerivedRange(_widened(Interval(*state.bound)),
+                                              state.bound_source)
+    known = {**inputs, **{sp.Symbol(n, real=True): r.interval for n, r in ranges.items()}}
+    force_output = dict(program.results("out"))["force"]
+    for filt in program.linear_filters:
+        if sp.Symbol(filt.name, real=True) == force_output:
+            source = force_envelope(config, program, _through_temporaries(program, known))
+            w = source.interval
+            origin = f"force envelope: {source.source}"
+        else:
+            w = _through_temporaries(program, known)[sp.Symbol(f"{filt.name}_in", real=True)]
+            origin = "interval analysis of the filter input"
+        middle, half = (w.low + w.high) / 2, (w.high - w.low) / 2
+        y = Interval(middle - filt.l1_gain * half, middle + filt.l1_gain * half)
+        for name in filt.input_states:
+            ranges[name] = DerivedRange(_widened(w), origin)
+        for name in filt.output_states:
+            ranges[name] = DerivedRange(_widened(y), f"{origin}, times l1 gain "
+                                                     f"{filt.l1_gain:.4g}")
+        known.update({sp.Symbol(n, real=True): ranges[n].interval
+                      for n in (*filt.input_states, *filt.output_states)})
+    missing = [s.name for s in program.states if s.name not in ranges]
+    if missing:
+        raise ValueError(f"{program.name}: states {', '.join(missing)} have no derived range: "
+                         "a block that adds states must bound them (Block.state's bound)")
+    return {s.name: ranges[s.name] for s in program.states}
+
+
+def output_ranges(config: Config, program: StepProgram) -> dict[str, DerivedRange]:
+    """A declared `ranges.F` holds the force output too where it is computed directly (STA);
+    where it is a filter's output (HOSM), the filter's input holds it (`state_ranges`)."""
+    force = dict(program.results("out"))["force"]
+    filtered = any(sp.Symbol(f.name, real=True) == force for f in program.linear_filters)
+    if config.ranges.F is None or filtered:
+        return {}
+    return {"force": DerivedRange(Interval(*config.ranges.F), "declared ranges.F")}
+
+
+def simulated_hulls(config: Config, model: StepModel) -> dict[str, Interval]:
+    """Each state's extremes over the first seconds of the paper scenarios (float64
+    reference): the cross-check that `--explain` prints beside the derived range."""
+    from codegen.reference import run_reference
     from firmware_sim.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
 
     runs = [make(config, duration=SIMULATED_SECONDS) for make in PAPER_SCENARIOS.values()]
-    return {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in ("x", "p_r", "p_l")}
-
-
-def state_intervals(config: Config, model: StepModel, program: StepProgram,
-                    library: dict[str, np.ndarray]) -> dict[str, tuple[Interval, str]]:
-    """Each state's range: the hull of its simulated values over the scenario library and of
-    its initial value over the declared inputs, widened by `q31.margin` of its magnitude."""
+    library = {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in ("x", "p_r", "p_l")}
     history = run_reference(model, library, record_states=True).states
+    return {name: Interval(float(np.min(seen)), float(np.max(seen)))
+            for name, seen in history.items()}
+
+
+def simulated_ranges(config: Config, model: StepModel, program: StepProgram
+                     ) -> dict[str, DerivedRange]:
+    """The rule q31 followed before the envelope: each state's simulated hull, with its
+    initial value over the declared inputs and 0, widened by `q31.margin` of its magnitude.
+    Kept for `smo-codegen bench`, which prints what the soundness of the derived ranges
+    costs against it."""
+    hulls = simulated_hulls(config, model)
     inputs = {sp.Symbol(n, real=True): i for n, i in input_intervals(config, program).items()}
     initial = dict(program.init.results)
-    result = {}
+    ranges = {}
     for state in program.states:
-        seen = history[state.name]
-        hull = Interval(float(np.min(seen)), float(np.max(seen)))
-        hull = hull.hull(bound(initial[state.name], inputs)).hull(Interval(0.0, 0.0))
+        hull = hulls[state.name].hull(bound(initial[state.name], inputs)).hull(Interval(0, 0))
         margin = config.q31.margin * max(hull.magnitude, 1e-9)
-        result[state.name] = (Interval(hull.low - margin, hull.high + margin),
-                              f"simulation + {config.q31.margin:.0%}")
-    return result
+        ranges[state.name] = DerivedRange(Interval(hull.low - margin, hull.high + margin),
+                                          f"simulation + {config.q31.margin:.0%}")
+    return ranges

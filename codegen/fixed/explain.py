@@ -1,27 +1,40 @@
-"""`generate --target q31 --explain`: the format of every signal and where its range came
-from, and the operations of one lowered step."""
+"""`generate --target q31 --explain`: the format of every signal and the rule its range came
+from, the simulated hull of each state beside its derived range (a cross-check), and the
+operations of one lowered step."""
 
 from __future__ import annotations
 
+from codegen.fixed.intervals import Interval
 from codegen.fixed.lower import FixedProgram, Signal
 
 
-def _row(kind: str, signal: Signal, error: float | None) -> str:
-    interval = f"[{signal.interval.low:.6g}, {signal.interval.high:.6g}]"
+def _span(interval: Interval) -> str:
+    return f"[{interval.low:.6g}, {interval.high:.6g}]"
+
+
+def _row(kind: str, signal: Signal, error: float | None, hull: Interval | None) -> str:
     bound = f"{error:.3g}" if error is not None else "-"
-    return (f"  {kind:<11} {signal.name:<14} {interval:<32} {signal.fmt!s:<8} "
-            f"{signal.fmt.lsb:<10.3g} {bound:<11} {signal.source}")
+    seen = _span(hull) if hull is not None else "-"
+    return (f"  {kind:<11} {signal.name:<14} {_span(signal.interval):<32} {signal.fmt!s:<8} "
+            f"{signal.fmt.lsb:<10.3g} {bound:<11} {seen:<26} {signal.source}")
 
 
-def explain(fixed: FixedProgram) -> str:
+def explain(fixed: FixedProgram, hulls: dict[str, Interval] | None = None) -> str:
+    """The table; `hulls` are the states' simulated extremes (paper scenarios, float64)."""
+    hulls = hulls or {}
     lines = [f"{fixed.name}: q31, every right shift rounds {fixed.rounding.value}",
              f"  {'kind':<11} {'signal':<14} {'range':<32} {'format':<8} {'LSB':<10} "
-             f"{'step error':<11} source"]
+             f"{'step error':<11} {'simulated (paper)':<26} source"]
     errors = {("output", n.split(".", 1)[1]) if n.startswith("out.") else
               ("state", n.split(".", 1)[1]): e for n, e in fixed.step_errors.items()}
     for kind, group in (("input", fixed.inputs), ("state", fixed.states),
                         ("output", fixed.outputs), ("temporary", fixed.temporaries)):
-        lines += [_row(kind, signal, errors.get((kind, signal.name))) for signal in group]
+        lines += [_row(kind, signal, errors.get((kind, signal.name)),
+                       hulls.get(signal.name) if kind == "state" else None)
+                  for signal in group]
+    lines.append("  range: inputs as declared, states derived from the declared envelope "
+                 "(source), the rest by interval analysis; simulated: the float64 state's "
+                 "extremes over the paper scenarios, a cross-check only")
     lines.append("  step error: the error budget of one step from the float64 state (quantised "
                  "to nearest) against float64, for outputs and next states, when every "
                  f"decision agrees with float64's; the {len(fixed.decisions)} decisions are: "

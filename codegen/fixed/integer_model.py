@@ -48,6 +48,8 @@ def _expression(op: Op) -> str:
             return f"k.power({_v(a[0])}, {a[1]}, {a[2]}, {a[3]}, R)"
         case "select":
             return f"np.where({_v(a[0])}, {_v(a[1])}, {_v(a[2])})"
+        case "clamp":
+            return f"k.clamp({_v(a[0])}, {a[1]}, {a[2]})"
         case "cmpc":
             return f"{_COMPARE[a[0]]}({_v(a[1])}, {a[2]})"
         case "cmp":
@@ -67,7 +69,8 @@ def _lines(ops: list[Op]) -> list[str]:
     lines = []
     for op in ops:
         if op.kind == "store":
-            lines.append(f"{_v(op.target)}, hit = k.store({_v(op.args[0])}, {op.args[1]}, R)")
+            lines.append(f"{_v(op.target)}, hit = k.store({_v(op.args[0])}, {op.args[1]}, "
+                         f"{op.args[2]}, {op.args[3]}, R)")
             lines.append("saturated = saturated | hit")
         else:
             lines.append(f"{_v(op.target)} = {_expression(op)}")

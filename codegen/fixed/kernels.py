@@ -60,10 +60,11 @@ def requant(a: object, shift: int, rounding: Rounding) -> Array:
     return sat32(_i64(a) * (np.int64(1) << np.int64(-shift)))
 
 
-def store(a: object, shift: int, rounding: Rounding) -> tuple[Array, Array]:
-    """a moved to a state's format: (saturated value, whether it saturated)."""
+def store(a: object, shift: int, low: int, high: int, rounding: Rounding
+          ) -> tuple[Array, Array]:
+    """a moved to a state's format and held in [low, high]: (value, whether it was held)."""
     wide = shr_round(a, shift, rounding) if shift > 0 else _i64(a) * (np.int64(1) << -shift)
-    return sat32(wide), (wide > INT32_MAX) | (wide < INT32_MIN)
+    return clamp(wide, low, high), (wide > high) | (wide < low)
 
 
 def abs_sat(a: object) -> Array:

@@ -1,24 +1,30 @@
 """The fixed-point lowering: a step program becomes three-address integer operations.
 
-Every signal gets its own 32-bit format, the tightest that holds its interval (inputs: their
-declared range; states: simulated extremes widened by a margin; every other signal: interval
-analysis of one step, so no intermediate can overflow for inputs in range). Constants are
-quantised in the format that keeps their precision, products are formed in 64 bits, every
-right shift rounds as configured, and state stores saturate at the state's format and say
-so in the status word. The C printer and the Python integer model both execute the result.
+Every signal gets its own 32-bit format, the tightest that holds its interval: inputs their
+declared range, states the range derived from the declared envelope (`analysis`), every other
+signal the interval analysis of one step from those, so that no operation can leave its
+format for any input (inputs are clamped to their ranges first) and any state inside its
+range. A state store is the one place a value can leave its range (the machine left its
+envelope): it is held at the range's bound and raises STATE_SATURATED. A value computed in a
+branch is computed from operands clamped to the branch's conditions, so that the branch not
+taken cannot overflow either. Constants are quantised in the format that keeps their
+precision, products are formed in 64 bits, and every right shift rounds as configured. The
+C printer and the Python integer model both execute the result.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import ChainMap
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
+from codegen.fixed.analysis import DerivedRange
 from codegen.fixed.coefficients import ERROR_BOUNDS
 from codegen.fixed.formats import QFormat, Rounding
 from codegen.fixed.intervals import (
@@ -44,9 +50,21 @@ FORCE_LSB_LIMIT = 2.0**-4
 #: A state that tracks an input (initialised from it, as x1_hat tracks x) must resolve the
 #: input's declared range to this many bits, or e = x - x1_hat loses its meaning.
 TRACKING_BITS = 20
+#: A signal's format holds its interval widened by this fraction of its magnitude, so that
+#: the value computed (the exact one plus rounding) stays inside it; `emit` checks it does.
+FORMAT_SLACK = 2.0**-16
+#: The top differentiator state must resolve its per-step change in the sliding mode
+#: (Ts k2 for STA, Ts k_N L for HOSM) to this many bits, or the injection loses its effect.
+STEP_CHANGE_BITS = 8
 #: Equal pieces of a root signal's interval over which its rounding errors are bounded (the
 #: geometric pieces toward zero, where the error rules change fastest, come on top).
 EXACT_ROOT_PIECES = 8
+
+
+def format_for(interval: Interval) -> QFormat:
+    """The tightest format that holds `interval` with FORMAT_SLACK to spare."""
+    slack = FORMAT_SLACK * interval.magnitude
+    return QFormat.for_range(interval.low - slack, interval.high + slack)
 
 
 class FormatError(ValueError):
@@ -75,6 +93,34 @@ class Operand:
     fmt: QFormat | None
     interval: Interval
     error: float = 0.0
+    #: bounds |value - exact value of the same step on the q31 inputs and states as they
+    #: are|: this step's own rounding
+    own: float = 0.0
+    #: an enclosure of the value computed, for any input word and any state in its range:
+    #: what the proof that no format overflows needs (None: the interval itself)
+    reach: Interval | None = None
+
+    @property
+    def reached(self) -> Interval:
+        return self.interval if self.reach is None else self.reach
+
+
+class _OwnErrors(Mapping[str, Operand]):
+    """Operands seen with their own rounding as their error, so that the error rules bound
+    the own rounding of what is computed from them."""
+
+    def __init__(self, known: Mapping[str, Operand]) -> None:
+        self.known = known
+
+    def __getitem__(self, name: str) -> Operand:
+        operand = self.known[name]
+        return replace(operand, error=operand.own)
+
+    def __iter__(self):
+        return iter(self.known)
+
+    def __len__(self) -> int:
+        return len(self.known)
 
 
 @dataclass(frozen=True)
@@ -141,6 +187,9 @@ class Lowering:
         #: the section's named temporaries, for error bounds through one signal
         self.definitions: dict[sp.Symbol, sp.Basic] = {}
         self.op_of: dict[str, Op] = {}
+        self.clamps: dict[tuple[str, int, int], Operand] = {}
+        #: signals a branch narrowed and that get clamped where the branch first uses them
+        self.pending: set[sp.Symbol] = set()
 
     # --- helpers -------------------------------------------------------------------------
     def _name(self) -> str:
@@ -148,16 +197,66 @@ class Lowering:
         return f"q{self.counter}"
 
     def emit(self, kind: str, args: tuple, fmt: QFormat | None, interval: Interval,
-             target: str | None = None, error: float | None = None) -> Operand:
+             target: str | None = None, error: float | None = None,
+             own: float | None = None, check: bool = True) -> Operand:
+        """Append one op. With `check`, prove that its value fits its format: the interval
+        holds the exact value, and the value computed is within its own rounding of it."""
         name = target or self._name()
         op = Op(name, kind, args, fmt)
         self.ops.append(op)
         self.op_of[name] = op
         if error is None:
             error = self._error(kind, args, fmt)
-        operand = Operand(name, fmt, interval, error)
+        if own is None:
+            own = self._error(kind, args, fmt, _OwnErrors(self.by_name))
+        reach = None if fmt is None else _intersect(
+            self._reach(op), Interval(interval.low - own, interval.high + own))
+        operand = Operand(name, fmt, interval, error, own, reach)
         self.by_name[name] = operand
+        if check:
+            self.check(operand)
         return operand
+
+    def _reach(self, op: Op) -> Interval:
+        """Where the value computed by `op` can be, from where its operands' values can be
+        (not their exact values): the op's image of those, widened by its own rounding with
+        its operands taken as exact. Unlike `interval` +- `own`, this needs no Lipschitz
+        bound, so it stays tight through |e|^(1/5) near e = 0."""
+        known = self.by_name
+        exact = {n: Operand(n, o.fmt, o.reached) for n, o in known.items()
+                 if n in op.args and isinstance(n, str)}
+        image = ChainMap(exact, known)
+        if op.kind == "const":
+            value = op.fmt.to_float(op.args[0])
+            return Interval(value, value)
+        if op.kind in ("clamp", "store"):
+            inner = known[op.args[0]].reached
+            low, high = (op.fmt.to_float(op.args[k]) for k in ((1, 2) if op.kind == "clamp"
+                                                               else (2, 3)))
+            return Interval(min(max(inner.low, low), high), max(min(inner.high, high), low))
+        if op.kind in ("ln", "power"):
+            inner = known[op.args[0]].reached
+            if op.kind == "ln":
+                floor = known[op.args[0]].fmt.lsb
+                whole = Interval(math.log(max(inner.low, floor)), math.log(max(inner.high,
+                                                                              floor)))
+            else:
+                exponent = op.args[2] / 2.0**30
+                whole = inner.clip(0.0, math.inf).monotone(lambda a: a ** exponent)
+        else:
+            whole = _op_interval(op, image)
+        slack = self._error(op.kind, op.args, op.fmt, image)
+        return Interval(whole.low - slack, whole.high + slack)
+
+    def check(self, operand: Operand) -> None:
+        """The proof that an op cannot leave its format (for any input, any state in its
+        range), or the error that says the lowering got it wrong."""
+        reached = operand.reached
+        if operand.fmt is not None and not operand.fmt.holds(reached.low, reached.high):
+            raise FormatError(
+                f"{self.context}: {operand.name} in {operand.fmt} can reach "
+                f"[{reached.low:.6g}, {reached.high:.6g}]; this is a bug of the lowering "
+                "(codegen/fixed/lower.py), please report it")
 
     # --- error bounds ----------------------------------------------------------------------
     def _rounding(self, fmt: QFormat | None, shift: int) -> float:
@@ -181,7 +280,7 @@ class Lowering:
         def mag(i: int) -> float:
             return operand(i).interval.magnitude
 
-        if kind in ("copy", "abs", "neg"):
+        if kind in ("copy", "abs", "neg", "clamp"):
             return err(0)
         if kind == "add":
             return err(0) + err(1)
@@ -223,7 +322,11 @@ class Lowering:
             self.bounds_env, self.bounds_cache = self.env, {}
         return bound(expr, self.intervals(), self.lsbs(), self.bounds_cache)
 
-    def to_format(self, operand: Operand, fmt: QFormat) -> Operand:
+    def to_format(self, operand: Operand, fmt: QFormat, interval: Interval | None = None
+                  ) -> Operand:
+        """The operand requantised into fmt; `interval`, where given, is the enclosure of the
+        expression that fmt was chosen for, tighter than the operand's (which a product's
+        factors give), and the caller checks the result once its errors are final."""
         if operand.fmt == fmt:
             return operand
         shift = operand.fmt.frac_bits - fmt.frac_bits
@@ -232,18 +335,33 @@ class Lowering:
                 f"{self.context}: a term in {operand.fmt} would need a shift of {shift} bits "
                 f"to join {fmt}: the values meeting there span more than 32-bit words carry; "
                 "narrow the declared [ranges], or the L or gains that make them so large")
-        return self.emit("requant", (operand.name, shift), fmt, operand.interval)
+        within = operand.interval if interval is None else _intersect(operand.interval,
+                                                                       interval)
+        return self.emit("requant", (operand.name, shift), fmt, within,
+                         check=interval is None)
+
+    def store(self, value: Operand, signal: Signal) -> Operand:
+        """`value` moved to the signal's format and held inside its range, setting
+        STATE_SATURATED where it was outside (only when the machine left its envelope)."""
+        low = math.ceil(math.ldexp(signal.interval.low, signal.fmt.frac_bits))
+        high = math.floor(math.ldexp(signal.interval.high, signal.fmt.frac_bits))
+        shift = value.fmt.frac_bits - signal.fmt.frac_bits
+        return self.emit("store", (value.name, shift, low, high), signal.fmt, signal.interval)
 
     def constant(self, value: float, fmt: QFormat | None = None) -> Operand:
         fmt = fmt or QFormat.for_range(value, value)
         integer = fmt.quantize(value, Rounding.NEAREST)
-        return self.emit("const", (integer,), fmt, Interval(value, value),
-                         error=abs(fmt.to_float(integer) - value))
+        error = abs(fmt.to_float(integer) - value)
+        return self.emit("const", (integer,), fmt, Interval(value, value), error=error,
+                         own=error)
 
     # --- expressions -------------------------------------------------------------------------
     def lower(self, expr: sp.Basic, target: str | None = None) -> Operand:
         if expr.is_Symbol:
             operand = self.env[expr]
+            if expr in self.pending and operand.fmt is not None:
+                operand = self.env[expr] = self._clamped(operand)
+                self.pending = self.pending - {expr}
             if target is None:
                 return operand
             return self.emit("copy", (operand.name,), operand.fmt, operand.interval, target)
@@ -257,24 +375,31 @@ class Lowering:
         if isinstance(expr, sp.logic.boolalg.Boolean) and not expr.is_Symbol:
             return self._boolean(expr, target)
         interval = self.interval_of(expr)
-        fmt = QFormat.for_range(interval.low, interval.high)
+        fmt = format_for(interval)
         if expr.is_Number:
             integer = fmt.quantize(float(expr))
-            return self.emit("const", (integer,), fmt, interval, target,
-                             error=abs(fmt.to_float(integer) - float(expr)))
-        result = self.finish(self._operation(expr, fmt, interval), fmt, target)
-        better = self._through_one_signal(expr, result)
-        if better is not None and better < result.error:
-            result = Operand(result.name, result.fmt, result.interval, better)
-            self.by_name[result.name] = result
+            error = abs(fmt.to_float(integer) - float(expr))
+            return self.emit("const", (integer,), fmt, interval, target, error=error,
+                             own=error)
+        result = self.finish(self._operation(expr, fmt, interval), fmt, target, interval)
+        better = {which: self._through_one_signal(expr, result, which)
+                  for which in ("error", "own")}
+        result = replace(result, **{which: bound for which, bound in better.items()
+                                    if bound is not None and bound < getattr(result, which)})
+        result = replace(result, reach=_intersect(result.reached, Interval(
+            interval.low - result.own, interval.high + result.own)))
+        self.by_name[result.name] = result
+        self.check(result)
         return result
 
-    def _through_one_signal(self, expr: sp.Basic, result: Operand) -> float | None:
+    def _through_one_signal(self, expr: sp.Basic, result: Operand, which: str
+                            ) -> float | None:
         """A tighter error bound when expr depends on one signal s only (directly, or
         through this section's temporaries): the modulus of continuity of f at s's error,
         plus f's own rounding with s exact, bounded piece by piece over s's interval. The
         product rule pairs worst cases of factors that occur at different s (q and ln q in
-        q (1 - ln q); sqrt|e| and sqrt(sqrt|e|)); this does not."""
+        q (1 - ln q); sqrt|e| and sqrt(sqrt|e|)); this does not. `which` is the bound to
+        tighten: "error" (against float64) or "own" (this step's rounding)."""
         forms = [expr]  # as written: conditions on its own signal still narrow
         expanded = expr
         for _ in range(8):
@@ -290,16 +415,20 @@ class Lowering:
                 continue
             signal = next(iter(form.free_symbols))
             operand = self.env.get(signal)
-            if operand is None or operand.error == 0.0:
+            if operand is None:
                 continue
             ops = self._ops_between(operand.name, result.name)
             if ops is None:
                 continue
-            try:
-                moved = modulus(form, signal, operand.interval, operand.error, self.lsbs())
-            except UnboundedError:
-                continue  # this form cannot be bounded; the product rule's bound stands
-            bounds.append(moved + self._error_with_exact_root(operand, ops, result.name))
+            moved = 0.0
+            if getattr(operand, which) > 0.0:
+                try:
+                    moved = modulus(form, signal, operand.interval, getattr(operand, which),
+                                    self.lsbs())
+                except UnboundedError:
+                    continue  # this form cannot be bounded; the product rule's bound stands
+            bounds.append(moved + self._error_with_exact_root(operand, ops, result.name,
+                                                              which))
         return min(bounds) if bounds else None
 
     def _ops_between(self, root: str, result: str) -> list[Op] | None:
@@ -318,7 +447,8 @@ class Lowering:
             pending.extend(a for a in op.args if isinstance(a, str) and a in self.by_name)
         return [op for op in self.ops if op.target in needed]
 
-    def _error_with_exact_root(self, root: Operand, ops: list[Op], result: str) -> float:
+    def _error_with_exact_root(self, root: Operand, ops: list[Op], result: str,
+                               which: str = "error") -> float:
         """The error of `result` when `root` is exact: the real ops' error rules run again
         over each piece of root's interval, with every interval narrowed to the piece (and
         never wider than its bound over the whole)."""
@@ -334,7 +464,7 @@ class Lowering:
                 if op.kind == "const":
                     error = whole.error
                 local[op.target] = Operand(op.target, op.fmt, narrowed,
-                                           min(error, whole.error))
+                                           min(error, getattr(whole, which)))
             worst = max(worst, local[result].error)
         return worst
 
@@ -391,20 +521,35 @@ class Lowering:
         frac = min(max(operand.fmt.frac_bits, 0), most)
         return self.to_format(operand, QFormat(frac)) if frac != operand.fmt.frac_bits else operand
 
-    def finish(self, operand: Operand, fmt: QFormat, target: str | None) -> Operand:
-        """The operand in `fmt`, under the name `target` when one is asked for."""
-        operand = self.to_format(operand, fmt)
+    def finish(self, operand: Operand, fmt: QFormat, target: str | None,
+               interval: Interval) -> Operand:
+        """The operand in `fmt` (chosen for the expression's `interval`), under the name
+        `target` when one is asked for; unchecked until `_lower` has its final errors."""
+        operand = self.to_format(operand, fmt, interval)
         if target is None or operand.name == target:
             return operand
-        return self.emit("copy", (operand.name,), fmt, operand.interval, target)
+        return self.emit("copy", (operand.name,), fmt, operand.interval, target, check=False)
 
     def _sum(self, expr: sp.Add, fmt: QFormat, interval: Interval) -> Operand:
-        terms = [self.constant(float(arg), fmt) if arg.is_Number
-                 else self.to_format(self.lower(arg), fmt) for arg in expr.args]
+        """The terms added in one working format that holds every term and every partial
+        sum (which can exceed the sum's own interval when terms cancel), then moved to fmt."""
+        lowered = [None if arg.is_Number else self.lower(arg) for arg in expr.args]
+        spans = [Interval(float(a), float(a)) if o is None else o.interval
+                 for a, o in zip(expr.args, lowered, strict=True)]
+        partials = list(itertools.accumulate(spans, lambda a, b: a + b))
+        work = interval
+        for span in [*spans, *partials[:-1]]:
+            work = work.hull(span)
+        work_fmt = format_for(work)
+        terms = [self.constant(float(arg), work_fmt) if operand is None
+                 else self.to_format(operand, work_fmt)
+                 for arg, operand in zip(expr.args, lowered, strict=True)]
         result = terms[0]
-        for term in terms[1:]:
-            result = self.emit("add", (result.name, term.name), fmt, interval)
-        return result
+        for term, partial in zip(terms[1:], partials[1:], strict=True):
+            last = term is terms[-1]
+            result = self.emit("add", (result.name, term.name), work_fmt,
+                               _intersect(partial, interval) if last else partial)
+        return self.to_format(result, fmt)
 
     def _product(self, coeff_factors: tuple, fmt: QFormat, interval: Interval) -> Operand:
         coefficient, factors = coeff_factors
@@ -415,7 +560,7 @@ class Lowering:
         result = operands[0]
         for operand in operands[1:]:
             partial = result.interval * operand.interval
-            part_fmt = QFormat.for_range(partial.low, partial.high)
+            part_fmt = format_for(partial)
             shift = result.fmt.frac_bits + operand.fmt.frac_bits - part_fmt.frac_bits
             if shift < 0:  # the exact product already fits: keep all its bits
                 part_fmt, shift = QFormat(result.fmt.frac_bits + operand.fmt.frac_bits), 0
@@ -434,24 +579,26 @@ class Lowering:
                          interval)
 
     def _select(self, expr: sp.Piecewise, fmt: QFormat, interval: Interval) -> Operand:
-        """Nested selects; each branch's value is lowered where its conditions hold (all
-        branches are computed, as in the integer model; every kernel saturates, so values
-        computed outside their branch are harmless)."""
+        """Nested selects. Every branch is computed (straight-line code, as in the integer
+        model), each from its operands clamped to where its conditions hold, so that the
+        branches not taken stay inside their formats too (log q of a clamped q >= 1 LSB)."""
         branches = []
-        outer_env, outer_memo = self.env, self.memo
+        outer_env, outer_memo, outer_pending = self.env, self.memo, self.pending
         outer = self.intervals()
         reached = outer
         for value, cond in expr.args:
             here = reached if cond is sp.true else narrow(cond, reached, True, self.lsbs())
-            self.env = {s: Operand(o.name, o.fmt, here.get(s, o.interval), o.error)
+            self.env = {s: replace(o, interval=here.get(s, o.interval))
                         for s, o in outer_env.items()}
+            self.pending = outer_pending | {s for s, o in outer_env.items()
+                                            if here.get(s, o.interval) != o.interval}
             outer_names = {o.name: self.by_name[o.name] for o in outer_env.values()}
             self.by_name.update({o.name: o for o in self.env.values()})
             # Operands lowered under narrowed intervals must not serve outside the branch.
             self.memo = outer_memo if here == outer else {}
             operand = (self.constant(float(value), fmt) if value.is_Number
                        else self.to_format(self.lower(value), fmt))
-            self.env, self.memo = outer_env, outer_memo
+            self.env, self.memo, self.pending = outer_env, outer_memo, outer_pending
             self.by_name.update(outer_names)
             branches.append((operand, None if cond is sp.true else self.lower(cond)))
             if cond is not sp.true:
@@ -460,6 +607,19 @@ class Lowering:
         for operand, cond in reversed(branches[:-1]):
             result = self.emit("select", (cond.name, operand.name, result.name), fmt, interval)
         return result
+
+    def _clamped(self, operand: Operand) -> Operand:
+        """A signal clamped to its interval as a branch narrowed it, where the branch first
+        uses it. Clamping never adds error: it is 1-Lipschitz and, when the branch is
+        taken, the exact value is inside."""
+        interval = operand.interval
+        low = math.ceil(math.ldexp(interval.low, operand.fmt.frac_bits))
+        high = math.floor(math.ldexp(interval.high, operand.fmt.frac_bits))
+        key = (operand.name, low, high)
+        if key not in self.clamps:
+            self.clamps[key] = self.emit("clamp", (operand.name, low, high), operand.fmt,
+                                         interval, error=operand.error, own=operand.own)
+        return self.clamps[key]
 
     # --- booleans --------------------------------------------------------------------------
     def _boolean(self, expr: sp.Basic, target: str | None) -> Operand:
@@ -512,6 +672,8 @@ def _op_interval(op: Op, known: Mapping[str, Operand]) -> Interval:
             return known[op.target].interval
         case "copy" | "requant" | "store":
             return arg(0)
+        case "clamp":
+            return _intersect(arg(0), known[op.target].interval)
         case "add":
             return arg(0) + arg(1)
         case "neg":
@@ -543,12 +705,14 @@ def _integer_comparison(op: str, scaled: Fraction) -> tuple[str, int]:
 
 
 def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
-                  states: dict[str, tuple[Interval, str]]) -> FixedProgram:
-    """Lower `program` with the given input and state intervals (and where they came from).
+                  states: Mapping[str, DerivedRange],
+                  outputs: Mapping[str, DerivedRange] | None = None) -> FixedProgram:
+    """Lower `program` with the given input intervals and derived state ranges; an output
+    given a range in `outputs` is held inside it like a state.
 
     Raises FormatError when a signal cannot be held with the precision it needs."""
     try:
-        fixed = _lower_program(program, rounding, inputs, states)
+        fixed = _lower_program(program, rounding, inputs, states, outputs or {})
     except UnsupportedError as err:
         raise FormatError(
             f"{program.name}: the q31 target cannot compute this in fixed point ({err}); it "
@@ -570,6 +734,18 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
                     f"{state.fmt} (LSB {state.fmt.lsb:.3g}), coarser than {TRACKING_BITS} bits "
                     f"of {source.name}'s declared range (LSB {needed:.3g}); lower the "
                     "differentiator's L or gains, or narrow the declared range")
+    for state in program.states:
+        if state.step_change is None:
+            continue
+        signal = next(s for s in fixed.states if s.name == state.name)
+        needed = state.step_change * 2.0**-STEP_CHANGE_BITS
+        if signal.fmt.lsb > needed:
+            raise FormatError(
+                f"{program.name}: state {state.name} moves by {state.step_change:.3g} a step "
+                f"in the sliding mode and needs an LSB of {needed:.3g} ({STEP_CHANGE_BITS} "
+                f"bits of it), but its range [{signal.interval.low:.4g}, "
+                f"{signal.interval.high:.4g}] leaves it {signal.fmt} (LSB {signal.fmt.lsb:.3g})"
+                "; narrow the declared [ranges] (v, a, derivatives) or q31.margin")
     force = next(s for s in fixed.outputs if s.name == "force")
     if force.fmt.lsb > FORCE_LSB_LIMIT:
         needed = math.ceil(math.log2(force.interval.magnitude / FORCE_LSB_LIMIT)) + 1
@@ -582,18 +758,25 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
 
 
 def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
-                   states: dict[str, tuple[Interval, str]]) -> FixedProgram:
+                   states: Mapping[str, DerivedRange], outputs: Mapping[str, DerivedRange]
+                   ) -> FixedProgram:
     def signal(name: str, interval: Interval, source: str) -> Signal:
         return Signal(name, QFormat.for_range(interval.low, interval.high), interval, source)
 
     input_signals = [signal(n, inputs[n], "declared range") for n in program.inputs]
-    state_signals = [signal(s.name, *states[s.name]) for s in program.states]
+    state_signals = [signal(s.name, states[s.name].interval, states[s.name].source)
+                     for s in program.states]
     fixed = FixedProgram(program.name, rounding, input_signals, state_signals, [],
                          [(f.name, f.bit, f.meaning) for f in program.flags])
     fixed.flags.append(("STATE_SATURATED", len(program.flags),
-                        "a state reached the bound of its format and was saturated"))
-    # Inputs and states start from float64 values quantised to nearest: 1/2 LSB.
-    base = {sp.Symbol(s.name, real=True): Operand(s.name, s.fmt, s.interval, s.fmt.lsb / 2)
+                        "a state (or the force estimate) left the range derived from the "
+                        "declared envelope and was held at its bound"))
+    # Inputs and states start from float64 values quantised to nearest: 1/2 LSB. An input
+    # word can be anything (the step clamps it first); a state is inside its range.
+    base = {sp.Symbol(s.name, real=True):
+            Operand(s.name, s.fmt, s.interval, s.fmt.lsb / 2,
+                    reach=Interval(s.fmt.min_value, s.fmt.max_value) if s in input_signals
+                    else None)
             for s in [*input_signals, *state_signals]}
 
     init = Lowering(rounding, {k: v for k, v in base.items() if k.name in program.inputs})
@@ -621,10 +804,19 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
         interval = operand.interval
         out_signal = next((s for s in state_signals if s.name == getattr(expr, "name", "")),
                           None)
-        fmt = out_signal.fmt if out_signal else QFormat.for_range(interval.low, interval.high)
-        source = f"state {out_signal.name}" if out_signal else "interval analysis"
-        fixed.outputs.append(Signal(name, fmt, interval, source))
-        final = step.to_format(operand, fmt)
+        declared = outputs.get(name)
+        if out_signal:
+            fixed.outputs.append(Signal(name, out_signal.fmt, interval, f"state {out_signal.name}"))
+            final = step.to_format(operand, out_signal.fmt)
+        elif declared and not (declared.interval.low <= interval.low
+                               and interval.high <= declared.interval.high):
+            held = signal(name, declared.interval, declared.source)
+            fixed.outputs.append(held)
+            final = step.store(operand, held)
+        else:
+            fmt = QFormat.for_range(interval.low, interval.high)
+            fixed.outputs.append(Signal(name, fmt, interval, "interval analysis"))
+            final = step.to_format(operand, fmt)
         fixed.step_outputs[name] = final.name
         fixed.step_errors[f"out.{name}"] = final.error
     for name, expr in program.results("flag"):
@@ -632,9 +824,7 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
     for name, expr in program.results("state"):
         state = next(s for s in state_signals if s.name == name)
         step.context = f"{program.name}, next value of state {name}"
-        value = step.lower(expr)
-        stored = step.emit("store", (value.name, value.fmt.frac_bits - state.fmt.frac_bits),
-                           state.fmt, state.interval)
+        stored = step.store(step.lower(expr), state)
         fixed.step_states[name] = stored.name
         fixed.step_errors[f"state.{name}"] = stored.error
     fixed.step_ops = step.ops

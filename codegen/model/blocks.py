@@ -10,7 +10,9 @@ from __future__ import annotations
 from collections.abc import Sized
 from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
+from scipy.signal import lfilter
 
 #: The estimator outputs of SPEC.md section 5, in struct order.
 OUTPUT_NAMES = ("force", "velocity", "acceleration", "friction")
@@ -25,11 +27,20 @@ def signal(name: str) -> sp.Symbol:
 
 @dataclass(frozen=True)
 class State:
-    """A state variable, its initial value (from the first sample's inputs) and its meaning."""
+    """A state variable, its initial value (from the first sample's inputs) and its meaning.
+
+    `bound` is the range the state keeps while the machine stays inside its declared
+    envelope, and `bound_source` the rule it follows from; q31 sizes the state by it. None
+    where the block cannot know it (a filter's states follow from its input, later)."""
 
     symbol: sp.Symbol
     initial: sp.Expr
     meaning: str
+    bound: tuple[float, float] | None = None
+    bound_source: str = ""
+    #: the change of one step that the state's format must resolve (a differentiator's top
+    #: state moves by Ts k_N L in the sliding mode), or None
+    step_change: float | None = None
 
 
 @dataclass(frozen=True)
@@ -66,6 +77,25 @@ class LinearFilter:
     @property
     def order(self) -> int:
         return len(self.a) - 1
+
+    def l1_gain(self) -> float:
+        """sum |h[k]| of the impulse response: the bound of |y| over inputs |w| <= 1, so the
+        filter's states are bounded by their input's bound (and times this gain). The sum
+        runs until the response has decayed below 1e-15 of its sum; the tail beyond is
+        bounded geometrically by the spectral radius and added."""
+        a = np.asarray(self.a)
+        radius = float(max(np.abs(np.roots(a)))) if len(a) > 1 else 0.0
+        length = 64
+        while True:
+            impulse = np.zeros(length)
+            impulse[0] = 1.0
+            h = lfilter(self.b, self.a, impulse)
+            total = float(np.sum(np.abs(h)))
+            if abs(h[-1]) < 1e-15 * total or length > 1 << 22:
+                break
+            length *= 4
+        tail = abs(h[-1]) * radius / (1.0 - radius) * length if radius > 0 else 0.0
+        return float(total + tail)
 
     def state_names(self) -> tuple[list[str], list[str]]:
         """Names of its direct-form-I states: past inputs w1..wn and past outputs y1..yn."""
@@ -104,9 +134,12 @@ class Block:
         self.steps.append(Definition(symbol, sp.sympify(expr)))
         return symbol
 
-    def state(self, name: str, initial: sp.Expr, meaning: str) -> sp.Symbol:
+    def state(self, name: str, initial: sp.Expr, meaning: str,
+              bound: tuple[float, float] | None = None, bound_source: str = "",
+              step_change: float | None = None) -> sp.Symbol:
         symbol = signal(name)
-        self.states.append(State(symbol, sp.sympify(initial), meaning))
+        self.states.append(State(symbol, sp.sympify(initial), meaning, bound, bound_source,
+                                 step_change))
         return symbol
 
     def parameter(self, name: str, value: float) -> sp.Symbol:

@@ -12,7 +12,7 @@ import sympy as sp
 from codegen.config import Config
 from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
 from codegen.model.differentiators import levant, super_twisting
-from codegen.model.friction import FrictionLaw, PaperFriction
+from codegen.model.friction import FrictionLaw, MotionBounds, PaperFriction
 from codegen.model.lowpass import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
@@ -37,6 +37,18 @@ def _conditioned_inputs(config: Config) -> tuple[Block, list[sp.Expr], StatusFla
     return blk, [first_x, *clamped], flag
 
 
+def _envelope(config: Config, states: int) -> list[tuple[float, float]]:
+    """The declared envelope of x and its derivatives, one per differentiator state."""
+    return [config.ranges.derivative(k) for k in range(states)]
+
+
+def _motion(differentiator: Block) -> MotionBounds:
+    """What the differentiator's bounds say about the velocity estimate that drives the
+    friction: its range, and the travel of its integral, the position estimate's range."""
+    position, velocity = (s.bound for s in differentiator.states[:2])
+    return MotionBounds(velocity=velocity, travel=position[1] - position[0])
+
+
 def _plant_parameters(blk: Block, config: Config) -> tuple[sp.Symbol, sp.Symbol, sp.Symbol]:
     plant = config.plant
     return blk.parameter("m", plant.m), blk.parameter("A", plant.A), blk.parameter("n", plant.n)
@@ -49,11 +61,12 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)
     model.include(inputs)
     m, A, n = _plant_parameters(model, config)
-    sta = super_twisting(x, x_first, config.sta.k1, config.sta.k2, config.Ts)
+    sta = super_twisting(x, x_first, config.sta.k1, config.sta.k2, config.Ts,
+                         _envelope(config, 2), config.q31.margin)
     model.include(sta)
     u = model.define("u", hydraulic_force(A, n, p_r, p_l))
     velocity = model.define("v_hat", sta.outputs["velocity"])
-    fr = friction.block(velocity, config.Ts)
+    fr = friction.block(velocity, config.Ts, _motion(sta))
     model.include(fr)
     f = model.define("f_hat", fr.outputs["friction"])
     chi = lowpass(config.filter, config.Ts, "chi_bar", sta.outputs["injection"])
@@ -75,12 +88,13 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)
     model.include(inputs)
     m, A, n = _plant_parameters(model, config)
-    diff = levant(x, x_first, hc.order, hc.L, hc.gains, config.Ts, hc.discretisation)
+    diff = levant(x, x_first, hc.order, hc.L, hc.gains, config.Ts, hc.discretisation,
+                  _envelope(config, hc.order), config.q31.margin)
     model.include(diff)
     u = model.define("u", hydraulic_force(A, n, p_r, p_l))
     velocity = model.define("v_hat", diff.outputs["velocity"])
     acceleration = model.define("a_hat", diff.outputs["acceleration"])
-    fr = friction.block(velocity, config.Ts)
+    fr = friction.block(velocity, config.Ts, _motion(diff))
     model.include(fr)
     f = model.define("f_hat", fr.outputs["friction"])
     force = lowpass(config.filter, config.Ts, "force_bar", load_force(u, f, m, acceleration))

@@ -7,6 +7,7 @@ force of this step. `PaperFriction` is the state machine of SPEC.md section 2;
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -33,11 +34,23 @@ def presliding_map(q: sp.Expr) -> sp.Expr:
     return sp.Piecewise((0, q <= 0), (1, q >= 1), (q * (1 - sp.log(q)), True))
 
 
+@dataclass(frozen=True)
+class MotionBounds:
+    """What the estimator guarantees about the velocity that drives a friction law: its
+    range, and how far its integral can travel between two reversals (the stroke, widened
+    by the position estimate's error band)."""
+
+    velocity: tuple[float, float]
+    travel: float
+
+
 class FrictionLaw(Protocol):
     """What an estimator needs from a friction law."""
 
-    def block(self, velocity: sp.Expr, dt: float) -> Block:
-        """The friction block for one step of length dt, driven by `velocity`."""
+    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None
+              ) -> Block:
+        """The friction block for one step of length dt, driven by `velocity`; with
+        `motion`, its states carry the bounds that follow from it."""
         ...
 
 
@@ -51,8 +64,38 @@ class PaperFriction:
     params: FrictionParams
     prefix: str = "fr_"
 
-    def block(self, velocity: sp.Expr, dt: float) -> Block:
+    def state_bounds(self, motion: MotionBounds, dt: float
+                     ) -> dict[str, tuple[tuple[float, float], str]]:
+        """The range of each state from the law itself, for a velocity within `motion`.
+
+        z = z_r + (d - z_r) z0(q) with z0 in [0, 1] and d in {-1, 0, 1} keeps z, z_prev and
+        z_r in [-1, 1]. One step moves z by at most 2 z0(s dt |v|max): at a reversal by
+        (d - z_prev) z0(q) with q = s dt |v|; otherwise |p| grows by at most s dt |v|max and
+        z0 is increasing, concave and 0 at 0, so z0(q') - z0(q) <= z0(q' - q). The lag f
+        follows sigma v + S z + alpha zdot with S <= Fs, and a first-order lag of step
+        r = dt/tau has the l1 gain r / (1 - |1 - r|). p is s times the travel since the
+        last reversal."""
+        fp = self.params
+        speed = max(abs(b) for b in motion.velocity)
+        q_step = min(1.0, fp.s * dt * speed)
+        z_step = 2.0 * q_step * (1.0 - math.log(q_step)) if q_step > 0 else 0.0
+        lag_input = abs(fp.sigma) * speed + fp.Fs + abs(fp.alpha) * z_step / dt
+        ratio = dt / fp.tau
+        lag = lag_input * ratio / (1.0 - abs(1.0 - ratio))
+        presliding = fp.s * motion.travel
+        return {
+            "f": ((-lag, lag), f"|sigma| |v| + Fs + |alpha| |dz|/dt through the lag, "
+                               f"|dz| <= {z_step:.3g}"),
+            "z_prev": ((-1.0, 1.0), "z in [-1, 1] by the law"),
+            "z_r": ((-1.0, 1.0), "z in [-1, 1] by the law"),
+            "d": ((-1.0, 1.0), "direction in {-1, 0, 1}"),
+            "p": ((-presliding, presliding), "s times the travel between reversals"),
+        }
+
+    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None
+              ) -> Block:
         fp, pre = self.params, self.prefix
+        bounds = self.state_bounds(motion, dt) if motion is not None else {}
         blk = Block()
         Fc, Fs = blk.parameter("Fc", fp.Fc), blk.parameter("Fs", fp.Fs)
         V, delta = blk.parameter("V", fp.V), blk.parameter("delta", fp.delta)
@@ -60,11 +103,14 @@ class PaperFriction:
         alpha, tau = blk.parameter("alpha", fp.alpha), blk.parameter("tau", fp.tau)
         h = blk.parameter(f"{pre}dt", dt)
 
-        f = blk.state(f"{pre}f", 0, "friction force (lagged), N")
-        z_prev = blk.state(f"{pre}z_prev", 0, "presliding state z of the last step")
-        z_r = blk.state(f"{pre}z_r", 0, "z at the last motion reversal")
-        d = blk.state(f"{pre}d", 0, "direction of motion, -1, 0 or +1")
-        p = blk.state(f"{pre}p", 0, "presliding coordinate s*(displacement since reversal)")
+        def state(name: str, meaning: str) -> sp.Symbol:
+            return blk.state(f"{pre}{name}", 0, meaning, *bounds.get(name, (None, "")))
+
+        f = state("f", "friction force (lagged), N")
+        z_prev = state("z_prev", "presliding state z of the last step")
+        z_r = state("z_r", "z at the last motion reversal")
+        d = state("d", "direction of motion, -1, 0 or +1")
+        p = state("p", "presliding coordinate s*(displacement since reversal)")
 
         vel = blk.define(f"{pre}v", velocity)
         d_new = blk.define(f"{pre}d_new", sp.Piecewise((sp.sign(vel), sp.Ne(vel, 0)), (d, True)))
@@ -105,8 +151,9 @@ class StaticFriction:
                 "codegen.model.friction.v nor listed in `parameters`"
             )
 
-    def block(self, velocity: sp.Expr, dt: float) -> Block:
-        blk = Block()
+    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None
+              ) -> Block:
+        blk = Block()  # no states, so nothing to bound
         blk.parameters.update(self.parameters)
         vel = blk.define(f"{self.prefix}v", velocity)
         force = blk.define(f"{self.prefix}force", self.expr.xreplace({v: vel}))

@@ -1,6 +1,8 @@
 """The step program and the pass that builds it from a model."""
 
 from codegen.program.build import build_program
-from codegen.program.ir import ProgramFlag, ProgramState, Section, StepProgram
+from codegen.program.ir import ProgramFilter, ProgramFlag, ProgramState, Section, StepProgram
 
-__all__ = ["ProgramFlag", "ProgramState", "Section", "StepProgram", "build_program"]
+__all__ = [
+    "ProgramFilter", "ProgramFlag", "ProgramState", "Section", "StepProgram", "build_program",
+]

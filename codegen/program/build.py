@@ -11,7 +11,7 @@ from __future__ import annotations
 import sympy as sp
 
 from codegen.model.blocks import Definition, LinearFilter, State, StepModel, signal
-from codegen.program.ir import ProgramFlag, ProgramState, Section, StepProgram
+from codegen.program.ir import ProgramFilter, ProgramFlag, ProgramState, Section, StepProgram
 from codegen.program.powers import lower_powers
 
 
@@ -118,10 +118,14 @@ def build_program(model: StepModel) -> StepProgram:
         description=model.description,
         inputs=tuple(sym.name for sym in model.inputs),
         outputs=tuple(model.outputs),
-        states=tuple(ProgramState(s.symbol.name, s.meaning) for s in states),
+        states=tuple(ProgramState(s.symbol.name, s.meaning, s.bound, s.bound_source,
+                                  s.step_change)
+                     for s in states),
         flags=flags,
         init=_section([], init_results, "i"),
         step=_section(named, step_results, "t"),
         parameters=tuple((sym.name, value) for sym, value in model.parameters.items()),
         filters=tuple(f.describe() for f in model.filters),
+        linear_filters=tuple(ProgramFilter(f.name, *map(tuple, f.state_names()), f.l1_gain())
+                             for f in model.filters),
     )

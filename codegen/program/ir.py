@@ -14,8 +14,25 @@ import sympy as sp
 
 @dataclass(frozen=True)
 class ProgramState:
+    """A state: its meaning, and the range it keeps inside the declared envelope where the
+    model knows it (None for a filter's states, which follow from the filter's input)."""
+
     name: str
     meaning: str
+    bound: tuple[float, float] | None = None
+    bound_source: str = ""
+    step_change: float | None = None  # what its format must resolve (see model.blocks.State)
+
+
+@dataclass(frozen=True)
+class ProgramFilter:
+    """A linear filter as the step program holds it: its input signal `<name>_in`, its
+    direct-form-I states, and its l1 gain (the largest output over a bounded input)."""
+
+    name: str
+    input_states: tuple[str, ...]
+    output_states: tuple[str, ...]
+    l1_gain: float
 
 
 @dataclass(frozen=True)
@@ -50,6 +67,7 @@ class StepProgram:
     step: Section  # results: "out.<name>", "flag.<name>" and "state.<name>" in that order
     parameters: tuple[tuple[str, float], ...]
     filters: tuple[str, ...] = ()  # one line per linear filter: G(s), method, G(z)
+    linear_filters: tuple[ProgramFilter, ...] = ()
 
     def results(self, kind: str) -> list[tuple[str, sp.Basic]]:
         """The step's results of one kind ("out", "flag" or "state"), names without the prefix."""

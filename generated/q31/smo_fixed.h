@@ -13,7 +13,7 @@
 #define SMO_FIXED_H
 
 #include <stdint.h>
-#if defined(__ARM_FEATURE_QBIT) || defined(__ARM_FEATURE_DSP)
+#if defined(__ARM_FEATURE_DSP)
 #include <arm_acle.h> /* __qadd, __qsub: the saturating add and subtract of the core */
 #endif
 
@@ -48,8 +48,10 @@ static inline int32_t smo_sat32(int64_t x)
     return (x > INT32_MAX) ? INT32_MAX : ((x < INT32_MIN) ? INT32_MIN : (int32_t)x);
 }
 
-/* a + b and a - b, same format, saturated to int32 (QADD and QSUB where the core has them). */
-#if defined(__ARM_FEATURE_QBIT) || defined(__ARM_FEATURE_DSP)
+/* a + b and a - b, same format, saturated to int32. QADD and QSUB belong to the DSP
+ * extension (Cortex-M4, M7, M33 with it): ARMv7-M without it (the Cortex-M3) has the Q bit
+ * and SSAT, but not these two, so __ARM_FEATURE_QBIT alone does not select them. */
+#if defined(__ARM_FEATURE_DSP)
 static inline int32_t smo_sadd(int32_t a, int32_t b)
 {
     return __qadd(a, b);
@@ -119,17 +121,25 @@ static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
     return smo_sat32((int64_t)a * ((int64_t)1 << (uint32_t)(-shift)));
 }
 
-/* a (frac f) stored in frac f - shift, shift in [-32, 62], rounded as r, saturated to int32;
- * sets `bit` in *status when it saturates (a state at its format bound). */
-static inline int32_t smo_store(int32_t a, int32_t shift, smo_rounding_t r, uint32_t *status,
-                                uint32_t bit)
+/* a (frac f) stored in frac f - shift, shift in [-32, 62], rounded as r, and held inside
+ * [lo, hi] (a state's range derived from the declared envelope); sets `bit` in *status when
+ * it had to be held (the machine left its envelope). */
+static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi,
+                                smo_rounding_t r, uint32_t *status, uint32_t bit)
 {
     const int64_t wide = (shift > 0) ? smo_shr_round((int64_t)a, (uint32_t)shift, r)
                                      : (int64_t)a * ((int64_t)1 << (uint32_t)(-shift));
-    if (wide > INT32_MAX || wide < INT32_MIN) {
+    int32_t held;
+    if (wide > (int64_t)hi) {
         *status |= bit;
+        held = hi;
+    } else if (wide < (int64_t)lo) {
+        *status |= bit;
+        held = lo;
+    } else {
+        held = (int32_t)wide;
     }
-    return smo_sat32(wide);
+    return held;
 }
 
 /* |a|, with |INT32_MIN| saturated to INT32_MAX. */
