@@ -54,8 +54,8 @@ def table_source(lib: CompiledEstimator, header: str, inputs: dict[str, np.ndarr
 
     rows = ",\n".join("    {" + ", ".join(literal(inputs[f][k]) for f in ("x", "p_r", "p_l"))
                       + "}" for k in range(count))
-    return (f'#include <stddef.h>\n#include "{lib.name}.h"\n\n'
-            f"const {lib.name}_input_t scenario[{count}] = {{\n{rows}\n}};\n"
+    return (f'#include "scenario.h"\n\n'
+            f"const {lib.name}_input_t scenario[{count}] IN_FLASH = {{\n{rows}\n}};\n"
             f"const size_t scenario_count = {count}u;\n")
 
 
@@ -142,10 +142,15 @@ class Report:
 
 
 def run_report(firmware: Firmware, lib: CompiledEstimator) -> Report:
-    """Run a REPORT build and decode its lines into the host layout of NAME_output_t."""
+    """Run a REPORT build on QEMU and decode what it reports."""
     if not firmware.report:
         raise ValueError(f"{firmware.elf} was built without REPORT: it prints nothing")
-    text = run_qemu(firmware)
+    return decode_report(firmware, lib, run_qemu(firmware))
+
+
+def decode_report(firmware: Firmware, lib: CompiledEstimator, text: str) -> Report:
+    """The lines of a REPORT run, one of hex words per step and a STACK line, in the host
+    layout of NAME_output_t."""
     lines = text.strip().splitlines()
     if not lines or not lines[-1].startswith("STACK "):
         raise RuntimeError(f"{firmware.elf}: no STACK line in its output:\n{text[-500:]}")

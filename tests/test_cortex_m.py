@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from codegen.fixed.integer_model import IntegerModel
-from firmware_sim.bare_metal import Firmware, run_report
+from codegen.fixed.lower import FixedProgram
+from firmware_sim.bare_metal import run_report
 from firmware_sim.cortex_m import (
     CORES,
     DIVISION_HELPER,
@@ -29,7 +30,7 @@ from firmware_sim.cortex_m import (
     linked_library_routines,
     missing_tools,
 )
-from firmware_sim.harness import build
+from firmware_sim.harness import CompiledEstimator, build
 from tests.conftest import GENERATED, compiled, paper_scenario, require_debian_tools
 from tests.test_q31 import _lowered, _stress
 
@@ -58,11 +59,10 @@ def _q31_case(key: str):
     return directory, lib, fixed, words
 
 
-def assert_q31_bit_exact(firmware: Firmware, key: str) -> None:
-    """Every output of every sample that `firmware` (built from _q31_case(key)) reports
-    equals the host build's and the Python integer model's."""
-    _, lib, fixed, words = _q31_case(key)
-    on_core = run_report(firmware, lib).outputs
+def assert_q31_bit_exact(on_core: dict[str, np.ndarray], lib: CompiledEstimator,
+                         fixed: FixedProgram, words: dict[str, np.ndarray]) -> None:
+    """Every output of every sample that a core reported for `words` equals the host build's
+    and the Python integer model's."""
     host = lib.run(words)
     model = IntegerModel(fixed).run(words)
     for field, values in host.items():
@@ -74,9 +74,9 @@ def assert_q31_bit_exact(firmware: Firmware, key: str) -> None:
 @pytest.mark.parametrize("core", list(CORES))
 @pytest.mark.parametrize("key", Q31_KEYS)
 def test_q31_is_bit_exact_on_every_core(key, core):
-    directory, lib, _, words = _q31_case(key)
-    assert_q31_bit_exact(build_firmware(Path(directory), lib, core, words, len(words["x"]),
-                                        report=True), key)
+    directory, lib, fixed, words = _q31_case(key)
+    firmware = build_firmware(Path(directory), lib, core, words, len(words["x"]), report=True)
+    assert_q31_bit_exact(run_report(firmware, lib).outputs, lib, fixed, words)
 
 
 @pytest.mark.parametrize("core", list(CORES))

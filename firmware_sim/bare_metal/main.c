@@ -5,16 +5,20 @@
 #include <stdint.h>
 #include <string.h>
 
-#include ESTIMATOR_HEADER
+#include "scenario.h"
 #include "semihosting.h"
 #include "stack.h"
 
-#define PASTE(a, b) a##b
-#define JOIN(a, b) PASTE(a, b) /* expands ESTIMATOR before pasting */
-#define API(suffix) JOIN(ESTIMATOR, suffix)
-
-extern const API(_input_t) scenario[];
-extern const size_t scenario_count;
+#if defined(__AVR__)
+static const API(_input_t) *scenario_row(size_t k)
+{
+    static API(_input_t) row;
+    memcpy_P(&row, &scenario[k], sizeof row);
+    return &row;
+}
+#else
+#define scenario_row(k) (&scenario[k])
+#endif
 
 #if REPORT
 static void write_hex(char *at, uint32_t word)
@@ -58,9 +62,9 @@ int main(void)
     API(_output_t) out;
     size_t i;
     size_t k = 0u; /* the table, over and over: no division in the loop */
-    API(_init)(&state, &scenario[0]);
+    API(_init)(&state, scenario_row(0u));
     for (i = 0u; i < (size_t)STEPS; ++i) {
-        API(_step)(&state, &scenario[k], &out);
+        API(_step)(&state, scenario_row(k), &out);
         k = (k + 1u == scenario_count) ? 0u : k + 1u;
 #if REPORT
         report(&out);
