@@ -22,7 +22,9 @@ from firmware_sim.native import run_native
 from tests.conftest import GENERATED, compiled, default_config, paper_scenario, reference
 
 ORDERS = {"sta": {}, "hosm4": {}, "hosm3": {"hosm": {"order": 3, "L": 60.0}},
-          "hosm5": {"hosm": {"order": 5}}}
+          "hosm5": {"hosm": {"order": 5}},
+          # an envelope the paper's motions leave (|v| up to 0.21 m/s): states get held
+          "sta_narrow": {"ranges": {"v": [-0.05, 0.05]}}}
 
 
 @cache
@@ -32,7 +34,7 @@ def _lowered(key: str, fresh: bool = False):
     generated now into a temporary directory (today's templates, not the committed output)."""
     raw = ORDERS[key]
     config = config_from_dict(raw) if raw else default_config()
-    which = "sta" if key == "sta" else "hosm"
+    which = "sta" if key.startswith("sta") else "hosm"
     models = build_models(config, which)
     fixed = fixed_programs(config, [build_program(m) for m in models])[0]
     if raw or fresh:
@@ -74,14 +76,24 @@ def test_c_and_integer_model_agree_bit_for_bit(key):
 
 
 def test_stress_sets_the_status_bits_and_keeps_running():
-    lib = compiled("q31", "sta")
-    words = _stress(20000, lib)
-    out = lib.run(words)
+    """Inputs beyond their ranges are clamped and say so; a motion beyond the declared
+    envelope (here |v| up to 0.21 m/s against a declared 0.05) holds the velocity estimate at
+    its range and says so, and the estimator keeps running (the C and the integer model agree
+    on these bits too: test_c_and_integer_model_agree_bit_for_bit)."""
     clamped, saturated = 0x1, 0x2
-    assert np.any(out["status"] & clamped) and np.any(out["status"] & saturated)
-    assert out["status"][30] & clamped  # the INT32_MAX stroke of the first samples
-    values = lib.to_float(out)
-    assert np.all(np.isfinite(values["force"]))
+    lib = compiled("q31", "sta")
+    out = lib.run(_stress(20000, lib))
+    assert np.any(out["status"] & clamped) and out["status"][30] & clamped
+    assert np.all(np.isfinite(lib.to_float(out)["force"]))
+    directory, name, fixed = _lowered("sta_narrow")
+    narrow = build(directory, name)
+    data = paper_scenario("trapezoid")
+    out = narrow.run(narrow.quantize(data.inputs()))
+    held = (out["status"] & saturated) != 0
+    fast = np.abs(data.truth["v"]) > 0.08
+    assert held[fast].mean() > 0.5 and not held[np.abs(data.truth["v"]) < 0.02].any()
+    x2_high = next(s for s in fixed.states if s.name == "x2_hat").interval.high
+    assert np.max(narrow.to_float(out)["velocity"]) <= x2_high
 
 
 @pytest.mark.parametrize("scenario", ["trapezoid", "saw"])

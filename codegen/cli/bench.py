@@ -10,6 +10,8 @@ Speed: `generate --target all` wall time; the float64 and float32 estimators thr
 Accuracy: RMS, bias, max and 99th percentile of F_hat - F against the simulated truth on the
 paper scenarios (20 s), for the reference and the generated float64 and float32 C, with the
 RMS split into standstill (true v == 0) and motion faster than 2 cm/s.
+q31 formats: per estimator, output and state, the format and LSB under the ranges derived
+from the envelope against those of the earlier simulated rule, and the bits given up.
 q31: `generate --target q31` wall time (range analysis included), the Python integer model
 (sample-steps/s at batch 256), the q31 C through cffi, and the operations of one step.
 Faults: per sensor fault of firmware_sim/faults.py, the status bits, largest estimate and
@@ -38,7 +40,10 @@ import numpy as np
 
 from codegen.cli.common import dump_json
 from codegen.config import Config, load_config
+from codegen.fixed.analysis import input_intervals, simulated_ranges
+from codegen.fixed.formats import Rounding
 from codegen.fixed.integer_model import IntegerModel
+from codegen.fixed.lower import lower_program
 from codegen.generate import TARGETS, fixed_programs, generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.output import write_files
@@ -176,6 +181,31 @@ def equivalence(config: Config, generated: Path) -> dict:
             e32 = np.float32(scenario.x) - ref.states[first][:, 0].astype(np.float32)
             table[f"{key}/float32_sign_decisions_differing"] = float(
                 np.mean(np.sign(e64) != np.sign(e32.astype(np.float64))))
+    return table
+
+
+def q31_formats(config: Config) -> dict:
+    """Per estimator, what the soundness of the envelope costs: the format and LSB of the
+    velocity, acceleration and force outputs and of every state under the ranges derived
+    from the declared envelope, against those the earlier rule (the simulated hull of the
+    paper scenarios + q31.margin) would give."""
+    rounding = Rounding(config.q31.rounding)
+    table = {}
+    for estimator, builder in BUILDERS.items():
+        model = builder(config)
+        program = build_program(model)
+        inputs = input_intervals(config, program)
+        derived = fixed_programs(config, [program])[0]
+        simulated = lower_program(program, rounding, inputs,
+                                  simulated_ranges(config, model, program))
+        for kind in ("outputs", "states"):
+            for new, old in zip(getattr(derived, kind), getattr(simulated, kind), strict=True):
+                table[f"{estimator}/{kind[:-1]}/{new.name}"] = {
+                    "derived_range": [new.interval.low, new.interval.high],
+                    "derived_format": str(new.fmt), "derived_lsb": new.fmt.lsb,
+                    "simulated_range": [old.interval.low, old.interval.high],
+                    "simulated_format": str(old.fmt), "simulated_lsb": old.fmt.lsb,
+                    "bits_given_up": old.fmt.frac_bits - new.fmt.frac_bits}
     return table
 
 
@@ -411,6 +441,7 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         report["accuracy"] = accuracy(config, generated)
         report["equivalence"] = equivalence(config, generated)
         report["q31_error_budget"] = error_budget(config)
+        report["q31_formats"] = q31_formats(config)
         report["faults"] = faults(config)
         report["cortex_m"] = cortex_m(config, generated)
         report["riscv"] = riscv(config, generated)

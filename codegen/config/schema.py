@@ -74,7 +74,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "q31": {
         "rounding": Key("choice", "nearest", "-", "how every right shift of the q31 target "
                         "rounds", choices=("nearest", "floor")),
-        "margin": Key("number", 0.25, "-", "differentiator state ranges: the envelope widened "
+        "margin": Key("number", 0.5, "-", "differentiator state ranges: the envelope widened "
                       "by this fraction of its size, for the estimate's transients",
                       positive=True),
     },

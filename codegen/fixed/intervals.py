@@ -82,12 +82,20 @@ SUBDIVISIONS = 48
 
 
 def narrow(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict:
-    """env with the signal of a simple condition `s op c` narrowed to where cond == truth.
+    """env with the signal of a simple condition `s op c` narrowed to where cond == truth
+    (as it is where the condition cannot come out so: see `narrowed`)."""
+    result = narrowed(cond, env, truth, lsb)
+    return env if result is None else result
 
-    A true And, or a false Or, narrows by each of its parts."""
+
+def narrowed(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict | None:
+    """env narrowed to where cond == truth, or None where it never is (a branch that no
+    value in env takes). A true And, or a false Or, narrows by each of its parts."""
     if isinstance(cond, sp.And if truth else sp.Or):
         for part in cond.args:
-            env = narrow(part, env, truth, lsb)
+            env = narrowed(part, env, truth, lsb)
+            if env is None:
+                return None
         return env
     if not isinstance(cond, sp.core.relational.Relational):
         return env
@@ -103,13 +111,13 @@ def narrow(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict:
     now = env[lhs]
     if op in ("<", "<="):
         c = float(rhs) - (step if op == "<" else 0.0)
-        narrowed = Interval(now.low, min(now.high, c)) if now.low <= c else None
+        within = Interval(now.low, min(now.high, c)) if now.low <= c else None
     elif op in (">", ">="):
         c = float(rhs) + (step if op == ">" else 0.0)
-        narrowed = Interval(max(now.low, c), now.high) if now.high >= c else None
+        within = Interval(max(now.low, c), now.high) if now.high >= c else None
     else:
         return env
-    return {**env, lhs: narrowed if narrowed is not None else now}
+    return None if within is None else {**env, lhs: within}
 
 
 def pieces(whole: Interval, linear: int = SUBDIVISIONS) -> list[Interval]:
@@ -213,17 +221,20 @@ def _node(expr: sp.Basic, env: dict[sp.Symbol, Interval], lsb: dict, sub) -> Int
         result = None
         branch_env = env
         for value, cond in expr.args:
-            here = narrow(cond, branch_env, True, lsb) if cond is not sp.true else branch_env
-            try:
-                part = sub(value, here)
-            except UnboundedError:
-                if cond is sp.true or here is branch_env:
-                    raise
-                part = None
+            here = narrowed(cond, branch_env, True, lsb) if cond is not sp.true else branch_env
+            part = None
+            if here is not None:  # a branch no value reaches adds nothing
+                try:
+                    part = sub(value, here)
+                except UnboundedError:
+                    if cond is sp.true or here is branch_env:
+                        raise
             if part is not None:
                 result = part if result is None else result.hull(part)
             if cond is not sp.true:
-                branch_env = narrow(cond, branch_env, False, lsb)
+                branch_env = narrowed(cond, branch_env, False, lsb)
+                if branch_env is None:
+                    break  # no value reaches the branches after this one
         if result is None:
             raise UnboundedError(f"no branch of {expr} can be bounded")
         return result

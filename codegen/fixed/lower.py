@@ -56,6 +56,8 @@ FORMAT_SLACK = 2.0**-16
 #: The top differentiator state must resolve its per-step change in the sliding mode
 #: (Ts k2 for STA, Ts k_N L for HOSM) to this many bits, or the injection loses its effect.
 STEP_CHANGE_BITS = 8
+#: Exponents below this are clamped to it: e^-64 < 2^-92 is 0 in every 32-bit format.
+EXP_FLOOR = -64.0
 #: Equal pieces of a root signal's interval over which its rounding errors are bounded (the
 #: geometric pieces toward zero, where the error rules change fastest, come on top).
 EXACT_ROOT_PIECES = 8
@@ -246,7 +248,10 @@ class Lowering:
         else:
             whole = _op_interval(op, image)
         slack = self._error(op.kind, op.args, op.fmt, image)
-        return Interval(whole.low - slack, whole.high + slack)
+        low = whole.low - slack
+        if op.kind in ("exp", "abs", "sqrt", "power"):
+            low = max(low, 0.0)  # these kernels never return a negative value
+        return Interval(low, whole.high + slack)
 
     def check(self, operand: Operand) -> None:
         """The proof that an op cannot leave its format (for any input, any state in its
@@ -255,8 +260,9 @@ class Lowering:
         if operand.fmt is not None and not operand.fmt.holds(reached.low, reached.high):
             raise FormatError(
                 f"{self.context}: {operand.name} in {operand.fmt} can reach "
-                f"[{reached.low:.6g}, {reached.high:.6g}]; this is a bug of the lowering "
-                "(codegen/fixed/lower.py), please report it")
+                f"[{reached.low:.6g}, {reached.high:.6g}], beyond its 32-bit word, and the "
+                "lowering cannot prove otherwise; narrow the declared [ranges] that feed it "
+                "(if they are physical, this is a bug of codegen/fixed/lower.py: report it)")
 
     # --- error bounds ----------------------------------------------------------------------
     def _rounding(self, fmt: QFormat | None, shift: int) -> float:
@@ -503,7 +509,7 @@ class Lowering:
             return self.emit("power", (inner.name, inner.fmt.frac_bits, power_constant(1, n),
                                        fmt.frac_bits), fmt, interval)
         if isinstance(expr, sp.exp):
-            inner = self._bounded_frac(self.lower(expr.args[0]), 32)
+            inner = self._bounded_frac(self._exp_argument(self.lower(expr.args[0])), 32)
             return self.emit("exp", (inner.name, inner.fmt.frac_bits, fmt.frac_bits), fmt,
                              interval)
         if isinstance(expr, sp.log):
@@ -515,6 +521,19 @@ class Lowering:
             f"the q31 lowering has no rule for {type(expr).__name__} in {expr}; add one to "
             "codegen/fixed/lower.py (and its C and Python executors)"
         )
+
+    def _exp_argument(self, operand: Operand) -> Operand:
+        """An exponent that can fall below EXP_FLOOR, clamped there (at the floor or one LSB
+        below): e^y is below 2^-92 there, 0 in every format, so the clamp changes no result,
+        and the argument fits a 32-bit word for the kernel however steep the Stribeck curve
+        ((|v| / V)^delta). The clamp is 1-Lipschitz, so its error is the operand's."""
+        if operand.interval.low >= EXP_FLOOR:
+            return operand
+        floor = math.floor(math.ldexp(EXP_FLOOR, operand.fmt.frac_bits))
+        interval = Interval(operand.fmt.to_float(floor), max(operand.interval.high,
+                                                              operand.fmt.to_float(floor)))
+        return self.emit("clamp", (operand.name, floor, operand.fmt.max_int), operand.fmt,
+                         interval, error=operand.error, own=operand.own)
 
     def _bounded_frac(self, operand: Operand, most: int) -> Operand:
         """The operand with at most `most` (and at least 0) fractional bits, for a kernel."""
@@ -753,7 +772,7 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
             f"{program.name}: the force output spans [{force.interval.low:.4g}, "
             f"{force.interval.high:.4g}] N, which needs {needed} bits at an LSB of "
             f"{FORCE_LSB_LIMIT:g} N but gets {force.fmt} (LSB {force.fmt.lsb:g} N) in 32; "
-            "declare narrower pressure [ranges] (p_r, p_l)")
+            "declare narrower pressure [ranges] (p_r, p_l), or a narrower ranges.F")
     return fixed
 
 

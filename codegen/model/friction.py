@@ -20,9 +20,21 @@ from codegen.model.blocks import Block, signal
 v = signal("v")
 
 
+#: The Stribeck exponent (|v|/V)^delta is taken up to this value: e^-64 < 2^-92.
+STRIBECK_EXPONENT_CAP = 64
+
+
 def stribeck_curve(speed: sp.Expr, Fc: sp.Expr, Fs: sp.Expr, V: sp.Expr, delta: sp.Expr) -> sp.Expr:
-    """S(v) = Fc + (Fs - Fc) exp(-(|v|/V)^delta): the Stribeck level of eq. (4)."""
-    return Fc + (Fs - Fc) * sp.exp(-((sp.Abs(speed) / V) ** delta))
+    """S(v) = Fc + (Fs - Fc) exp(-(|v|/V)^delta): the Stribeck level of eq. (4).
+
+    |v| is taken up to V 64^(1/delta), where the exponent reaches 64: beyond, the term is
+    below (Fs - Fc) e^-64, far below half an ULP of Fc in every float format, so S is Fc to
+    the last bit either way; a fixed-point exponent then stays in [0, 64] however wide the
+    velocity range (otherwise it spans (v_max/V)^delta and loses its precision near 0)."""
+    magnitude = sp.Abs(speed)
+    limit = V * sp.Integer(STRIBECK_EXPONENT_CAP) ** (1 / delta)
+    capped = sp.Piecewise((limit, magnitude > limit), (magnitude, True))
+    return Fc + (Fs - Fc) * sp.exp(-((capped / V) ** delta))
 
 
 def presliding_map(q: sp.Expr) -> sp.Expr:
