@@ -5,13 +5,12 @@ without a 32-bit type, a 1 << n with n >= 15, a promotion that the code relies o
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import Firmware, Report, build_program, decode_report
+from firmware_sim.bare_metal import Firmware, Report, absent_tools, build_program, decode_report
 from firmware_sim.harness import CompiledEstimator
 
 SOURCES = Path(__file__).with_name("avr")
@@ -19,7 +18,7 @@ PACKAGES = ("gcc-avr", "avr-libc", "simavr")
 COMPILER = "avr-gcc"
 MCU = "atmega2560"
 FLAGS = (f"-mmcu={MCU}",)
-INSTALL_HINT = "apt-get update && apt-get install -y " + " ".join(PACKAGES)
+AVR_LIBC_HEADER = Path("/usr/lib/avr/include/avr/io.h")
 EMULATOR = ("simavr", "-m", MCU, "-f", "16000000")
 EMULATOR_TIMEOUT = 300.0  # seconds
 # simavr prints each line the USART sent to stderr, coloured, its newline shown as "."
@@ -28,12 +27,7 @@ USART_LINE = re.compile(r"\x1b\[32m(.*)\.$", re.M)
 
 def missing_tools() -> str | None:
     """None when avr-gcc, avr-libc and simavr are here, else what to do about it."""
-    absent = [tool for tool in (COMPILER, "simavr") if shutil.which(tool) is None]
-    if not Path("/usr/lib/avr/include/avr/io.h").exists():
-        absent.append("avr-libc")
-    if not absent:
-        return None
-    return f"{', '.join(absent)} not found; install them with: {INSTALL_HINT}"
+    return absent_tools((COMPILER, "simavr"), {"avr-libc": AVR_LIBC_HEADER}, PACKAGES)
 
 
 def build_firmware(generated: Path, lib: CompiledEstimator, inputs: dict[str, np.ndarray],

@@ -11,6 +11,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +23,18 @@ SOURCES = Path(__file__).with_name("bare_metal")  # main.c, the stack's paint, s
 EMULATOR_TIMEOUT = 120.0  # seconds
 OPTIMISE = ("-std=c99", "-O2", "-g", "-ffunction-sections", "-fdata-sections", "-ffp-contract=off")
 OWN_WARNINGS = ("-Wall", "-Wextra", "-Werror")  # the test program's own files
+
+
+def absent_tools(programs: Sequence[str], files: Mapping[str, Path],
+                 packages: Sequence[str]) -> str | None:
+    """None when every program is on the PATH and every file (by name) is there, else which
+    are not and the apt-get line that installs `packages`."""
+    absent = [p for p in programs if shutil.which(p) is None]
+    absent += [name for name, path in files.items() if not path.exists()]
+    if not absent:
+        return None
+    return (f"{', '.join(absent)} not found; install them with: apt-get update && "
+            f"apt-get install -y {' '.join(packages)}")
 
 
 @dataclass

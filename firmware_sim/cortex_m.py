@@ -10,18 +10,22 @@ Debian's gcc-arm-none-eabi with newlib, the emulator qemu-system-arm.
 from __future__ import annotations
 
 import re
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import Firmware, build_program, function_sizes, run_tool
+from firmware_sim.bare_metal import (
+    Firmware,
+    absent_tools,
+    build_program,
+    function_sizes,
+    run_tool,
+)
 from firmware_sim.harness import CompiledEstimator
 
 SOURCES = Path(__file__).with_name("cortex_m")
 PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")
-INSTALL_HINT = ("apt-get update && apt-get install -y " + " ".join(PACKAGES))
 FLOAT_HELPER = re.compile(r"^__aeabi_(f|d|[il]2[fd]|ui2[fd]|ul2[fd]|[fd]2)")
 DIVISION_HELPER = re.compile(r"^__aeabi_(u?idiv|u?idivmod|u?ldivmod)$|^__(u?div|u?mod)[sd]i3$")
 LIBM = {"sqrt", "sqrtf", "exp", "expf", "log", "logf", "pow", "powf", "cbrt", "cbrtf",
@@ -56,11 +60,8 @@ STACK_SIZE = 0x800
 
 def missing_tools() -> str | None:
     """None when the toolchain and the emulator are here, else what to do about it."""
-    absent = [tool for tool in ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
-              if shutil.which(tool) is None]
-    if not absent:
-        return None
-    return f"{', '.join(absent)} not found; install them with: {INSTALL_HINT}"
+    return absent_tools(("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm"), {},
+                        PACKAGES)
 
 
 def build_firmware(generated: Path, lib: CompiledEstimator, core: str,

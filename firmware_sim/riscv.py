@@ -1,21 +1,20 @@
 """The bare-metal test program (bare_metal/) on a RISC-V core, a C environment other than the
 Cortex-M's: RV32IMC with Debian's gcc-riscv64-unknown-elf and picolibc (its crt0, its
 linker script, its semihosted stdio), run on QEMU's `virt` machine by qemu-system-riscv32.
-No multiply-high-with-saturation, no CLZ (libgcc's __clzsi2), no newlib."""
+The core has no saturating add and no CLZ (the step calls libgcc's __clzdi2)."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import Firmware, build_program
+from firmware_sim.bare_metal import Firmware, absent_tools, build_program
 from firmware_sim.harness import CompiledEstimator
 
 SOURCES = Path(__file__).with_name("riscv")
 PACKAGES = ("gcc-riscv64-unknown-elf", "picolibc-riscv64-unknown-elf", "qemu-system-misc")
-INSTALL_HINT = "apt-get update && apt-get install -y " + " ".join(PACKAGES)
+PICOLIBC_SPECS = Path("/usr/lib/picolibc/riscv64-unknown-elf/picolibc.specs")
 CORE = "RV32IMC"
 FLAGS = ("-march=rv32imc", "-mabi=ilp32", "--specs=picolibc.specs")
 # virt's DRAM starts at 0x80000000: the program in its first 2 MiB, data and stack above
@@ -28,13 +27,8 @@ EMULATOR = ("qemu-system-riscv32", "-machine", "virt", "-cpu", "rv32,a=off,f=off
 
 def missing_tools() -> str | None:
     """None when the toolchain, picolibc and the emulator are here, else what to do."""
-    absent = [tool for tool in ("riscv64-unknown-elf-gcc", "qemu-system-riscv32")
-              if shutil.which(tool) is None]
-    if not Path("/usr/lib/picolibc/riscv64-unknown-elf/picolibc.specs").exists():
-        absent.append("picolibc")
-    if not absent:
-        return None
-    return f"{', '.join(absent)} not found; install them with: {INSTALL_HINT}"
+    return absent_tools(("riscv64-unknown-elf-gcc", "qemu-system-riscv32"),
+                        {"picolibc": PICOLIBC_SPECS}, PACKAGES)
 
 
 def build_firmware(generated: Path, lib: CompiledEstimator, inputs: dict[str, np.ndarray],
