@@ -126,3 +126,20 @@ def test_generated_headers_document_the_filter():
             assert f"{filt.name}: G(s) = " in header
             b = ", ".join(f"{c:.10g}" for c in filt.b)
             assert f"tustin: b = [{b}]" in header
+
+
+@pytest.mark.parametrize(("V", "delta"), [(0.006, 1.5), (0.001, 3.0), (0.02, 0.5)])
+def test_the_capped_stribeck_exponent_changes_no_float_bit(V, delta):
+    """S(v) takes |v| up to V 64^(1/delta) (codegen/model/friction.py): beyond, the float64
+    and float32 levels are Fc to the last bit with or without the cap."""
+    speed = sp.Symbol("speed", real=True)
+    capped = sp.lambdify(speed, stribeck_curve(speed, 135.0, 360.0, V, delta), "numpy")
+    v = np.concatenate([np.linspace(-3.0, 3.0, 200001), np.geomspace(1e-6, 1e3, 20001)])
+    uncapped = 135.0 + 225.0 * sp.exp(-((sp.Abs(speed) / V) ** delta))
+    plain = sp.lambdify(speed, uncapped, "numpy")(v)
+    np.testing.assert_array_equal(capped(v), plain)
+    single = np.float32(135.0) + np.float32(225.0) * np.exp(
+        -((np.abs(v.astype(np.float32)) / np.float32(V)) ** np.float32(delta)))
+    limit = V * 64.0 ** (1.0 / delta)
+    beyond = np.abs(v) > limit
+    assert beyond.any() and np.all(single[beyond] == np.float32(135.0))

@@ -151,7 +151,7 @@ def test_explain_prints_the_format_table(tmp_path):
     result = _generate(tmp_path, "--target", "q31", "--estimator", "sta", "--explain",
                        "--out", "o")
     assert result.returncode == 0, result.stderr
-    for fragment in ("x1_hat", "s32.32", "declared range", "envelope of d^1x/dt^1 + 25%",
+    for fragment in ("x1_hat", "s32.32", "declared range", "envelope of d^1x/dt^1 + 50%",
                      "z in [-1, 1] by the law", "times l1 gain", "simulated (paper)",
                      "interval analysis", "STATE_SATURATED", "operations"):
         assert fragment in result.stdout
