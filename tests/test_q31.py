@@ -153,6 +153,7 @@ def test_explain_prints_the_format_table(tmp_path):
     assert result.returncode == 0, result.stderr
     for fragment in ("x1_hat", "s32.32", "declared range", "envelope of d^1x/dt^1 + 50%",
                      "z in [-1, 1] by the law", "times l1 gain", "simulated (paper)",
+                     "force envelope: [",
                      "interval analysis", "STATE_SATURATED", "operations"):
         assert fragment in result.stdout
     assert _generate(tmp_path, "--target", "float32", "--explain").returncode == 2

@@ -8,7 +8,7 @@ import sys
 from codegen.cli.common import report_errors
 from codegen.config import load_config
 from codegen.errors import UserError
-from codegen.fixed.analysis import simulated_hulls
+from codegen.fixed.analysis import force_envelope, simulated_hulls
 from codegen.fixed.explain import explain
 from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, generate
 from codegen.model.estimators import build_models
@@ -45,8 +45,9 @@ def run(args: argparse.Namespace) -> int:
     if args.explain:
         models = build_models(config, args.estimator)
         programs = [build_program(m) for m in models]
-        print("\n\n".join(explain(f, simulated_hulls(config, m)) for m, f in
-                          zip(models, fixed_programs(config, programs), strict=True)))
+        print("\n\n".join(
+            explain(f, simulated_hulls(config, m), force_envelope(config, p))
+            for m, p, f in zip(models, programs, fixed_programs(config, programs), strict=True)))
     print(f"generate: {len(written)} file(s) written, the rest unchanged, in {args.out}")
     return 0
 

@@ -50,9 +50,16 @@ def _widened(interval: Interval) -> Interval:
 
 
 def force_envelope(config: Config, program: StepProgram,
-                   known: dict[sp.Symbol, Interval]) -> DerivedRange:
+                   known: dict[sp.Symbol, Interval] | None = None) -> DerivedRange:
     """`ranges.F` when declared; else u = A (p_r - n p_l) over the declared pressures, less
-    the friction output's bound and m times the acceleration envelope."""
+    the friction output's bound and m times the acceleration envelope. `known`: intervals
+    of the inputs, states and temporaries (by default from `state_ranges`)."""
+    if known is None:
+        inputs = {sp.Symbol(n, real=True): i
+                  for n, i in input_intervals(config, program).items()}
+        states = {sp.Symbol(n, real=True): r.interval
+                  for n, r in state_ranges(config, program).items()}
+        known = _through_temporaries(program, {**inputs, **states})
     if config.ranges.F is not None:
         return DerivedRange(Interval(*config.ranges.F), "declared ranges.F")
     plant = config.plant

@@ -4,6 +4,7 @@ operations of one lowered step."""
 
 from __future__ import annotations
 
+from codegen.fixed.analysis import DerivedRange
 from codegen.fixed.intervals import Interval
 from codegen.fixed.lower import FixedProgram, Signal
 
@@ -19,8 +20,10 @@ def _row(kind: str, signal: Signal, error: float | None, hull: Interval | None) 
             f"{signal.fmt.lsb:<10.3g} {bound:<11} {seen:<26} {signal.source}")
 
 
-def explain(fixed: FixedProgram, hulls: dict[str, Interval] | None = None) -> str:
-    """The table; `hulls` are the states' simulated extremes (paper scenarios, float64)."""
+def explain(fixed: FixedProgram, hulls: dict[str, Interval] | None = None,
+            force: DerivedRange | None = None) -> str:
+    """The table; `hulls` are the states' simulated extremes (paper scenarios, float64),
+    `force` the load-force envelope."""
     hulls = hulls or {}
     lines = [f"{fixed.name}: q31, every right shift rounds {fixed.rounding.value}",
              f"  {'kind':<11} {'signal':<14} {'range':<32} {'format':<8} {'LSB':<10} "
@@ -32,6 +35,8 @@ def explain(fixed: FixedProgram, hulls: dict[str, Interval] | None = None) -> st
         lines += [_row(kind, signal, errors.get((kind, signal.name)),
                        hulls.get(signal.name) if kind == "state" else None)
                   for signal in group]
+    if force is not None:
+        lines.append(f"  force envelope: {_span(force.interval)} N, {force.source}")
     lines.append("  range: inputs as declared, states derived from the declared envelope "
                  "(source), the rest by interval analysis; simulated: the float64 state's "
                  "extremes over the paper scenarios, a cross-check only")
