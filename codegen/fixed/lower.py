@@ -56,6 +56,9 @@ FORMAT_SLACK = 2.0**-16
 #: The top differentiator state must resolve its per-step change in the sliding mode
 #: (Ts k2 for STA, Ts k_N L for HOSM) to this many bits, or the injection loses its effect.
 STEP_CHANGE_BITS = 8
+#: An own-rounding bound above this many LSBs (the product rule through ln q or |e|^(1/5)
+#: near 0) is tightened through one signal, as the error bound always is.
+OWN_TIGHTENING_LSBS = 64
 #: Exponents below this are clamped to it: e^-64 < 2^-92 is 0 in every 32-bit format.
 EXP_FLOOR = -64.0
 #: Equal pieces of a root signal's interval over which its rounding errors are bounded (the
@@ -253,11 +256,17 @@ class Lowering:
             low = max(low, 0.0)  # these kernels never return a negative value
         return Interval(low, whole.high + slack)
 
+    @staticmethod
+    def _within(operand: Operand, interval: Interval) -> Operand:
+        """The operand's reach narrowed by `interval` (the exact value's) +- its own rounding."""
+        return replace(operand, reach=_intersect(operand.reached, Interval(
+            interval.low - operand.own, interval.high + operand.own)))
+
     def check(self, operand: Operand) -> None:
         """The proof that an op cannot leave its format (for any input, any state in its
         range), or the error that says the lowering got it wrong."""
         reached = operand.reached
-        if operand.fmt is not None and not operand.fmt.holds(reached.low, reached.high):
+        if not _fits(operand):
             raise FormatError(
                 f"{self.context}: {operand.name} in {operand.fmt} can reach "
                 f"[{reached.low:.6g}, {reached.high:.6g}], beyond its 32-bit word, and the "
@@ -388,12 +397,14 @@ class Lowering:
             return self.emit("const", (integer,), fmt, interval, target, error=error,
                              own=error)
         result = self.finish(self._operation(expr, fmt, interval), fmt, target, interval)
-        better = {which: self._through_one_signal(expr, result, which)
-                  for which in ("error", "own")}
-        result = replace(result, **{which: bound for which, bound in better.items()
-                                    if bound is not None and bound < getattr(result, which)})
-        result = replace(result, reach=_intersect(result.reached, Interval(
-            interval.low - result.own, interval.high + result.own)))
+        better = self._through_one_signal(expr, result, "error")
+        if better is not None and better < result.error:
+            result = replace(result, error=better)
+        result = self._within(result, interval)
+        if result.own > OWN_TIGHTENING_LSBS * result.fmt.lsb:  # worth the one-signal bound
+            better = self._through_one_signal(expr, result, "own")
+            if better is not None and better < result.own:
+                result = self._within(replace(result, own=better), interval)
         self.by_name[result.name] = result
         self.check(result)
         return result
@@ -671,6 +682,11 @@ class Lowering:
                                        right.fmt.frac_bits), None, flag, target)
         self.decisions.append(Decision(result.name, expr))
         return result
+
+
+def _fits(operand: Operand) -> bool:
+    """Whether every value the operand can take is inside its format."""
+    return operand.fmt is None or operand.fmt.holds(operand.reached.low, operand.reached.high)
 
 
 def _intersect(narrow_part: Interval, whole: Interval) -> Interval:
