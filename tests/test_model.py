@@ -10,7 +10,7 @@ from scipy.signal import freqs, freqz
 from codegen.config import config_from_dict
 from codegen.model.blocks import signal
 from codegen.model.differentiators import levant, super_twisting
-from codegen.model.friction import PaperFriction, stribeck_curve
+from codegen.model.friction import PaperFriction, stribeck_curve, stribeck_speed_cap
 from codegen.model.lowpass import discretise
 from codegen.model.plant import hydraulic_force, load_force
 from firmware_sim.truth import true_friction
@@ -133,7 +133,8 @@ def test_the_capped_stribeck_exponent_changes_no_float_bit(V, delta):
     """S(v) takes |v| up to V 64^(1/delta) (codegen/model/friction.py): beyond, the float64
     and float32 levels are Fc to the last bit with or without the cap."""
     speed = sp.Symbol("speed", real=True)
-    capped = sp.lambdify(speed, stribeck_curve(speed, 135.0, 360.0, V, delta), "numpy")
+    curve = stribeck_curve(speed, 135.0, 360.0, V, delta, stribeck_speed_cap(V, delta))
+    capped = sp.lambdify(speed, curve, "numpy")
     v = np.concatenate([np.linspace(-3.0, 3.0, 200001), np.geomspace(1e-6, 1e3, 20001)])
     uncapped = 135.0 + 225.0 * sp.exp(-((sp.Abs(speed) / V) ** delta))
     plain = sp.lambdify(speed, uncapped, "numpy")(v)
@@ -143,3 +144,8 @@ def test_the_capped_stribeck_exponent_changes_no_float_bit(V, delta):
     limit = V * 64.0 ** (1.0 / delta)
     beyond = np.abs(v) > limit
     assert beyond.any() and np.all(single[beyond] == np.float32(135.0))
+
+
+def test_no_speed_cap_where_it_would_not_be_finite():
+    assert stribeck_speed_cap(0.006, 1e-9) is None
+    assert stribeck_speed_cap(0.006, 1.5) == pytest.approx(0.096)

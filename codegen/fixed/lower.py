@@ -35,6 +35,7 @@ from codegen.fixed.intervals import (
     bound,
     modulus,
     narrow,
+    narrowed,
     pieces,
 )
 from codegen.fixed.kernels import power_constant
@@ -616,7 +617,13 @@ class Lowering:
         outer_env, outer_memo, outer_pending = self.env, self.memo, self.pending
         outer = self.intervals()
         reached = outer
+        # Where the signals' computed values can be: a branch none of them takes is left out.
+        possible: dict | None = {s: o.reached for s, o in outer_env.items()}
         for value, cond in expr.args:
+            if possible is None:
+                break  # an earlier condition holds for every value: nothing comes here
+            if cond is not sp.true and narrowed(cond, possible, True, self.lsbs()) is None:
+                continue  # this condition holds for no value: the branch is never taken
             here = reached if cond is sp.true else narrow(cond, reached, True, self.lsbs())
             self.env = {s: replace(o, interval=here.get(s, o.interval))
                         for s, o in outer_env.items()}
@@ -630,9 +637,12 @@ class Lowering:
                        else self.to_format(self.lower(value), fmt))
             self.env, self.memo, self.pending = outer_env, outer_memo, outer_pending
             self.by_name.update(outer_names)
-            branches.append((operand, None if cond is sp.true else self.lower(cond)))
-            if cond is not sp.true:
-                reached = narrow(cond, reached, False, self.lsbs())
+            if cond is sp.true:
+                branches.append((operand, None))
+                break
+            possible = narrowed(cond, possible, False, self.lsbs())
+            branches.append((operand, None if possible is None else self.lower(cond)))
+            reached = narrow(cond, reached, False, self.lsbs())
         result = branches[-1][0]
         for operand, cond in reversed(branches[:-1]):
             result = self.emit("select", (cond.name, operand.name, result.name), fmt, interval)

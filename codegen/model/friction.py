@@ -24,17 +24,29 @@ v = signal("v")
 STRIBECK_EXPONENT_CAP = 64
 
 
-def stribeck_curve(speed: sp.Expr, Fc: sp.Expr, Fs: sp.Expr, V: sp.Expr, delta: sp.Expr) -> sp.Expr:
+def stribeck_curve(speed: sp.Expr, Fc: sp.Expr, Fs: sp.Expr, V: sp.Expr, delta: sp.Expr,
+                   speed_cap: float | None = None) -> sp.Expr:
     """S(v) = Fc + (Fs - Fc) exp(-(|v|/V)^delta): the Stribeck level of eq. (4).
 
-    |v| is taken up to V 64^(1/delta), where the exponent reaches 64: beyond, the term is
-    below (Fs - Fc) e^-64, far below half an ULP of Fc in every float format, so S is Fc to
-    the last bit either way; a fixed-point exponent then stays in [0, 64] however wide the
-    velocity range (otherwise it spans (v_max/V)^delta and loses its precision near 0)."""
+    With `speed_cap` (`stribeck_speed_cap`), |v| is taken up to it, where the exponent
+    reaches 64: beyond, the term is below (Fs - Fc) e^-64, far below half an ULP of Fc in
+    every float format, so S is Fc to the last bit either way; a fixed-point exponent then
+    stays in [0, 64] however wide the velocity range (otherwise it spans (v_max/V)^delta and
+    loses its precision near 0)."""
     magnitude = sp.Abs(speed)
-    limit = V * sp.Integer(STRIBECK_EXPONENT_CAP) ** (1 / delta)
-    capped = sp.Piecewise((limit, magnitude > limit), (magnitude, True))
-    return Fc + (Fs - Fc) * sp.exp(-((capped / V) ** delta))
+    if speed_cap is not None:
+        magnitude = sp.Piecewise((speed_cap, magnitude > speed_cap), (magnitude, True))
+    return Fc + (Fs - Fc) * sp.exp(-((magnitude / V) ** delta))
+
+
+def stribeck_speed_cap(V: float, delta: float) -> float | None:
+    """V 64^(1/delta), the speed where the Stribeck exponent reaches 64; None where that is
+    not a finite number (delta near 0), and the curve is left uncapped."""
+    try:
+        cap = V * float(STRIBECK_EXPONENT_CAP) ** (1.0 / delta)
+    except OverflowError:
+        return None
+    return cap if math.isfinite(cap) else None
 
 
 def presliding_map(q: sp.Expr) -> sp.Expr:
@@ -131,7 +143,8 @@ class PaperFriction:
         p_new = blk.define(f"{pre}p_new", sp.Piecewise((0, reversal), (p, True)) + s * h * vel)
         z = blk.define(f"{pre}z", z_r_new + (d_new - z_r_new) * presliding_map(sp.Abs(p_new)))
         zdot = blk.define(f"{pre}zdot", (z - z_prev) / h)
-        level = blk.define(f"{pre}S", stribeck_curve(vel, Fc, Fs, V, delta))
+        level = blk.define(f"{pre}S", stribeck_curve(vel, Fc, Fs, V, delta,
+                                                     stribeck_speed_cap(fp.V, fp.delta)))
         blk.updates = {
             f: f + (h / tau) * (sigma * vel + level * z + alpha * zdot - f),
             z_prev: z,
