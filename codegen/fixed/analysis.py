@@ -51,25 +51,26 @@ def _widened(interval: Interval) -> Interval:
 
 def force_envelope(config: Config, program: StepProgram,
                    known: dict[sp.Symbol, Interval] | None = None) -> DerivedRange:
-    """`ranges.F` when declared; else u = A (p_r - n p_l) over the declared pressures, less
-    the friction output's bound and m times the acceleration envelope. `known`: intervals
-    of the inputs, states and temporaries (by default from `state_ranges`)."""
+    """The load force the estimate may report, before any filter: `ranges.F` when declared,
+    widened by `q31.margin` of its half-width (the estimate errs around the true load);
+    else the interval of the unfiltered estimate u - f - m a_hat over the declared pressures
+    and the friction and acceleration states' ranges. `known`: intervals of the inputs and
+    states (by default from `state_ranges`)."""
+    if config.ranges.F is not None:
+        low, high = config.ranges.F
+        room = config.q31.margin * (high - low) / 2
+        return DerivedRange(Interval(low - room, high + room),
+                            f"declared ranges.F + {config.q31.margin:.0%}")
     if known is None:
         inputs = {sp.Symbol(n, real=True): i
                   for n, i in input_intervals(config, program).items()}
-        states = {sp.Symbol(n, real=True): r.interval
-                  for n, r in state_ranges(config, program).items()}
-        known = _through_temporaries(program, {**inputs, **states})
-    if config.ranges.F is not None:
-        return DerivedRange(Interval(*config.ranges.F), "declared ranges.F")
-    plant = config.plant
-    p_r, p_l = Interval(*config.ranges.p_r), Interval(*config.ranges.p_l)
-    u = Interval(plant.A * p_r.low - plant.A * plant.n * p_l.high,
-                 plant.A * p_r.high - plant.A * plant.n * p_l.low)
-    friction = bound(dict(program.results("out"))["friction"], known)
-    inertia = Interval(*config.ranges.a) * Interval(plant.m, plant.m)
-    return DerivedRange(u + -friction + -inertia,
-                        "A (p_r - n p_l) - friction bound - m a, from ranges")
+        known = {**inputs, **{sp.Symbol(n, real=True): r.interval
+                              for n, r in state_ranges(config, program).items()}}
+    force = dict(program.results("out"))["force"]
+    unfiltered = next((sp.Symbol(f"{f.name}_in", real=True) for f in program.linear_filters
+                       if sp.Symbol(f.name, real=True) == force), force)
+    return DerivedRange(bound(unfiltered, _through_temporaries(program, known)),
+                        "A (p_r - n p_l) - friction - m a_hat over the ranges")
 
 
 def _through_temporaries(program: StepProgram, known: dict[sp.Symbol, Interval]
@@ -97,7 +98,7 @@ def state_ranges(config: Config, program: StepProgram) -> dict[str, DerivedRange
     force_output = dict(program.results("out"))["force"]
     for filt in program.linear_filters:
         if sp.Symbol(filt.name, real=True) == force_output:
-            source = force_envelope(config, program, _through_temporaries(program, known))
+            source = force_envelope(config, program, known)
             w = source.interval
             origin = f"force envelope: {source.source}"
         else:
@@ -126,7 +127,7 @@ def output_ranges(config: Config, program: StepProgram) -> dict[str, DerivedRang
     filtered = any(sp.Symbol(f.name, real=True) == force for f in program.linear_filters)
     if config.ranges.F is None or filtered:
         return {}
-    return {"force": DerivedRange(Interval(*config.ranges.F), "declared ranges.F")}
+    return {"force": force_envelope(config, program)}
 
 
 def simulated_hulls(config: Config, model: StepModel) -> dict[str, Interval]:

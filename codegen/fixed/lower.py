@@ -364,9 +364,18 @@ class Lowering:
         shift = value.fmt.frac_bits - signal.fmt.frac_bits
         return self.emit("store", (value.name, shift, low, high), signal.fmt, signal.interval)
 
+    def _quantized(self, value: float, fmt: QFormat) -> int:
+        """The integer of a constant in fmt; one that fmt cannot hold is a lowering error,
+        never a silently saturated constant."""
+        integer = fmt.quantize(value, Rounding.NEAREST)
+        if abs(fmt.to_float(integer) - value) > fmt.lsb:
+            raise FormatError(f"{self.context}: the constant {value:.6g} does not fit {fmt}; "
+                              "this is a bug of codegen/fixed/lower.py: report it")
+        return integer
+
     def constant(self, value: float, fmt: QFormat | None = None) -> Operand:
         fmt = fmt or QFormat.for_range(value, value)
-        integer = fmt.quantize(value, Rounding.NEAREST)
+        integer = self._quantized(value, fmt)
         error = abs(fmt.to_float(integer) - value)
         return self.emit("const", (integer,), fmt, Interval(value, value), error=error,
                          own=error)
@@ -393,7 +402,7 @@ class Lowering:
         interval = self.interval_of(expr)
         fmt = format_for(interval)
         if expr.is_Number:
-            integer = fmt.quantize(float(expr))
+            integer = self._quantized(float(expr), fmt)
             error = abs(fmt.to_float(integer) - float(expr))
             return self.emit("const", (integer,), fmt, interval, target, error=error,
                              own=error)
@@ -778,7 +787,8 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
                     f"[{state.interval.low:.4g}, {state.interval.high:.4g}] leaves it "
                     f"{state.fmt} (LSB {state.fmt.lsb:.3g}), coarser than {TRACKING_BITS} bits "
                     f"of {source.name}'s declared range (LSB {needed:.3g}); lower the "
-                    "differentiator's L or gains, or narrow the declared range")
+                    "differentiator's L or gains, narrow the declared range, or, for a range "
+                    "far from 0, measure the stroke from a reference inside it")
     for state in program.states:
         if state.step_change is None:
             continue

@@ -265,10 +265,10 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q170 = smo_store(fr_z_r_new, 0, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
     const int32_t q171 = smo_store(fr_d_new, 0, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
     const int32_t q172 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q173 = smo_store(force_bar_in, 0, -794816362, 1236774762, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q174 = smo_store(force_bar_w1, 0, -794816362, 1236774762, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q175 = smo_store(force_bar, -1, -886878920, 1328837320, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q176 = smo_store(force_bar_y1, 0, -886878920, 1328837320, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q173 = smo_store(force_bar_in, 0, -795096042, 1237054442, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q174 = smo_store(force_bar_w1, 0, -795096042, 1237054442, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q175 = smo_store(force_bar, -1, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q176 = smo_store(force_bar_y1, 0, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
     out->force = force_bar;
     out->velocity = z2_hat;
     out->acceleration = z3_hat;
