@@ -29,6 +29,16 @@ CASES = {
     "heavy_sta": ({"plant": {"m": 200.0, "A": 0.005, "n": 0.5}}, "sta"),
     "heavy_hosm": ({"plant": {"m": 200.0, "A": 0.005, "n": 0.5}}, "hosm"),
     "declared_force": ({"ranges": {"F": [-5000.0, 5000.0]}}, "sta"),
+    # configurations a review found refused (branches no value takes, lowered anyway)
+    "slow_press": ({"ranges": {"v": [-0.01, 0.01]}}, "sta"),
+    "flat_stribeck": ({"friction": {"delta": 0.5}}, "hosm"),
+    "short_stroke": ({"ranges": {"x": [0.0, 1e-4]}}, "sta"),
+    "slow_stribeck": ({"friction": {"V": 0.1}}, "sta"),
+    "small_cylinder": ({"plant": {"m": 0.5, "A": 1e-4, "n": 0.2},
+                        "friction": {"Fc": 5.0, "Fs": 8.0, "sigma": 10.0, "alpha": 0.0},
+                        "sampling": {"fs": 20000.0},
+                        "ranges": {"x": [0.0, 0.001], "v": [-0.01, 0.01], "a": [-0.5, 0.5],
+                                   "p_r": [0.0, 1e6], "p_l": [0.0, 1e6]}}, "hosm"),
 }
 
 

@@ -534,7 +534,14 @@ class Lowering:
             return self.emit("exp", (inner.name, inner.fmt.frac_bits, fmt.frac_bits), fmt,
                              interval)
         if isinstance(expr, sp.log):
-            inner = self._bounded_frac(self.lower(expr.args[0]), 31)
+            argument = self.lower(expr.args[0])
+            inner = self._bounded_frac(argument, 31)
+            if inner is not argument and argument.interval.low > 0:
+                # The requantisation can round a positive argument of a few LSB to 0: keep
+                # it at least one LSB, as the branch that guards the log promises.
+                inner = self.emit("clamp", (inner.name, 1, inner.fmt.max_int), inner.fmt,
+                                  inner.interval, error=inner.error + inner.fmt.lsb,
+                                  own=inner.own + inner.fmt.lsb)
             return self.emit("ln", (inner.name, inner.fmt.frac_bits), QFormat(LN_FRAC), interval)
         if isinstance(expr, sp.Piecewise):
             return self._select(expr, fmt, interval)
