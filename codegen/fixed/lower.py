@@ -242,10 +242,10 @@ class Lowering:
             return Interval(min(max(inner.low, low), high), max(min(inner.high, high), low))
         if op.kind in ("ln", "power"):
             inner = known[op.args[0]].reached
-            if op.kind == "ln":
+            if op.kind == "ln":  # of a word <= 0 the kernel answers its bottom, -32
                 floor = known[op.args[0]].fmt.lsb
-                whole = Interval(math.log(max(inner.low, floor)), math.log(max(inner.high,
-                                                                              floor)))
+                bottom = math.log(inner.low) if inner.low >= floor else op.fmt.min_value
+                whole = Interval(bottom, math.log(max(inner.high, floor)))
             else:
                 exponent = op.args[2] / 2.0**30
                 whole = inner.clip(0.0, math.inf).monotone(lambda a: a ** exponent)
