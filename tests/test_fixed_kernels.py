@@ -43,6 +43,7 @@ WRAPPERS = {
     "exp": "smo_exp(a[i], (uint32_t)p, (uint32_t)q, (smo_rounding_t)r)",
     "power": "smo_power(a[i], (uint32_t)p, (int32_t)k, (uint32_t)q, (smo_rounding_t)r)",
     "msb": "(int64_t)smo_msb(x[i])",
+    "mulhi_round": "smo_mulhi_round(a[i], b[i])",
 }
 
 
@@ -66,6 +67,18 @@ def c(tmp_path_factory):
                   "4u); }")
     source = f'#include "{HEADER_NAME}"\n' + "\n".join(bodies)
     return compile_cached("kernels", "\n".join(cdefs), source, [], [directory])
+
+
+@pytest.fixture(scope="module")
+def c_armv6m(tmp_path_factory):
+    """The ARMv6-M (Cortex-M0) branches of the products, compiled on the host."""
+    directory = tmp_path_factory.mktemp("kernels_armv6m")
+    (directory / HEADER_NAME).write_text(kernel_header())
+    cdef = "int32_t mulhi_round(int32_t a, int32_t b); int64_t smul32(int32_t a, int32_t b);"
+    source = (f'#define __ARM_ARCH_6M__ 1\n#include "{HEADER_NAME}"\n'
+              "int32_t mulhi_round(int32_t a, int32_t b) { return smo_mulhi_round(a, b); }\n"
+              "int64_t smul32(int32_t a, int32_t b) { return smo_smul32(a, b); }\n")
+    return compile_cached("kernels_armv6m", cdef, source, [], [directory])
 
 
 def run_c(c, name, a=None, b=None, x=None, p=0, q=0, k=0, rounding=Rounding.NEAREST):
@@ -115,6 +128,26 @@ def test_rounding_ties(c, rounding):
         exact = [math.floor(v / 2**s + (0.5 if rounding is Rounding.NEAREST else 0.0))
                  for v in x.tolist()]
         assert out.tolist() == exact
+
+
+def test_mulhi_round_is_the_rounded_high_word(c):
+    """SMMULR's result: floor((a b + 2^31) / 2^32), exactly, on the edges and the ties."""
+    a, b = pairs(EDGES)
+    ties = np.array([1 << 16, -(1 << 16), 3 << 16, -(3 << 16), (1 << 16) + 1], dtype=np.int64)
+    a = np.concatenate([a, ties, ties])
+    b = np.concatenate([b, ties, -ties])
+    out = run_c(c, "mulhi_round", a=a, b=b)
+    np.testing.assert_array_equal(out, py.mulhi_round(a, b))
+    exact = [(x * y + 2**31) // 2**32 for x, y in zip(a.tolist(), b.tolist(), strict=True)]
+    assert out.tolist() == exact
+
+
+@settings(max_examples=300, deadline=None)
+@given(a=I32, b=I32)
+def test_armv6m_products_agree(c_armv6m, a, b):
+    for x, y in ((a, b), (a, -(2**31)), (2**31 - 1, b), (a, 1 << 16), (-(1 << 16), b)):
+        assert c_armv6m.lib.mulhi_round(x, y) == (x * y + 2**31) >> 32
+        assert c_armv6m.lib.smul32(x, y) == x * y
 
 
 def test_saturating_and_simple_kernels_edges(c):
@@ -213,6 +246,7 @@ def test_arithmetic_kernels_agree(c, a, b, s, shift, rounding):
     np.testing.assert_array_equal(run_c(c, "ssub", a=a, b=b), py.ssub(a, b))
     np.testing.assert_array_equal(run_c(c, "minimum", a=a, b=b), py.minimum(a, b))
     np.testing.assert_array_equal(run_c(c, "maximum", a=a, b=b), py.maximum(a, b))
+    np.testing.assert_array_equal(run_c(c, "mulhi_round", a=a, b=b), py.mulhi_round(a, b))
     low, high = sorted((int(a[0]), int(b[0])))
     np.testing.assert_array_equal(run_c(c, "clamp", a=a, p=low, q=high),
                                   py.clamp(a, low, high))
@@ -237,6 +271,30 @@ def test_transcendental_kernels_agree(c, a, f, f_out, num, den, rounding):
                                           rounding))
 
 
+@settings(max_examples=200, deadline=None)
+@given(y=st.lists(st.integers(-(2**63), 2**63 - 1), min_size=1, max_size=40),
+       f_y=st.integers(0, 62), f_out=st.integers(0, 31), rounding=st.sampled_from(ROUNDINGS))
+def test_exp2_agrees(c, y, f_y, f_out, rounding):
+    y = np.array(y, dtype=np.int64)
+    np.testing.assert_array_equal(run_c(c, "exp2_core", x=y, p=f_y, q=f_out, rounding=rounding),
+                                  py.exp2_core(y, f_y, f_out, rounding))
+
+
+@pytest.mark.parametrize("f", [31, 17, 0])
+def test_transcendental_kernels_agree_densely(c, f):
+    """The C and the twins on the dense inputs the accuracy tests measure (the top and the bottom
+    of every table bin included), so the errors measured on the twins are the C's."""
+    a = _log_uniform_positive(1_000_000)
+    np.testing.assert_array_equal(run_c(c, "log2", a=a, p=f), py.log2(a, f))
+    np.testing.assert_array_equal(run_c(c, "ln", a=a, p=f), py.ln(a, f))
+    k = py.power_constant(1, 3)
+    np.testing.assert_array_equal(run_c(c, "power", a=a, p=f, q=20, k=k),
+                                  py.power(a, f, k, 20, Rounding.NEAREST))
+    y = np.arange(-(2**31), 2**31, 1023, dtype=np.int64)
+    np.testing.assert_array_equal(run_c(c, "exp2_core", x=y, p=f, q=31 - f // 2),
+                                  py.exp2_core(y, f, 31 - f // 2, Rounding.NEAREST))
+
+
 # --- accuracy, dense --------------------------------------------------------------------------
 def _log_uniform_positive(count: int) -> np.ndarray:
     rng = np.random.default_rng(2)
@@ -255,8 +313,17 @@ def test_log2_and_ln_error(f_in):
     assert ln_error <= ERROR_BOUNDS["ln"], ln_error
 
 
-def test_exp2_polynomial_error():
-    y = np.arange(-(2**30), 2**30, 537, dtype=np.int64)  # [-1, 1) in s32.30, dense
+def test_exp2_error():
+    """2^f before the final shift, densely over f in [0, 1) (every 61st s32.30 fraction and 10^6
+    random s64.62 ones), in units of 2^-30; then the rounded results on [-1, 1)."""
+    rng = np.random.default_rng(3)
+    for y, f_y in ((np.arange(0, 2**30, 61, dtype=np.int64), 30),
+                   (rng.integers(0, 2**62, 1_000_000, dtype=np.int64), 62)):
+        n, value = py.exp2_split(y, f_y)
+        assert np.all(n == 0)
+        exact = np.exp2(y / 2.0**f_y) * 2.0**31
+        assert np.max(np.abs(value - exact)) / 2 <= ERROR_BOUNDS["exp2"]
+    y = np.arange(-(2**30), 2**30, 537, dtype=np.int64)  # [-1, 1) in s32.30
     out = py.exp2_core(y, 30, 30, Rounding.NEAREST)
     exact = np.exp2(y / 2.0**30) * 2.0**30
     assert np.max(np.abs(out - exact)) <= ERROR_BOUNDS["exp2"] + 0.5
@@ -273,11 +340,13 @@ def test_exp_of_non_positive_arguments(f_x, f_out):
 
 @pytest.mark.parametrize(("num", "den"), [(1, 2), (3, 4), (1, 4), (1, 3), (2, 3), (1, 5),
                                           (4, 5), (3, 2)])
-def test_power_error(num, den):
+@pytest.mark.parametrize(("f_in", "f_out"), [(31, 31), (0, 20)])
+def test_power_error(num, den, f_in, f_out):
+    """a in (0, 1) and, where k's rounding weighs most (log2 a up to 31), a in [1, 2^31)."""
     a = _log_uniform_positive(500_000)
     k = py.power_constant(num, den)
-    out = py.power(a, 31, k, 31, Rounding.NEAREST).astype(np.float64)
-    exact = np.minimum((a / 2.0**31) ** (num / den) * 2.0**31, 2**31 - 1)
+    out = py.power(a, f_in, k, f_out, Rounding.NEAREST).astype(np.float64)
+    exact = np.minimum((a / 2.0**f_in) ** (num / den) * 2.0**f_out, 2**31 - 1)
     allowed = 0.5 + ERROR_BOUNDS["power"] * 2.0**-30 * exact
     assert np.all(np.abs(out - exact) <= allowed)
 
@@ -287,11 +356,34 @@ def test_power_refuses_exponents_it_cannot_hold():
         py.power_constant(2, 1)
 
 
-def test_polynomial_coefficients_are_the_fit():
-    """The committed coefficients reproduce from the documented fit."""
-    from codegen.fixed.coefficients import EXP2_Q30, LOG2_Q30, fit_polynomial
-    exp2_fit = fit_polynomial(lambda f: np.exp2(f), 0.0, 1.0, len(EXP2_Q30) - 1)
-    log2_fit = fit_polynomial(lambda t: np.log2(1 + t), math.sqrt(0.5) - 1, math.sqrt(2) - 1,
-                              len(LOG2_Q30) - 1)
-    assert max(abs(a - b) for a, b in zip(exp2_fit, EXP2_Q30, strict=True)) <= 2
-    assert max(abs(a - b) for a, b in zip(log2_fit, LOG2_Q30, strict=True)) <= 2
+def test_tables_and_coefficients_are_their_formulas():
+    """The committed tables are their formulas rounded (to 60 digits), and the coefficients
+    reproduce from the documented fit."""
+    import mpmath
+
+    from codegen.fixed import coefficients as k
+    mpmath.mp.dps = 60
+    bins = k.TABLE_BINS
+    inverses = tuple(int(mpmath.nint(2**32 / (1 + (i + mpmath.mpf(0.5)) / bins)))
+                     for i in range(bins))
+    logs = tuple(int(mpmath.nint(2**30 * mpmath.log(2**32 / mpmath.mpf(v), 2)))
+                 for v in k.LOG2_INV_Q32)
+    powers = tuple(int(mpmath.nint(2**31 * (2 ** (mpmath.mpf(j) / bins) - 1)))
+                   for j in range(bins))
+    assert (inverses, logs, powers) == (k.LOG2_INV_Q32, k.LOG2_TABLE_Q30, k.EXP2_TABLE_Q31)
+    ln2 = mpmath.log(2)
+    assert int(mpmath.nint(ln2 * 2**26)) == k.LN2_HI_Q26
+    assert int(mpmath.nint((ln2 * 2**26 - k.LN2_HI_Q26) * 2**26)) == k.LN2_LO_Q52
+    assert int(mpmath.nint(ln2 * 2**31)) == k.LN2_Q31
+    assert int(mpmath.nint(2**30 / ln2)) == k.LOG2E_Q30
+    # m (1/c) - 1 stays inside the fitted range in every bin, so r fits s32.36
+    for i, inverse in enumerate(k.LOG2_INV_Q32):
+        low = (1 + i / bins) * inverse / 2**32 - 1
+        high = (1 + (i + 1) / bins) * inverse / 2**32 - 1
+        assert low >= -k.LOG2_REDUCED and high <= k.LOG2_REDUCED < 2**-5
+    log2_fit = k.fit_polynomial(lambda r: np.log1p(r) / (r * math.log(2)), -k.LOG2_REDUCED,
+                                k.LOG2_REDUCED, k.LOG2_POLY_FRAC)
+    exp2_fit = k.fit_polynomial(lambda g: np.expm1(g * math.log(2)) / g, 0.0, 1 / bins,
+                                k.EXP2_POLY_FRAC)
+    assert max(abs(a - b) for a, b in zip(log2_fit, k.LOG2_POLY, strict=True)) <= 2
+    assert max(abs(a - b) for a, b in zip(exp2_fit, k.EXP2_POLY, strict=True)) <= 2

@@ -10,7 +10,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.fixed.coefficients import EXP2_Q30, LN2_Q31, LOG2_Q30, LOG2E_Q30, LOG_FRAC, SQRT2_Q32
+from codegen.fixed.coefficients import (
+    EXP2_POLY,
+    EXP2_TABLE_Q31,
+    LN2_HI_Q26,
+    LN2_LO_Q52,
+    LN2_Q31,
+    LOG2_INV_Q32,
+    LOG2_POLY,
+    LOG2_TABLE_Q30,
+    LOG2E_Q30,
+    LOG_FRAC,
+)
 from codegen.fixed.formats import Rounding
 
 INT32_MIN = -(1 << 31)
@@ -115,10 +126,16 @@ def sqrt(a: object, shift: int, rounding: Rounding) -> Array:
     return sat32(root.astype(np.int64))
 
 
-def _horner(coefficients: tuple[int, ...], t31: Array) -> Array:
-    p = np.full(t31.shape, coefficients[-1], dtype=np.int64)
+def mulhi_round(a: object, b: object) -> Array:
+    """round(a b / 2^32), ties up: the high word of the 64-bit product (SMMULR)."""
+    return (_i64(a) * _i64(b) + (1 << 31)) >> 32
+
+
+def horner_hi(coefficients: tuple[int, ...], t: Array) -> Array:
+    """Horner's rule with high-word products, p = c[k] + mulhi_round(p, t)."""
+    p = np.full(np.shape(t), coefficients[-1], dtype=np.int64)
     for c in coefficients[-2::-1]:
-        p = ((p * t31 + (1 << 30)) >> 31) + c
+        p = c + mulhi_round(p, t)
     return p
 
 
@@ -132,15 +149,21 @@ def msb(a: object) -> Array:
     return index
 
 
+_LOG2_INV = np.array(LOG2_INV_Q32, dtype=np.uint64)
+_LOG2_TABLE = np.array(LOG2_TABLE_Q30, dtype=np.int64)
+_EXP2_TABLE = np.array(EXP2_TABLE_Q31, dtype=np.int64)
+
+
 def log2_split(a: object, f_in: int) -> tuple[Array, Array]:
-    """log2 of a > 0 (frac f_in) as (integer exponent, mantissa log in s64.30)."""
+    """log2 of a > 0 (frac f_in) as (integer exponent, mantissa log in s32.30, in [0, 1])."""
     a = _i64(a)
     b = msb(a)
-    m32 = a << (32 - b)  # mantissa in [1, 2) as s64.32
-    big = m32 > SQRT2_Q32
-    m32 = np.where(big, m32 >> 1, m32)
-    exponent = b - f_in + big.astype(np.int64)
-    return exponent, _horner(LOG2_Q30, (m32 - (1 << 32)) >> 1)
+    x = ((a << (31 - b)) << 1).astype(np.uint64) & np.uint64(0xFFFFFFFF)  # m - 1, s32.32
+    i = (x >> np.uint64(28)).astype(np.int64)
+    inv = _LOG2_INV[i]
+    r = ((inv << np.uint64(4)) + ((x * inv) >> np.uint64(28))).astype(np.int64) - (1 << 36)
+    p = mulhi_round(horner_hi(LOG2_POLY, r), r)  # log2(1 + r), s32.34
+    return b - f_in, _LOG2_TABLE[i] + ((p + 8) >> 4)
 
 
 def log2(a: object, f_in: int) -> Array:
@@ -150,28 +173,40 @@ def log2(a: object, f_in: int) -> Array:
     exponent, mantissa_log = log2_split(np.where(positive, a, 1), f_in)
     result = exponent * (1 << LOG_FRAC) + shr_round(mantissa_log, 30 - LOG_FRAC,
                                                     Rounding.NEAREST)
-    return np.where(positive, sat32(result), INT32_MIN)
+    return np.where(positive, result, INT32_MIN)
 
 
 def ln(a: object, f_in: int) -> Array:
-    """Natural log of a > 0 (frac f_in) in s32.26, as log2(a) * ln 2."""
-    l2 = log2(a, f_in)
-    return np.where(l2 == INT32_MIN, INT32_MIN, mul(l2, LN2_Q31, 31, Rounding.NEAREST))
+    """Natural log of a > 0 (frac f_in) in s32.26: exponent ln 2 + mantissa log ln 2, rounded
+    once; a <= 0 gives INT32_MIN."""
+    a = _i64(a)
+    positive = a > 0
+    exponent, mantissa_log = log2_split(np.where(positive, a, 1), f_in)
+    rest = ((mantissa_log * LN2_Q31) >> 9) + exponent * LN2_LO_Q52  # s64.52
+    result = exponent * LN2_HI_Q26 + shr_round(rest, 26, Rounding.NEAREST)
+    return np.where(positive, result, INT32_MIN)
+
+
+def exp2_split(y: object, f_y: int) -> tuple[Array, Array]:
+    """y / 2^f_y = n + f with n an integer and f in [0, 1): (n, 2^f in s64.31), the value the
+    C has before its final shift (the one ERROR_BOUNDS["exp2"] bounds)."""
+    y = _i64(y)
+    n = y >> f_y
+    t63 = y.astype(np.uint64) << np.uint64(63 - f_y)  # f in s64.63, below bit 63
+    j = ((t63 >> np.uint64(59)) & np.uint64(0xF)).astype(np.int64)
+    g = ((t63 >> np.uint64(28)) & np.uint64(0x7FFFFFFF)).astype(np.int64)  # s32.35
+    e = mulhi_round(horner_hi(EXP2_POLY, g), g)  # 2^g - 1, s32.34
+    d = e + 2 * mulhi_round(_EXP2_TABLE[j], e)  # 2^(j/16) (2^g - 1), s32.34
+    return n, (1 << 31) + _EXP2_TABLE[j] + ((d + 4) >> 3)
 
 
 def exp2_core(y: object, f_y: int, f_out: int, rounding: Rounding) -> Array:
     """2^(y / 2^f_y) for int64 y, f_y in [0, 62], in frac f_out, saturated; tiny gives 0."""
-    y = _i64(y)
-    n = y >> f_y
-    fraction = y - n * (np.int64(1) << f_y)
-    t31 = fraction >> (f_y - 31) if f_y >= 31 else fraction << (31 - f_y)
-    poly = _horner(EXP2_Q30, t31)
-    shift = n + f_out - 30
-    left = np.minimum(np.maximum(shift, 0), 32)
-    grown = np.where(shift > 31, INT32_MAX, sat32(poly * (np.int64(1) << left)))
-    right = np.minimum(np.maximum(-shift, 0), 63)
-    shrunk = np.where(-shift > 62, 0, shr_round(poly, right, rounding))
-    return np.where(shift >= 0, grown, sat32(shrunk))
+    n, value = exp2_split(y, f_y)
+    shift = n + f_out - 31
+    right = np.minimum(np.maximum(-shift, 1), 62)
+    shrunk = np.where(-shift > 62, 0, sat32(shr_round(value, right, rounding)))
+    return np.where(shift >= 0, INT32_MAX, shrunk)
 
 
 def exp(x: object, f_x: int, f_out: int, rounding: Rounding) -> Array:
