@@ -234,13 +234,51 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
     return smo_sat32((int64_t)root);
 }
 
-/* Horner's rule in s32.30 with an s32.31 argument, each product rounded to nearest. */
-static inline int64_t smo_horner_q30(const int32_t *c, int degree, int64_t t31)
+/* round(a b / 2^32), ties up: the high word of the 64-bit product, |result| <= 2^30. On
+ * ARMv7E-M (and wherever ACLE's DSP and SIMD32 features are: ARMv6 and later, in ARM or
+ * Thumb-2 code) that is the one instruction SMMULR, which ACLE does not name: a minimal
+ * inline asm. On ARMv6-M the four
+ * 16 x 16 products of smo_umul32 without the low word; everywhere else (and on the host that
+ * tests it) the portable C. All three give the same bits (tests/test_fixed_kernels.py,
+ * tests/test_cortex_m.py). */
+#if defined(__GNUC__) && defined(__ARM_FEATURE_DSP) && defined(__ARM_FEATURE_SIMD32)
+static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
-    int64_t p = c[degree];
+    int32_t high;
+    __asm__("smmulr %0, %1, %2" : "=r"(high) : "r"(a), "r"(b));
+    return high;
+}
+#elif defined(__ARM_ARCH_6M__)
+static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
+{
+    /* 2^31 added to the product reaches the high word as the carry out of the middle sum's
+     * bit 15; the unsigned high word, less b if a < 0 and a if b < 0, is the signed one */
+    const uint32_t ua = (uint32_t)a;
+    const uint32_t ub = (uint32_t)b;
+    const uint32_t low = (ua & 0xFFFFu) * (ub & 0xFFFFu);
+    const uint32_t cross1 = (ua & 0xFFFFu) * (ub >> 16);
+    const uint32_t cross2 = (ua >> 16) * (ub & 0xFFFFu);
+    const uint32_t middle = (low >> 16) + (cross1 & 0xFFFFu) + (cross2 & 0xFFFFu) + 0x8000u;
+    const uint32_t high = (ua >> 16) * (ub >> 16) + (cross1 >> 16) + (cross2 >> 16)
+                          + (middle >> 16) - ((a < 0) ? ub : 0u) - ((b < 0) ? ua : 0u);
+    return (int32_t)high;
+}
+#else
+static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
+{
+    return (int32_t)smo_floor_shr(smo_smul32(a, b) + ((int64_t)1 << 31), 32u);
+}
+#endif
+
+/* Horner's rule in 32-bit words, p = c[k] + round(p t / 2^32): with t in s32.(32 + d) each
+ * step raises the format by d bits, so coefficient k is stored in s32.(f0 - d k) and keeps the
+ * bits its term t^k needs (codegen/fixed/coefficients.py). */
+static inline int32_t smo_horner_hi(const int32_t *c, int degree, int32_t t)
+{
+    int32_t p = c[degree];
     int k;
     for (k = degree - 1; k >= 0; --k) {
-        p = smo_floor_shr(p * t31 + ((int64_t)1 << 30), 31u) + c[k];
+        p = c[k] + smo_mulhi_round(p, t);
     }
     return p;
 }
@@ -251,61 +289,85 @@ static inline uint32_t smo_msb(int64_t a)
     return 63u - smo_clz64((uint64_t)a);
 }
 
-
-/* log2(a) for a > 0 in frac f_in (f_in in [0, 31]) as *exponent + the returned mantissa
- * log in s64.30, which lies in [-1/2, 1/2]: the range reduction to a mantissa in
- * [sqrt(1/2), sqrt(2)), then a degree-10 polynomial. */
-static inline int64_t smo_log2_split(int32_t a, uint32_t f_in, int64_t *exponent)
+/* log2(a) for a > 0 in frac f_in (f_in in [0, 31]) as *exponent + the returned mantissa log
+ * in s32.30, in [0, 1]. The mantissa m in [1, 2) falls in one of 16 bins; m times the
+ * bin's 1/c is 1 + r with |r| < 0.0304 (r in s32.36, exact to 2^-36), log2(1 + r) is r times a
+ * degree-4 polynomial, and the table adds log2(c). */
+static inline int32_t smo_log2_split(int32_t a, uint32_t f_in, int32_t *exponent)
 {
-    static const int32_t poly[11] = { -1, 1549081999, -774540465, 516361076, -387314061, 309839194, -256943944, 219603949, -207396848, 201232973, -114897504 };
+    static const uint32_t inverse[16] = { 4164816772u, 3926827242u, 3714566310u, 3524075730u, 3352169597u, 3196254732u, 3054198966u, 2924233053u, 2804876601u, 2694881441u, 2593187801u, 2498890063u, 2411209710u, 2329473788u, 2253097598u, 2181570690u };
+    static const int32_t log2_c[16] = { 47667823, 138816582, 224898839, 306448299, 383918542, 457698295, 528123241, 595485245, 660039670, 722011213, 781598637, 838978604, 894308843, 947730758, 999371606, 1049346328 };
+    static const int32_t poly[5] = { 1549082005, -48408808, 2017033, -94621, 4732 };
     const uint32_t b = smo_msb((int64_t)a);
-    int64_t m32 = (int64_t)a << (32u - b);
-    *exponent = (int64_t)b - (int64_t)f_in;
-    if (m32 > 6074001000) {
-        m32 >>= 1;
-        *exponent += 1;
-    }
-    return smo_horner_q30(poly, 10,
-                          smo_floor_shr(m32 - ((int64_t)1 << 32), 1u));
+    const uint32_t x = ((uint32_t)a << (31u - b)) << 1; /* m - 1 in unsigned s32.32 */
+    const uint32_t i = x >> 28;
+    const uint64_t scaled = ((uint64_t)inverse[i] << 4) + (smo_umul32(x, inverse[i]) >> 28);
+    const int32_t r = (int32_t)((int64_t)scaled - ((int64_t)1 << 36));
+    /* log2(1 + r) = r poly(r), s32.34 */
+    const int32_t p = smo_mulhi_round(smo_horner_hi(poly, 4, r), r);
+    *exponent = (int32_t)b - (int32_t)f_in;
+    return log2_c[i] + (int32_t)smo_floor_shr((int64_t)p + 8, 4u);
 }
 
 /* log2(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.26; a <= 0 gives
- * INT32_MIN. Worst-case error 1 LSB of s32.26 (measured, tests/test_fixed_kernels.py). */
+ * INT32_MIN. Worst-case error 0.6 LSB of s32.26 (measured, tests/test_fixed_kernels.py). */
 static inline int32_t smo_log2(int32_t a, uint32_t f_in)
 {
-    int64_t exponent;
-    int64_t mantissa_log;
+    int32_t exponent;
+    int32_t mantissa_log;
     if (a <= 0) {
         return INT32_MIN;
     }
     mantissa_log = smo_log2_split(a, f_in, &exponent);
-    return smo_sat32(exponent * ((int64_t)1 << 26)
-                     + smo_shr_round(mantissa_log, 4u, SMO_ROUND_NEAREST));
+    return (exponent * ((int32_t)1 << 26))
+           + (int32_t)smo_shr_round((int64_t)mantissa_log, 4u,
+                                    SMO_ROUND_NEAREST);
 }
 
-/* ln(a) for a > 0 in frac f_in, in s32.26, as log2(a) * ln 2; a <= 0 gives
- * INT32_MIN. Worst-case error 1 LSB of s32.26 (measured). */
+/* ln(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.26, rounded once from
+ * exponent ln 2 (exact to 2^-48: ln 2 = (46516320 - 8577800 / 2^26) / 2^26) plus the
+ * mantissa log times ln 2; a <= 0 gives INT32_MIN. Worst-case error 0.6 LSB of s32.26 (measured). */
 static inline int32_t smo_ln(int32_t a, uint32_t f_in)
 {
-    const int32_t l2 = smo_log2(a, f_in);
-    return (l2 == INT32_MIN) ? INT32_MIN : smo_mul(l2, 1488522236, 31u, SMO_ROUND_NEAREST);
+    int32_t exponent;
+    const int32_t mantissa_log = smo_log2_split((a > 0) ? a : 1, f_in, &exponent);
+    const int32_t exponent_lo = exponent * -8577800;
+    const int64_t rest = smo_floor_shr(smo_smul32(mantissa_log, 1488522236), 9u)
+                         + (int64_t)exponent_lo; /* s64.52 */
+    const int32_t result = (exponent * 46516320)
+                           + (int32_t)smo_shr_round(rest, 26u, SMO_ROUND_NEAREST);
+    return (a > 0) ? result : INT32_MIN;
 }
 
 /* 2^(y / 2^f_y) for int64 y, f_y in [0, 62], in frac f_out, rounded as r; saturated to
- * INT32_MAX when too large, 0 when below the format. Degree-7 polynomial for 2^f on
- * [0, 1): worst-case error 4 LSB of s32.30 of the result before the final shift (measured). */
+ * INT32_MAX when too large, 0 when below the format. The fraction f in [0, 1) splits into
+ * j/16 (a table of 2^(j/16) - 1) and g in [0, 1/16), whose 2^g - 1 is g times a
+ * degree-3 polynomial; 2^f in s64.31 has a worst-case error of 0.7 * 2^-30 relative before the final
+ * shift (measured). */
 static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_rounding_t r)
 {
+    static const int32_t table[16] = { 0, 95077224, 194363876, 298046324, 406319186, 519385697, 637458090, 760757994, 889516852, 1023976351, 1164388881, 1311018005, 1464138955, 1624039148, 1791018728, 1965391125 };
+    static const int32_t poly[4] = { 1488522236, 64485334, 1862187, 41048 };
     const int64_t n = smo_floor_shr(y, f_y);
-    const int64_t fraction = y - n * ((int64_t)1 << f_y);
-    const int64_t t31 = (f_y >= 31u) ? (fraction >> (f_y - 31u)) : (fraction << (31u - f_y));
-    static const int32_t coefficients[8] = { 1073741824, 744261126, 257941088, 59598353, 10322455, 1442015, 153539, 23248 };
-    const int64_t poly = smo_horner_q30(coefficients, 7, t31);
-    const int64_t shift = n + (int64_t)f_out - 30;
+    const uint32_t up = 63u - f_y;
+    const uint64_t t63 = (uint64_t)y << up; /* f in s64.63, below bit 63 */
+    const uint32_t j = (uint32_t)(t63 >> 59) & 0xFu;
+    const uint32_t g_bits = (uint32_t)(t63 >> 28) & 0x7FFFFFFFu;
+    const int32_t g = (int32_t)g_bits; /* s32.35 */
+    /* 2^g - 1 = g poly(g), s32.34 */
+    const int32_t e = smo_mulhi_round(smo_horner_hi(poly, 3, g), g);
+    const int32_t d = e + (2 * smo_mulhi_round(table[j], e)); /* 2^(j/16) (2^g - 1), s32.34 */
+    const int64_t value = ((int64_t)1 << 31) + table[j] + ((d + 4) >> 3); /* 2^f, s64.31 */
+    const int64_t shift = n + (int64_t)f_out - 31;
+    int32_t result;
     if (shift >= 0) {
-        return (shift > 31) ? INT32_MAX : smo_sat32(poly * ((int64_t)1 << (uint32_t)shift));
+        result = INT32_MAX; /* 2^f >= 1 */
+    } else if (-shift > 62) {
+        result = 0;
+    } else {
+        result = smo_sat32(smo_shr_round(value, (uint32_t)(-shift), r));
     }
-    return (-shift > 62) ? 0 : smo_sat32(smo_shr_round(poly, (uint32_t)(-shift), r));
+    return result;
 }
 
 /* e^(x / 2^f_x) for f_x in [0, 32], in frac f_out, rounded as r: exp2 of x log2(e). */
@@ -320,14 +382,14 @@ static inline int32_t smo_exp(int32_t x, uint32_t f_x, uint32_t f_out, smo_round
 static inline int32_t smo_power(int32_t a, uint32_t f_in, int32_t k, uint32_t f_out,
                                 smo_rounding_t r)
 {
-    int64_t exponent;
-    int64_t mantissa_log;
+    int32_t exponent;
+    int32_t mantissa_log;
     if (a <= 0) {
         return 0;
     }
     mantissa_log = smo_log2_split(a, f_in, &exponent);
-    return smo_exp2(exponent * (int64_t)k * ((int64_t)1 << 26)
-                    + smo_shr_round(mantissa_log * (int64_t)k, 4u, SMO_ROUND_NEAREST),
+    return smo_exp2((smo_smul32(exponent, k) * ((int64_t)1 << 26))
+                    + smo_shr_round(smo_smul32(mantissa_log, k), 4u, SMO_ROUND_NEAREST),
                     56u, f_out, r);
 }
 
