@@ -365,7 +365,7 @@ def _resolve_tune(values: dict[str, Any], where: str) -> TuneConfig:
                       values["L_span"], int(grid))
 
 
-#: The fastest sampling accepted: the range analysis simulates the scenario library at fs.
+#: The fastest sampling accepted: `--explain` and the bench simulate the scenario library at fs.
 MAX_FS = 1.0e5
 
 
