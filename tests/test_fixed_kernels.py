@@ -27,8 +27,8 @@ WRAPPERS = {
     "floor_shr": "smo_floor_shr(x[i], (uint32_t)p)",
     "shr_round": "smo_shr_round(x[i], (uint32_t)p, (smo_rounding_t)r)",
     "sat32": "smo_sat32(x[i])",
-    "sadd": "smo_sadd(a[i], b[i])",
-    "ssub": "smo_ssub(a[i], b[i])",
+    "add": "smo_add(a[i], b[i])",
+    "neg": "smo_neg(a[i])",
     "mul": "smo_mul(a[i], b[i], (uint32_t)p, (smo_rounding_t)r)",
     "requant": "smo_requant(a[i], (int32_t)p, (smo_rounding_t)r)",
     "abs_sat": "smo_abs(a[i])",
@@ -105,16 +105,50 @@ def pairs(values):
     return a.ravel(), b.ravel()
 
 
+def fitting(exact: list[int]) -> np.ndarray:
+    """Where an exact result fits int32: the domain of the kernels that do not saturate,
+    which is all the generated code gives them (tests/test_q31_saturation.py)."""
+    return np.array([-(2**31) <= v < 2**31 for v in exact], dtype=bool)
+
+
+def _shr(value: int, s: int, rounding: Rounding) -> int:
+    """value / 2^s rounded as `rounding`, on Python integers (s <= 0: times 2^-s)."""
+    if s <= 0:
+        return value << -s
+    return (value + ((1 << (s - 1)) if rounding is Rounding.NEAREST else 0)) >> s
+
+
+def check_in_range_arithmetic(c, a, b, s, shift, rounding) -> None:
+    """add, neg, mul and requant, C against twin and against exact integers, wherever the
+    exact result fits int32 (outside, C would overflow: the generator never goes there)."""
+    la, lb = a.tolist(), b.tolist()
+    cases = {
+        "add": ([x + y for x, y in zip(la, lb, strict=True)], {"a": a, "b": b},
+                lambda m: py.add(a[m], b[m])),
+        "neg": ([-x for x in la], {"a": a}, lambda m: py.neg(a[m])),
+        "mul": ([_shr(x * y, s, rounding) for x, y in zip(la, lb, strict=True)],
+                {"a": a, "b": b, "p": s}, lambda m: py.mul(a[m], b[m], s, rounding)),
+        "requant": ([_shr(x, shift, rounding) for x in la], {"a": a, "p": shift},
+                    lambda m: py.requant(a[m], shift, rounding)),
+    }
+    for name, (exact, arguments, twin) in cases.items():
+        inside = fitting(exact)
+        if not inside.any():
+            continue
+        picked = {k: (v[inside] if isinstance(v, np.ndarray) else v)
+                  for k, v in arguments.items()}
+        out = run_c(c, name, rounding=rounding, **picked)
+        np.testing.assert_array_equal(out, twin(inside), err_msg=name)
+        assert out.tolist() == [v for v, ok in zip(exact, inside, strict=True) if ok], name
+
+
 # --- bit for bit, edge values ------------------------------------------------------------
 @pytest.mark.parametrize("rounding", ROUNDINGS)
-def test_mul_and_requant_edges(c, rounding):
+def test_arithmetic_edges(c, rounding):
     a, b = pairs(EDGES)
-    for s in (0, 1, 15, 30, 31, 32, 45, 62):
-        np.testing.assert_array_equal(run_c(c, "mul", a=a, b=b, p=s, rounding=rounding),
-                                      py.mul(a, b, s, rounding), err_msg=f"s={s}")
-    for shift in (-32, -5, -1, 0, 1, 2, 31, 40, 62):
-        np.testing.assert_array_equal(run_c(c, "requant", a=EDGES, p=shift, rounding=rounding),
-                                      py.requant(EDGES, shift, rounding))
+    for s, shift in zip((0, 1, 15, 30, 31, 32, 45, 62, 62), (-32, -5, -1, 0, 1, 2, 31, 40, 62),
+                        strict=True):
+        check_in_range_arithmetic(c, a, b, s, shift, rounding)
 
 
 @pytest.mark.parametrize("rounding", ROUNDINGS)
@@ -150,11 +184,8 @@ def test_armv6m_products_agree(c_armv6m, a, b):
         assert c_armv6m.lib.smul32(x, y) == x * y
 
 
-def test_saturating_and_simple_kernels_edges(c):
+def test_simple_kernels_edges(c):
     a, b = pairs(EDGES)
-    np.testing.assert_array_equal(run_c(c, "sadd", a=a, b=b), py.sadd(a, b))
-    np.testing.assert_array_equal(run_c(c, "ssub", a=a, b=b), py.ssub(a, b))
-    assert py.sadd(2**31 - 1, 1) == 2**31 - 1 and py.ssub(-(2**31), 1) == -(2**31)
     np.testing.assert_array_equal(run_c(c, "abs_sat", a=EDGES), py.abs_sat(EDGES))
     assert py.abs_sat(-(2**31)) == 2**31 - 1
     np.testing.assert_array_equal(run_c(c, "sign", a=EDGES), py.sign(EDGES))
@@ -238,12 +269,7 @@ def test_log_exp_power_edges(c):
 def test_arithmetic_kernels_agree(c, a, b, s, shift, rounding):
     a = np.array(a)
     b = np.array(b[: len(a)])
-    np.testing.assert_array_equal(run_c(c, "mul", a=a, b=b, p=s, rounding=rounding),
-                                  py.mul(a, b, s, rounding))
-    np.testing.assert_array_equal(run_c(c, "requant", a=a, p=shift, rounding=rounding),
-                                  py.requant(a, shift, rounding))
-    np.testing.assert_array_equal(run_c(c, "sadd", a=a, b=b), py.sadd(a, b))
-    np.testing.assert_array_equal(run_c(c, "ssub", a=a, b=b), py.ssub(a, b))
+    check_in_range_arithmetic(c, a, b, s, shift, rounding)
     np.testing.assert_array_equal(run_c(c, "minimum", a=a, b=b), py.minimum(a, b))
     np.testing.assert_array_equal(run_c(c, "maximum", a=a, b=b), py.maximum(a, b))
     np.testing.assert_array_equal(run_c(c, "mulhi_round", a=a, b=b), py.mulhi_round(a, b))

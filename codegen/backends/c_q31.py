@@ -33,9 +33,9 @@ def _expression(op: Op, rounding: str, saturated: str) -> str:
         case "copy":
             return a[0]
         case "add":
-            return f"smo_sadd({a[0]}, {a[1]})"
+            return f"smo_add({a[0]}, {a[1]})"
         case "neg":
-            return f"smo_ssub(0, {a[0]})"
+            return f"smo_neg({a[0]})"
         case "mul":
             return f"smo_mul({a[0]}, {a[1]}, {a[2]}u, {rounding})"
         case "requant":

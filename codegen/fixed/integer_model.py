@@ -27,9 +27,9 @@ def _expression(op: Op) -> str:
         case "copy":
             return _v(a[0])
         case "add":
-            return f"k.sadd({_v(a[0])}, {_v(a[1])})"
+            return f"k.add({_v(a[0])}, {_v(a[1])})"
         case "neg":
-            return f"k.ssub(0, {_v(a[0])})"
+            return f"k.neg({_v(a[0])})"
         case "mul":
             return f"k.mul({_v(a[0])}, {_v(a[1])}, {a[2]}, R)"
         case "requant":

@@ -53,22 +53,25 @@ def sat32(x: object) -> Array:
     return np.minimum(np.maximum(_i64(x), INT32_MIN), INT32_MAX)
 
 
-def sadd(a: object, b: object) -> Array:
-    return sat32(_i64(a) + _i64(b))
+# add, neg, mul and requant do not saturate, as their C twins: the generator proves that
+# every result fits int32 (outside that, the C would overflow where these return the wide
+# value; tests/test_q31_saturation.py checks the proof).
+def add(a: object, b: object) -> Array:
+    return _i64(a) + _i64(b)
 
 
-def ssub(a: object, b: object) -> Array:
-    return sat32(_i64(a) - _i64(b))
+def neg(a: object) -> Array:
+    return -_i64(a)
 
 
 def mul(a: object, b: object, s: int, rounding: Rounding) -> Array:
-    return sat32(shr_round(_i64(a) * _i64(b), s, rounding))
+    return shr_round(_i64(a) * _i64(b), s, rounding)
 
 
 def requant(a: object, shift: int, rounding: Rounding) -> Array:
     if shift > 0:
-        return sat32(shr_round(a, shift, rounding))
-    return sat32(_i64(a) * (np.int64(1) << np.int64(-shift)))
+        return shr_round(a, shift, rounding)
+    return _i64(a) * (np.int64(1) << np.int64(-shift))
 
 
 def store(a: object, shift: int, low: int, high: int, rounding: Rounding

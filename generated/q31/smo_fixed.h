@@ -13,9 +13,6 @@
 #define SMO_FIXED_H
 
 #include <stdint.h>
-#if defined(__ARM_FEATURE_DSP)
-#include <arm_acle.h> /* __qadd, __qsub: the saturating add and subtract of the core */
-#endif
 
 /* How a right shift drops bits, chosen per operation by the generator. */
 typedef enum {
@@ -48,30 +45,22 @@ static inline int32_t smo_sat32(int64_t x)
     return (x > INT32_MAX) ? INT32_MAX : ((x < INT32_MIN) ? INT32_MIN : (int32_t)x);
 }
 
-/* a + b and a - b, same format, saturated to int32. QADD and QSUB belong to the DSP
- * extension (Cortex-M4, M7, M33 with it): ARMv7-M without it (the Cortex-M3) has the Q bit
- * and SSAT, but not these two, so __ARM_FEATURE_QBIT alone does not select them. */
-#if defined(__ARM_FEATURE_DSP)
-static inline int32_t smo_sadd(int32_t a, int32_t b)
+/* The estimator's own arithmetic (smo_add, smo_neg, smo_mul, smo_requant) does not
+ * saturate: the generator has proven, for every input word and every state inside its range,
+ * that each result fits its word (codegen/fixed/lower.py, Lowering.check), so there is no
+ * overflow to catch and no saturation to pay for. */
+
+/* a + b, same format. */
+static inline int32_t smo_add(int32_t a, int32_t b)
 {
-    return __qadd(a, b);
+    return a + b;
 }
 
-static inline int32_t smo_ssub(int32_t a, int32_t b)
+/* -a (never INT32_MIN: proven). */
+static inline int32_t smo_neg(int32_t a)
 {
-    return __qsub(a, b);
+    return -a;
 }
-#else
-static inline int32_t smo_sadd(int32_t a, int32_t b)
-{
-    return smo_sat32((int64_t)a + (int64_t)b);
-}
-
-static inline int32_t smo_ssub(int32_t a, int32_t b)
-{
-    return smo_sat32((int64_t)a - (int64_t)b);
-}
-#endif
 
 /* The exact 64-bit products of two 32-bit words. Cores without a 32 x 32 -> 64 multiply
  * (ARMv6-M: the Cortex-M0) form them from four 16 x 16 products instead of calling the
@@ -105,20 +94,19 @@ static inline int64_t smo_smul32(int32_t a, int32_t b)
 }
 
 /* a * b / 2^s: formats fa + fb - s out, rounded as r (error <= 1/2 LSB for NEAREST, < 1 LSB
- * for FLOOR), saturated to int32. s in [0, 62]. */
+ * for FLOOR); the result fits int32 (proven). s in [0, 62]. */
 static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r)
 {
-    return smo_sat32(smo_shr_round(smo_smul32(a, b), s, r));
+    return (int32_t)smo_shr_round(smo_smul32(a, b), s, r);
 }
 
 /* a from frac f to frac g, shift = f - g in [-32, 62]: right shifts round as r, left shifts
- * are exact; saturated to int32. */
+ * are exact; the result fits int32 (proven). */
 static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 {
-    if (shift > 0) {
-        return smo_sat32(smo_shr_round((int64_t)a, (uint32_t)shift, r));
-    }
-    return smo_sat32((int64_t)a * ((int64_t)1 << (uint32_t)(-shift)));
+    const int64_t moved = (shift > 0) ? smo_shr_round((int64_t)a, (uint32_t)shift, r)
+                                      : (int64_t)a * ((int64_t)1 << (uint32_t)(-shift));
+    return (int32_t)moved;
 }
 
 /* a (frac f) stored in frac f - shift, shift in [-32, 62], rounded as r, and held inside
