@@ -129,6 +129,17 @@ def run_tool(command: list[str], what: str) -> str:
 def run_qemu(firmware: Firmware, extra: tuple[str, ...] = ()) -> str:
     """Run the program; returns what it wrote through semihosting (into a file, so that
     QEMU's own messages stay apart). A non-zero exit or a FAULT line is an error."""
+    returncode, text, stderr = emulate(firmware, extra)
+    if returncode != 0 or "FAULT" in text:
+        raise RuntimeError(f"{firmware.elf} on {firmware.core} failed "
+                           f"(exit {returncode}):\n{text[-2000:]}{stderr}")
+    return text
+
+
+def emulate(firmware: Firmware, extra: tuple[str, ...] = (),
+            cwd: Path | None = None) -> tuple[int, str, str]:
+    """Run the program on QEMU in `cwd` (where its semihosting file calls land): its exit
+    status, what it wrote through semihosting, and QEMU's own stderr."""
     with tempfile.TemporaryDirectory() as tmp:
         written = Path(tmp) / "semihosting.txt"
         command = [*firmware.emulator, "-nographic", "-monitor", "none", "-serial", "none",
@@ -137,15 +148,12 @@ def run_qemu(firmware: Firmware, extra: tuple[str, ...] = ()) -> str:
                    *extra, "-kernel", str(firmware.elf)]
         try:
             done = subprocess.run(command, capture_output=True, text=True, check=False,
-                                  timeout=EMULATOR_TIMEOUT)
+                                  timeout=EMULATOR_TIMEOUT, cwd=cwd)
         except subprocess.TimeoutExpired:
             raise RuntimeError(f"{firmware.elf} on {firmware.core} did not finish in "
                                f"{EMULATOR_TIMEOUT:g} s") from None
         text = written.read_text() if written.exists() else ""
-    if done.returncode != 0 or "FAULT" in text:
-        raise RuntimeError(f"{firmware.elf} on {firmware.core} failed "
-                           f"(exit {done.returncode}):\n{text[-2000:]}{done.stderr}")
-    return text
+    return done.returncode, text, done.stderr
 
 
 @dataclass(frozen=True)

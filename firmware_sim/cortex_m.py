@@ -69,19 +69,34 @@ def build_firmware(generated: Path, lib: CompiledEstimator, core: str,
     """The test program (bare_metal/main.c with cortex_m/'s startup, vectors and semihosting)
     for `core`, linked with newlib-nano by a linker script of the machine's memory."""
     spec = CORES[core]
+    build_dir, objects = build_program(
+        generated, lib, inputs, steps, report, tag=f"cortex_{core}", compiler="arm-none-eabi-gcc",
+        flags=spec.flags, own=SOURCES, files={"link.ld": linker_script(core)},
+        link_flags=list(LINK_FLAGS))
+    return Firmware(build_dir / "firmware.elf", spec.name, emulator(core),
+                    "arm-none-eabi-", build_dir, steps, report, objects)
+
+
+#: How every Cortex-M program links: our startup, newlib-nano, the machine's linker script.
+LINK_FLAGS = ("-nostartfiles", "--specs=nano.specs", "--specs=nosys.specs", "-T{work}/link.ld",
+              "-Wl,--gc-sections", "-lm")
+
+
+def linker_script(core: str) -> str:
+    """cortex_m/link.ld.in filled in with the memory of the core's machine."""
+    spec = CORES[core]
     script = (SOURCES / "link.ld.in").read_text()
     for key, value in {"MACHINE": spec.machine, "FLASH_ORIGIN": hex(spec.flash[0]),
                        "FLASH_LENGTH": hex(spec.flash[1]), "RAM_ORIGIN": hex(spec.ram[0]),
                        "RAM_LENGTH": hex(spec.ram[1]), "STACK_SIZE": hex(STACK_SIZE)}.items():
         script = script.replace(f"@{key}@", value)
-    build_dir, objects = build_program(
-        generated, lib, inputs, steps, report, tag=f"cortex_{core}", compiler="arm-none-eabi-gcc",
-        flags=spec.flags, own=SOURCES, files={"link.ld": script},
-        link_flags=["-nostartfiles", "--specs=nano.specs", "--specs=nosys.specs",
-                    "-T{work}/link.ld", "-Wl,--gc-sections", "-lm"])
-    return Firmware(build_dir / "firmware.elf", spec.name,
-                    ("qemu-system-arm", "-machine", spec.machine, "-cpu", spec.cpu),
-                    "arm-none-eabi-", build_dir, steps, report, objects)
+    return script
+
+
+def emulator(core: str) -> tuple[str, ...]:
+    """The QEMU command that runs the core, up to -kernel."""
+    spec = CORES[core]
+    return ("qemu-system-arm", "-machine", spec.machine, "-cpu", spec.cpu)
 
 
 def linked_library_routines(firmware: Firmware) -> list[str]:

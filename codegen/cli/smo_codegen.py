@@ -4,6 +4,7 @@
     smo-codegen tune ...       gains, chattering frequency, low-pass and L from the paper
     smo-codegen simulate ...   an estimator on a scenario or recording: metrics and plots
     smo-codegen bench ...      speed, size and accuracy figures
+    smo-codegen verify ...     generated C against the references, on the host or a Cortex-M
 """
 
 from __future__ import annotations
@@ -11,10 +12,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from codegen.cli import bench, generate, simulate, tune
+from codegen.cli import bench, generate, simulate, tune, verify
 from codegen.cli.common import report_errors
 
-COMMANDS = {"generate": generate, "tune": tune, "simulate": simulate, "bench": bench}
+COMMANDS = {"generate": generate, "tune": tune, "simulate": simulate, "bench": bench,
+            "verify": verify}
 
 
 def parser() -> argparse.ArgumentParser:

@@ -1,0 +1,70 @@
+"""A verification as a table, as JSON, and as the JUnit XML that GitLab, Jenkins and GitHub's
+test reporters read (one test suite per estimator, one test case per output, status word and
+state field)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import asdict
+from typing import Any
+
+from codegen.verify.compare import Row
+from codegen.verify.run import Verification
+
+
+def _where(row: Row) -> str:
+    if row.passed:
+        return "-"
+    return f"sample {row.first} (t = {row.first_time:.6g} s)"
+
+
+def text(result: Verification, seconds: float) -> str:
+    """One table per estimator: max and RMS difference, first failing sample, pass/fail."""
+    lines = [f"verify {result.target} on {result.core}: {result.directory} against "
+             f"{result.recording} ({result.samples} samples), {seconds:.2f} s"]
+    for estimator in dict.fromkeys(r.estimator for r in result.rows):
+        rows = [r for r in result.rows if r.estimator == estimator]
+        lines += ["", f"{estimator}: {'PASS' if all(r.passed for r in rows) else 'FAIL'}",
+                  "| field | max abs diff | RMS diff | unit | first failing sample | allowed "
+                  "| result |", "|---|---|---|---|---|---|---|"]
+        lines += [f"| {r.field} | {r.max_diff:.4g} | {r.rms_diff:.4g} | {r.unit or '-'} | "
+                  f"{_where(r)} | {r.limit} | {'pass' if r.passed else 'FAIL'} |" for r in rows]
+    failed = [r for r in result.rows if not r.passed]
+    lines.append("")
+    lines.append("PASS: every field equal within its limit" if not failed else
+                 f"FAIL: {len(failed)} field(s) differ, first: {failed[0].estimator} "
+                 f"{failed[0].field} at {_where(failed[0])}")
+    return "\n".join(lines)
+
+
+def figures(result: Verification, seconds: float) -> dict[str, Any]:
+    """The verification as JSON-ready values."""
+    return {"target": result.target, "core": result.core, "directory": str(result.directory),
+            "recording": result.recording, "samples": result.samples, "seconds": seconds,
+            "passed": result.passed,
+            "rows": [{**asdict(r), "passed": r.passed} for r in result.rows]}
+
+
+def junit(result: Verification, seconds: float) -> str:
+    """JUnit XML: <testsuites> of one <testsuite> per estimator."""
+    suites = ET.Element("testsuites", name=f"smo-codegen verify {result.target}",
+                        tests=str(len(result.rows)),
+                        failures=str(sum(not r.passed for r in result.rows)),
+                        time=f"{seconds:.3f}")
+    for estimator in dict.fromkeys(r.estimator for r in result.rows):
+        rows = [r for r in result.rows if r.estimator == estimator]
+        suite = ET.SubElement(suites, "testsuite", name=f"{estimator}.{result.target}."
+                              f"{result.core}", tests=str(len(rows)),
+                              failures=str(sum(not r.passed for r in rows)))
+        for r in rows:
+            case = ET.SubElement(suite, "testcase", classname=f"{estimator}.{result.target}",
+                                 name=r.field)
+            if not r.passed:
+                failure = ET.SubElement(case, "failure", message=f"{r.field} differs first at "
+                                        f"{_where(r)}: max abs diff {r.max_diff:.6g} {r.unit}",
+                                        type="mismatch")
+                failure.text = (f"max abs diff {r.max_diff:.6g}, RMS {r.rms_diff:.6g} {r.unit}"
+                                f", allowed: {r.limit}, over {r.samples} samples of "
+                                f"{result.recording}")
+    ET.indent(suites)
+    return ET.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
