@@ -24,16 +24,16 @@ COMPILER = "arm-none-eabi-gcc"
 
 
 def build(core: str, tag: str, generated: list[Path], own: list[Path],
-          include_dirs: list[Path], defines: list[str]) -> Firmware:
+          include_dirs: list[Path], defines: list[str], link: tuple[str, ...] = ()) -> Firmware:
     """Link `generated` (strict warnings, -Werror) and `own` sources with the core's startup
-    into one program; cached by content."""
+    into one program (`link`: extra link flags); cached by content."""
     spec = CORES[core]
     board = [BARE_METAL / "stack.c", *sorted(CORTEX_M.glob("*.c"))]
     sources = [*generated, *own, *board]
     includes = [*include_dirs, BARE_METAL, CORTEX_M, PIL]
     script = linker_script(core)
     digest = hashlib.sha256()
-    for part in [tag, core, script, *defines, *spec.flags, *(p.read_text() for p in sources),
+    for part in [tag, core, script, *defines, *link, *spec.flags, *(p.read_text() for p in sources),
                  *(p.read_text() for d in includes for p in sorted(d.glob("*.h")))]:
         digest.update(part.encode())
     build_dir = cache_dir() / f"{tag}_{core}_{digest.hexdigest()[:16]}"
@@ -48,7 +48,7 @@ def build(core: str, tag: str, generated: list[Path], own: list[Path],
                 run_tool([COMPILER, *spec.flags, *OPTIMISE, *warnings, *defines,
                           *(f"-I{d}" for d in includes), "-c", str(source),
                           "-o", str(work / obj.name)], f"compiling {source.name} for {core}")
-            run_tool([COMPILER, *spec.flags, *(str(work / o.name) for o in objects),
+            run_tool([COMPILER, *spec.flags, *link, *(str(work / o.name) for o in objects),
                       *(f.replace("{work}", str(work)) for f in LINK_FLAGS),
                       "-o", str(work / "firmware.elf")], f"linking {tag} for {core}")
             shutil.rmtree(build_dir, ignore_errors=True)
@@ -90,7 +90,8 @@ def testbench_program(core: str, name: str, directory: Path) -> Firmware:
     the estimator) for the core; printf goes to semihosting through pil/newlib_stubs.c."""
     return build(core, f"testbench_{name}", [directory / f"{name}.c"],
                  [directory / f"{name}_testbench.c", directory / f"{name}_vectors.c",
-                  PIL / "newlib_stubs.c"], [directory], [])
+                  PIL / "newlib_stubs.c"], [directory], [],
+                 link=("-u", "_printf_float"))  # newlib-nano prints %g only when asked
 
 
 def run_testbench(firmware: Firmware) -> tuple[int, str]:

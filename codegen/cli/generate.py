@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from codegen.cli.common import report_errors
-from codegen.config import load_config
+from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import force_envelope, simulated_hulls
 from codegen.fixed.explain import explain
-from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, generate
+from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, generate, render_all
 from codegen.model.estimators import build_models
+from codegen.output import write_files
 from codegen.program import build_program
+from codegen.verify.recordings import SCENARIOS, recording
+from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, testbench_files
 
 SUMMARY = "generate the C code of the estimators (the same as `generate`)"
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
@@ -34,6 +38,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--explain", action="store_true",
                    help="with a q31 target: print each signal's range, format (s32.f: value = "
                    "integer / 2^f), LSB and the source of its range, and the step's operations")
+    bench = p.add_argument_group("test bench (C targets)")
+    bench.add_argument("--testbench", action="store_true",
+                       help="also write NAME_testbench.c, NAME_vectors.h/.c and a CMakeLists.txt "
+                       "with CTest into OUT/<target>/: a C99 main that checks the estimator "
+                       "against the integer model (q31) or the float64 reference (floats)")
+    source = bench.add_mutually_exclusive_group()
+    source.add_argument("--recording", metavar="CSV",
+                        help="the test bench's samples come from this recording")
+    source.add_argument("--scenario", choices=list(SCENARIOS), default=None,
+                        help="... or from this simulated scenario (default: trapezoid)")
+    bench.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
+                       help=f"the first N samples (default: {DEFAULT_SAMPLES})")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,7 +57,13 @@ def run(args: argparse.Namespace) -> int:
     if args.explain and "q31" not in targets:
         raise UserError("--explain describes the q31 formats: use it with --target q31 or all")
     config = load_config(args.config)
-    written = generate(config, args.out, targets, args.estimator)
+    if args.testbench:
+        written = _generate_with_testbench(args, config, targets)
+    else:
+        if args.recording or args.scenario or args.samples != DEFAULT_SAMPLES:
+            raise UserError("--recording, --scenario and --samples choose the test bench's "
+                            "samples: use them with --testbench")
+        written = generate(config, args.out, targets, args.estimator)
     if args.explain:
         models = build_models(config, args.estimator)
         programs = [build_program(m) for m in models]
@@ -50,6 +72,27 @@ def run(args: argparse.Namespace) -> int:
             for m, p, f in zip(models, programs, fixed_programs(config, programs), strict=True)))
     print(f"generate: {len(written)} file(s) written, the rest unchanged, in {args.out}")
     return 0
+
+
+def _generate_with_testbench(args: argparse.Namespace, config: Config,
+                             targets: list[str]) -> list[Path]:
+    """The estimators and their test benches, written together (all or nothing)."""
+    c_targets = [t for t in targets if t in C_TARGETS]
+    if not c_targets:
+        raise UserError(f"--testbench writes C test benches; allowed with --target "
+                        f"{', '.join(C_TARGETS)} or all")
+    data = recording(config, args.recording, args.scenario or "trapezoid")
+    source = (f"--recording {args.recording}" if args.recording
+              else f"--scenario {args.scenario or 'trapezoid'}")
+    regenerate = (f"generate --target {args.target} --testbench {source} "
+                  f"--samples {args.samples}")
+    models = build_models(config, args.estimator)
+    programs = [build_program(m) for m in models]
+    rendered = render_all(config, targets, args.estimator)
+    benches = testbench_files(config, rendered, targets, models, programs, data, args.samples,
+                              regenerate)
+    out = Path(args.out)
+    return write_files({out / rel: text for rel, text in {**rendered, **benches}.items()})
 
 
 def main(argv: list[str] | None = None) -> int:
