@@ -21,6 +21,7 @@ from codegen.backends.c_common import preamble
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.integer_model import IntegerModel
+from codegen.fixed.lower import FixedProgram
 from codegen.generate import fixed_programs
 from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
@@ -85,11 +86,11 @@ def _context(program: StepProgram, config: Config, target: str, data: Scenario,
             "fs_literal": _double(data.fs)}
 
 
-def q31_vectors(program: StepProgram, config: Config, header: str, data: Scenario,
-                samples: int, regenerate: str) -> dict[str, str]:
+def q31_vectors(program: StepProgram, fixed: FixedProgram, config: Config, header: str,
+                data: Scenario, samples: int, regenerate: str) -> dict[str, str]:
     """{file name: text} of the q31 test bench: closed loop, exact."""
     words = quantize(_window(data, samples, 0), frac_bits(header, program.name))
-    model = IntegerModel(fixed_programs(config, [program])[0])
+    model = IntegerModel(fixed)
     expected = model.run(words)
     count = len(words["x"])
     context = {**_context(program, config, "q31", data, count, regenerate),
@@ -151,10 +152,11 @@ def testbench_files(config: Config, rendered: dict[Path, str], targets: list[str
     for target in targets:
         if target not in C_TARGETS:
             continue
-        for model, program in zip(models, programs, strict=True):
+        lowered = fixed_programs(config, programs) if target == "q31" else programs
+        for model, program, fixed in zip(models, programs, lowered, strict=True):
             header = rendered[Path(target) / f"{program.name}.h"]
             if target == "q31":
-                texts = q31_vectors(program, config, header, data, samples, regenerate)
+                texts = q31_vectors(program, fixed, config, header, data, samples, regenerate)
             else:
                 texts = float_vectors(model, program, config, target, header, data, samples,
                                       regenerate)

@@ -1,0 +1,306 @@
+"""`smo-codegen verify` and the generated test bench (`generate --testbench`): they pass on
+the generated C, on the host and on the emulated cores, and fail, saying where, on copies in
+which one bit of one constant is changed (an equivalence check that cannot fail proves
+nothing). Bad input: exit 2, one line, nothing written."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.cli.smo_codegen import main
+from codegen.config import config_from_dict
+from codegen.generate import generate
+from codegen.model.estimators import build_models
+from codegen.verify.directory import Found
+from codegen.verify.host import HostRunner
+from codegen.verify.run import verify
+from codegen.verify.testbench import DEFAULT_SAMPLES
+from firmware_sim import pil
+from firmware_sim.bare_metal import absent_tools
+from firmware_sim.cortex_m import PACKAGES, missing_tools
+from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
+from firmware_sim.recording import save_csv
+from firmware_sim.scenarios import PAPER_SCENARIOS
+from tests.conftest import ROOT, default_config, require_debian_tools
+
+TARGETS = ("float64", "float32", "q31")
+NAMES = ("sta_observer", "hosm_observer")
+CMAKE = ("cmake",)
+
+
+def _cmake() -> None:
+    require_debian_tools(lambda: absent_tools(("cmake", "ctest"), {}, CMAKE), CMAKE)
+
+
+def _cores() -> None:
+    require_debian_tools(missing_tools, PACKAGES)
+
+
+@cache
+def _fresh(target: str) -> Path:
+    """What `generate --target T` writes today (generated/ may lag behind a generator change
+    that another commit regenerates)."""
+    out = Path(tempfile.mkdtemp(prefix=f"smo-verify-{target}-"))
+    generate(default_config(), out, [target])
+    return out
+
+
+@cache
+def _recording(seconds: float = 1.0) -> Path:
+    """The trapezoid scenario's first seconds through firmware_sim.recording.save_csv."""
+    path = Path(tempfile.mkdtemp(prefix="smo-recording-")) / "trapezoid.csv"
+    save_csv(PAPER_SCENARIOS["trapezoid"](default_config(), duration=seconds), path)
+    return path
+
+
+def _verify(capsys, *args: str) -> tuple[int, str, str]:
+    status = main(["verify", *args])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+# --- verify ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_verify_passes_on_a_saved_recording_with_json_and_junit(target, tmp_path, capsys):
+    report = tmp_path / "verify.xml"
+    status, out, _ = _verify(capsys, "--generated", str(_fresh(target)), "--target", target,
+                             "--recording", str(_recording()), "--junit", str(report),
+                             "--json")
+    figures = json.loads(out)
+    assert status == 0 and figures["passed"] and figures["samples"] == 2000
+    fields = {(r["estimator"], r["field"]) for r in figures["rows"]}
+    for name in NAMES:
+        assert {(name, f) for f in ("force", "velocity", "acceleration", "friction",
+                                    "status")} <= fields
+    suites = ET.parse(report).getroot()
+    assert suites.tag == "testsuites" and suites.get("failures") == "0"
+    assert [s.get("name") for s in suites] == [f"{n}.{target}.host" for n in NAMES]
+    cases = {(s.get("name").split(".")[0], c.get("name")) for s in suites for c in s}
+    assert cases == fields and int(suites.get("tests")) == len(figures["rows"])
+    if target != "q31":  # the recording has the truth: the closed-loop accuracy is a row
+        assert any(f.startswith("force - true load") for _, f in fields)
+
+
+@pytest.mark.parametrize(("target", "core"), [("q31", "m0"), ("float32", "m4"),
+                                              ("float64", "m3")])
+def test_verify_passes_on_an_emulated_core(target, core):
+    _cores()
+    data = ENVELOPE_SCENARIOS["fast"].make(default_config(), 0.5)
+    result = verify(default_config(), _fresh(target), target, data, core)
+    assert result.passed, [r for r in result.rows if not r.passed]
+    assert result.core == core and len(result.rows) > 10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["trapezoid", "saw"])
+@pytest.mark.parametrize("core", ["host", "m0", "m3", "m4"])
+@pytest.mark.parametrize("target", TARGETS)
+def test_verify_passes_on_the_paper_scenarios_everywhere(target, core, scenario, capsys):
+    if core != "host":
+        _cores()
+    status, out, _ = _verify(capsys, "--generated", str(_fresh(target)), "--target", target,
+                             "--scenario", scenario, "--core", core)
+    assert status == 0, out
+    assert out.count(": PASS") == 2 and "40000 samples" in out
+
+
+def test_a_mismatched_configuration_is_refused_with_one_line(tmp_path, capsys):
+    (tmp_path / "other.toml").write_text("[sta]\nL = 3.0\n")
+    report = tmp_path / "verify.xml"
+    status, out, err = _verify(capsys, "--generated", str(_fresh("q31")), "--target", "q31",
+                               "--config", str(tmp_path / "other.toml"), "--junit",
+                               str(report))
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1
+    assert "digest" in err and "regenerate" in err and not report.exists()
+
+
+@pytest.mark.parametrize("case", ["missing source", "no estimator", "wrong target",
+                                  "wrong rate", "not a directory"])
+def test_bad_input_is_refused_with_one_line(case, tmp_path, capsys):
+    copy = tmp_path / "generated"
+    shutil.copytree(_fresh("float32"), copy)
+    recording = _recording()
+    target = "float32"
+    if case == "missing source":
+        (copy / "float32" / "hosm_observer.c").unlink()
+    elif case == "no estimator":
+        for path in (copy / "float32").iterdir():
+            path.unlink()
+    elif case == "wrong target":
+        target = "float64"
+        (copy / "float32").rename(copy / "float64")
+    elif case == "wrong rate":
+        recording = tmp_path / "slow.csv"
+        slow = config_from_dict({"sampling": {"fs": 1000.0}})
+        save_csv(PAPER_SCENARIOS["trapezoid"](slow, duration=0.5), recording)
+    elif case == "not a directory":
+        copy = tmp_path / "nothing"
+    status, out, err = _verify(capsys, "--generated", str(copy), "--target", target,
+                               "--recording", str(recording))
+    assert status == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    expected = {"missing source": "hosm_observer.c: missing", "no estimator": "no estimator",
+                "wrong target": "generated for target float32", "wrong rate": "1000 Hz",
+                "not a directory": "not a directory"}[case]
+    assert expected in err
+
+
+# --- mutation: one bit of one constant -------------------------------------------------------
+
+_INTEGER = re.compile(r"(?<![\w.])(\d{3,})(?![\w.])")
+_FLOAT = re.compile(r"(?<![\w.])(\d+\.\d+(?:e[-+]?\d+)?)f(?![\w.])")
+
+
+def _mutants(source: str, name: str, target: str):
+    """Copies of the text of NAME.c with one bit of one literal of NAME_step changed, in the
+    order the literals appear: q31 integers of at least 3 digits get their fourth bit from the
+    top flipped; float32 literals their mantissa bit 19 (about 6 %)."""
+    body = source.index(f"void {name}_step(")
+    pattern = _INTEGER if target == "q31" else _FLOAT
+    for match in pattern.finditer(source, body):
+        text = match.group(1)
+        if target == "q31":
+            value = int(text)
+            new = str(value ^ (1 << max(value.bit_length() - 4, 0)))
+        else:
+            bits = np.array([float(text)], dtype=np.float32).view(np.uint32) ^ np.uint32(1 << 19)
+            new = repr(float(bits.view(np.float32)[0]))
+        yield (f"{text} -> {new} at offset {match.start()}",
+               source[:match.start(1)] + new + source[match.end(1):])
+
+
+@cache
+def _live_mutant(target: str, name: str = "sta_observer") -> tuple[str, str]:
+    """(where, text) of the first mutant of NAME.c, as `generate` writes it, that changes any
+    output of the host build on a second of the trapezoid scenario (an equivalent mutant is
+    no test of a checker). Liveness is judged by the C itself, never by verify or the test
+    bench."""
+    directory = _fresh(target) / target
+    model = next(m for m in build_models(default_config()) if m.name == name)
+    original = HostRunner(Found(model, directory / f"{name}.h", directory / f"{name}.c"), [])
+    data = PAPER_SCENARIOS["trapezoid"](default_config(), duration=1.0)
+    inputs = original.quantize(data.inputs())
+    expected, _ = original.trace(inputs)
+    for where, text in _mutants((directory / f"{name}.c").read_text(), name, target):
+        copy = _copy_with(directory, name, text)
+        runner = HostRunner(Found(model, copy / f"{name}.h", copy / f"{name}.c"), [])
+        outputs, _ = runner.trace(inputs)
+        if any(not np.array_equal(outputs[f], expected[f]) for f in expected):
+            return where, text
+    raise AssertionError(f"no literal of {name}_step changes an output: no mutant to test")
+
+
+def _copy_with(directory: Path, name: str, text: str) -> Path:
+    """A copy of `directory` whose NAME.c is `text`."""
+    copy = Path(tempfile.mkdtemp(prefix="smo-mutant-")) / directory.name
+    shutil.copytree(directory, copy)
+    (copy / f"{name}.c").write_text(text)
+    return copy
+
+
+@pytest.mark.parametrize("target", ["q31", "float32"])
+def test_verify_fails_on_a_mutated_copy_and_says_where(target, tmp_path, capsys):
+    where, text = _live_mutant(target)
+    copy = _copy_with(_fresh(target) / target, "sta_observer", text)
+    report = tmp_path / "verify.xml"
+    status, out, _ = _verify(capsys, "--generated", str(copy), "--target", target,
+                             "--recording", str(_recording()), "--junit", str(report))
+    assert status == 1, (where, out)
+    assert "sta_observer: FAIL" in out and "hosm_observer: PASS" in out
+    first = re.search(r"FAIL: \d+ field\(s\) differ, first: sta_observer (.+) at sample (\d+) "
+                      r"\(t = ([\d.e-]+) s\)", out)
+    assert first, out
+    failures = ET.parse(report).getroot().findall(".//failure")
+    assert failures and all("differs first at sample" in f.get("message") for f in failures)
+
+
+@pytest.mark.parametrize("target", [pytest.param("q31", marks=pytest.mark.slow), "float32"])
+def test_the_testbench_fails_on_a_mutated_copy_and_says_where(target, tmp_path):
+    _cmake()
+    where, text = _live_mutant(target)
+    copy = _copy_with(_testbench(target, 400), "sta_observer", text)
+    done = _ctest(copy, tmp_path / "build")
+    assert done.returncode != 0, where
+    assert re.search(r"sta_observer " + target + r": FAIL: .+ differs first at sample \d+ "
+                     r"\(t = [\d.]+ s\)", done.stdout), done.stdout
+    assert re.search(r"hosm_observer_" + target + r" \.+\s+Passed", done.stdout), done.stdout
+
+
+# --- the test bench -------------------------------------------------------------------------
+
+@cache
+def _testbench(target: str, samples: int) -> Path:
+    out = Path(tempfile.mkdtemp(prefix=f"smo-testbench-{samples}-"))
+    done = subprocess.run(["generate", "--target", target, "--out", str(out), "--testbench",
+                           "--recording", str(_recording()), "--samples", str(samples)],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    return out / target
+
+
+def _ctest(source: Path, build: Path) -> subprocess.CompletedProcess:
+    for command in (["cmake", "-S", str(source), "-B", str(build)],
+                    ["cmake", "--build", str(build)]):
+        done = subprocess.run(command, capture_output=True, text=True, check=False)
+        assert done.returncode == 0, done.stdout + done.stderr
+    return subprocess.run(["ctest", "--test-dir", str(build), "--output-on-failure"],
+                          capture_output=True, text=True, check=False)
+
+
+@pytest.mark.parametrize("target", TARGETS)
+def test_the_testbench_builds_with_cmake_and_passes_under_ctest(target, tmp_path):
+    _cmake()
+    bench = _testbench(target, 400)
+    names = {p.name for p in bench.iterdir()}
+    assert {"CMakeLists.txt", *(f"{n}{s}" for n in NAMES for s in ("_testbench.c",
+                                                                     "_vectors.h",
+                                                                     "_vectors.c"))} <= names
+    done = _ctest(bench, tmp_path / "build")
+    assert done.returncode == 0, done.stdout
+    assert "100% tests passed, 0 tests failed out of 2" in done.stdout
+    run = subprocess.run([str(tmp_path / "build" / "sta_observer_testbench")],
+                         capture_output=True, text=True, check=False)
+    assert run.returncode == 0 and run.stdout == f"sta_observer {target}: PASS, 400 samples\n"
+
+
+@pytest.mark.parametrize(("target", "core"), [("q31", "m4"), ("q31", "m0"), ("float32", "m4"),
+                                              ("float32", "m0")])
+def test_the_testbench_passes_on_an_emulated_core(target, core):
+    _cores()
+    for name in NAMES:
+        code, text = pil.run_testbench(pil.testbench_program(core, name,
+                                                             _testbench(target, 400)))
+        assert code == 0 and text == f"{name} {target}: PASS, 400 samples\n", text
+
+
+def test_the_testbench_fails_on_a_core_on_a_mutated_copy():
+    _cores()
+    where, text = _live_mutant("q31")
+    copy = _copy_with(_testbench("q31", 400), "sta_observer", text)
+    code, text = pil.run_testbench(pil.testbench_program("m0", "sta_observer", copy))
+    assert code != 0 and "sta_observer q31: FAIL:" in text and "differs first at" in text, where
+
+
+@pytest.mark.slow
+def test_plain_generate_is_unchanged_by_the_testbench_option(tmp_path):
+    assert main(["generate", "--target", "q31", "--out", str(tmp_path / "plain")]) == 0
+    assert main(["generate", "--target", "q31", "--out", str(tmp_path / "bench"), "--testbench",
+                 "--samples", "50"]) == 0
+    for path in (tmp_path / "plain" / "q31").iterdir():
+        assert (tmp_path / "bench" / "q31" / path.name).read_bytes() == path.read_bytes()
+    extra = {p.name for p in (tmp_path / "bench" / "q31").iterdir()} - {
+        p.name for p in (tmp_path / "plain" / "q31").iterdir()}
+    assert extra == {"CMakeLists.txt", *(f"{n}{s}" for n in NAMES
+                                         for s in ("_testbench.c", "_vectors.h", "_vectors.c"))}
+    assert DEFAULT_SAMPLES == 2000
+    assert not any("testbench" in p.name for p in (ROOT / "generated").rglob("*"))
