@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from codegen.verify.tolerance import per_step_tolerance
 from tests.conftest import OUTPUTS, compiled, model, paper_scenario, reference
 
 SCENARIOS = ["trapezoid", "saw"]
-EPS32 = float(np.finfo(np.float32).eps)
 EPS64 = float(np.finfo(np.float64).eps)
 
 
@@ -39,38 +39,6 @@ def _one_step(target: str, estimator: str, scenario: str):
     states = {name: values[:, 0] for name, values in ref.states.items()}
     out, after = compiled(target, estimator).one_step(states, paper_scenario(scenario).inputs())
     return ref, states, out, after
-
-
-def _injection_differences(estimator: str, scenario: str, states: dict
-                           ) -> dict[str, np.ndarray]:
-    """How far each field moves because float32 rounds e = x - x1_hat (and so sign(e)).
-
-    e is one exactly rounded subtraction in both types, so numpy gives the C's float32 e
-    exactly. Near e = 0, |e|^(k/N) is steep and sign(e) may differ; the fields that the
-    injections feed move by the difference of the injection terms of SPEC.md, which this
-    evaluates for both values of e.
-    """
-    x = paper_scenario(scenario).x
-    first = "x1_hat" if estimator == "sta" else "z1_hat"
-    e64 = x - states[first]
-    e32 = (np.float32(x) - states[first].astype(np.float32)).astype(np.float64)
-    p = {sym.name: v for sym, v in model(estimator).parameters.items()}
-
-    def diff(term):
-        return np.abs(term(e32) - term(e64))
-
-    if estimator == "sta":
-        b0 = model("sta").filters[0].b[0]
-        sign_term = diff(np.sign)
-        return {"acceleration": b0 * p["k2"] * sign_term,
-                "force": p["m"] * b0 * p["k2"] * sign_term,
-                "x1_hat": p["Ts"] * p["k1"] * diff(lambda e: np.sqrt(np.abs(e)) * np.sign(e)),
-                "x2_hat": p["Ts"] * p["k2"] * sign_term, "chi_bar_w1": p["k2"] * sign_term,
-                "chi_bar_y1": b0 * p["k2"] * sign_term}
-    n = sum(1 for name in states if name.startswith("z"))
-    return {f"z{i}_hat": p["Ts"] * p[f"k{i}"] * p["L"] ** (i / n)
-            * diff(lambda e, i=i: np.abs(e) ** ((n - i) / n) * np.sign(e))
-            for i in range(1, n + 1)}
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
@@ -103,23 +71,17 @@ def test_float64_hosm_closed_loop_statistics(scenario):
 @pytest.mark.parametrize("scenario", SCENARIOS)
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
 def test_float32_one_step_error_is_bounded_on_every_sample(estimator, scenario):
-    """|float32 - float64| <= 16 eps32 * (magnitude of the terms) + the effect of e's rounding."""
+    """|float32 - float64| <= 16 eps32 * (magnitude of the terms) + the effect of e's rounding
+    (codegen/verify/tolerance.py, the bound `smo-codegen verify` and the test bench use)."""
     ref, states, out, after = _one_step("float32", estimator, scenario)
-    jumps = _injection_differences(estimator, scenario, states)
-    zero = np.zeros(len(paper_scenario(scenario).x))
-    data = paper_scenario(scenario)
-    params = {s.name: v for s, v in model(estimator).parameters.items()}
+    expected = {field: ref.outputs[field][:, 0] for field in OUTPUTS}
+    allowed = per_step_tolerance("float32", model(estimator), paper_scenario(scenario).inputs(),
+                                 expected, states)
     for field in OUTPUTS:
-        expected = ref.outputs[field][:, 0]
-        scale = max(np.max(np.abs(expected)), 1.0)
-        if field == "force":  # u - f - m*chi: the pressure terms are larger than the result
-            scale += np.max(params["A"] * (np.abs(data.p_r) + params["n"] * np.abs(data.p_l)))
-        allowed = 16 * EPS32 * scale + jumps.get(field, zero)
-        excess = np.abs(out[field] - expected) - allowed
+        excess = np.abs(out[field] - expected[field]) - allowed[field]
         assert np.max(excess) <= 0, (field, int(np.argmax(excess)), np.max(excess))
     for name, values in states.items():
-        allowed = 16 * EPS32 * max(np.max(np.abs(values)), 1.0) + jumps.get(name, zero)[:-1]
-        excess = np.abs(after[name][:-1] - values[1:]) - allowed
+        excess = np.abs(after[name][:-1] - values[1:]) - allowed[name][:-1]
         assert np.max(excess) <= 0, (name, int(np.argmax(excess)), np.max(excess))
 
 
