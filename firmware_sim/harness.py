@@ -7,18 +7,22 @@ compiled once, not once per test.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.util
 import os
 import re
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
 import cffi
 import numpy as np
+
+from codegen.errors import UserError
 
 #: Flags of the harness build. No contraction into FMA, so results are those of plain C99.
 HARNESS_FLAGS = ("-std=c99", "-O2", "-ffp-contract=off")
@@ -169,17 +173,43 @@ def compile_cached(prefix: str, cdef: str, source: str, sources: list[Path],
     cache = cache_dir()
     module = _load(module_name, cache)
     if module is None:
-        cache.mkdir(parents=True, exist_ok=True)
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise UserError(f"cannot create the build cache {cache} ({err.strerror}); set "
+                            "SMO_CFFI_CACHE to a writable directory") from None
         ffi = cffi.FFI()
         ffi.cdef(cdef)
         ffi.set_source(module_name, source, sources=[str(p.resolve()) for p in sources],
                        include_dirs=[str(d.resolve()) for d in include_dirs],
                        extra_compile_args=list(HARNESS_FLAGS), libraries=["m"])
-        ffi.compile(tmpdir=str(cache), verbose=False)
+        try:
+            with _quiet_stderr():
+                ffi.compile(tmpdir=str(cache), verbose=False)
+        except (cffi.VerificationError, OSError) as err:
+            compiler = os.environ.get("CC", "the default C compiler (cc)")
+            raise UserError(f"{compiler} failed to compile {prefix}.c "
+                            f"({str(err).splitlines()[-1] if str(err) else type(err).__name__}); "
+                            "choose a working C99 compiler with CC=gcc or CC=clang") from None
         module = _load(module_name, cache)
         if module is None:
             raise RuntimeError(f"cffi built {module_name} but it cannot be found in {cache}")
     return module
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """The compiler's own output (file descriptor 2) held back: on failure the one message
+    above says what failed; on success there is nothing to say."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with open(os.devnull, "wb") as null:
+        os.dup2(null.fileno(), 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def build(directory: str | Path, name: str) -> CompiledEstimator:

@@ -1,18 +1,35 @@
-"""Scenarios to and from CSV: columns t, x, p_r, p_l, and F, v, a, f when the truth is known."""
+"""Scenarios to and from CSV: columns t, x, p_r, p_l, and F, v, a, f when the truth is known.
+
+Reading streams the file (the csv module over lines of bounded length, numbers converted a
+block of rows at a time into numpy arrays), so memory follows the samples, not the bytes, and
+every malformed file gets one message naming its row and column.
+"""
 
 from __future__ import annotations
 
 import csv
 import math
+import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
+from codegen.config import Config
 from codegen.errors import UserError
 from firmware_sim.scenarios import INPUT_COLUMNS, TRUTH_COLUMNS, Scenario
 
-#: Relative tolerance on the sampling period of a recording.
+#: Relative tolerance on the sampling period of a recording, on top of the rounding of the
+#: time values themselves (absolute timestamps carry only about 1e-7 s at t = 1e9 s).
 PERIOD_TOLERANCE = 1e-6
+#: The longest line accepted: a row of eight numbers at full precision needs about 200.
+MAX_LINE = 4096
+#: Rows converted to numbers at a time.
+BLOCK_ROWS = 65536
+#: A value beyond its declared range by more than this many times the range's width is
+#: refused: no sensor reads that, and the estimators would only clamp it.
+RANGE_FACTOR = 10.0
 
 
 def save_csv(scenario: Scenario, path: str | Path) -> None:
@@ -24,45 +41,153 @@ def save_csv(scenario: Scenario, path: str | Path) -> None:
     np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
 
 
-def load_csv(path: str | Path, fs: float | None = None) -> Scenario:
+def csv_text(scenario: Scenario) -> str:
+    """The scenario as save_csv writes it, as text (for writing through codegen.output)."""
+    import io
+
+    buffer = io.BytesIO()
+    save_csv(scenario, buffer)
+    return buffer.getvalue().decode("ascii")
+
+
+def declared_ranges(config: Config) -> dict[str, tuple[float, float]]:
+    """The declared envelope of each recording column that has one (load_csv refuses values
+    far outside it)."""
+    r = config.ranges
+    ranges = {"x": r.x, "p_r": r.p_r, "p_l": r.p_l, "v": r.v, "a": r.a}
+    return {**ranges, "F": r.F} if r.F is not None else ranges
+
+
+def load_csv(path: str | Path, fs: float | None = None,
+             ranges: dict[str, tuple[float, float]] | None = None) -> Scenario:
     """Read a recording; every malformed file gets one message naming row and column.
 
     With `fs`, the recording must be sampled at that rate (it is reported, not resampled).
+    With `ranges` ({column: (low, high)}), a value further outside its range than
+    RANGE_FACTOR times the range's width is refused. A UTF-8 byte-order mark and blank
+    lines at the end are accepted.
     """
     path = Path(path)
     try:
-        with open(path, newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
+        with open(path, newline="", encoding="utf-8-sig") as handle:
+            header, values = _read(path, handle)
     except OSError as err:
         raise UserError(f"cannot read recording {path}: {err.strerror}") from None
-    if not rows:
-        raise UserError(f"{path}: empty file; a header t,x,p_r,p_l is needed")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in ("t", *INPUT_COLUMNS) if c not in header]
-    if missing:
-        raise UserError(f"{path}: missing column(s) {', '.join(missing)}; needed: t, x, p_r, "
-                        f"p_l (and optionally {', '.join(TRUTH_COLUMNS)})")
-    values = np.empty((len(rows) - 1, len(header)))
-    for r, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise UserError(f"{path}: row {r} has {len(row)} cells, the header has {len(header)}")
-        for c, cell in enumerate(row):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise UserError(f"{path}: row {r}, column {header[c]}: {cell!r} is not a "
-                                "number") from None
-            if not math.isfinite(value):
-                raise UserError(f"{path}: row {r}, column {header[c]}: {cell!r} is not finite")
-            values[r - 2, c] = value
+    except UnicodeDecodeError as err:
+        raise UserError(f"{path}: not UTF-8 text ({err.reason} at a byte "
+                        f"{err.object[err.start:err.start + 1]!r}); save the recording as "
+                        "UTF-8 CSV") from None
     if len(values) < 2:
         raise UserError(f"{path}: {len(values)} sample(s); at least 2 are needed")
     column = {name: values[:, i] for i, name in enumerate(header)}
+    _check_ranges(path, column, ranges or {})
     _check_time(path, column["t"], fs)
     truth = None
     if all(k in column for k in TRUTH_COLUMNS):
         truth = {k: column[k] for k in TRUTH_COLUMNS}
     return Scenario(path.stem, column["t"], column["x"], column["p_r"], column["p_l"], truth)
+
+
+def _lines(path: Path, handle: TextIO) -> Iterator[str]:
+    """The file's lines, refusing one longer than MAX_LINE before reading more of it."""
+    number = 0
+    while line := handle.readline(MAX_LINE + 1):
+        number += 1
+        if "\0" in line:
+            raise UserError(f"{path}: line {number} contains a NUL byte; a CSV text file "
+                            "is needed")
+        if len(line) > MAX_LINE:
+            raise UserError(f"{path}: line {number} is longer than {MAX_LINE} characters; "
+                            "a recording has one short row of numbers per line")
+        yield line
+
+
+def _read(path: Path, handle: TextIO) -> tuple[list[str], np.ndarray]:
+    lines = _lines(path, handle)
+    first = next(lines, None)
+    if first is None:
+        raise UserError(f"{path}: empty file; a header t,x,p_r,p_l is needed")
+    try:
+        header = [h.strip() for h in next(csv.reader([first]))]
+    except (csv.Error, StopIteration) as err:
+        raise UserError(f"{path}: line 1 is not a CSV header ({err})") from None
+    _check_header(path, header)
+    blocks: list[np.ndarray] = []
+    block: list[str] = []
+    first_row, blank_at = 2, None
+    for number, line in enumerate(lines, start=2):
+        if not line.strip():
+            blank_at = blank_at or number
+            continue
+        if blank_at is not None:
+            raise UserError(f"{path}: row {blank_at} is blank inside the recording; "
+                            "allowed: blank lines at the end only")
+        block.append(line)
+        if len(block) == BLOCK_ROWS:
+            blocks.append(_numbers(path, header, block, first_row))
+            first_row += len(block)
+            block = []
+    if block:
+        blocks.append(_numbers(path, header, block, first_row))
+    return header, (np.concatenate(blocks) if blocks else np.empty((0, len(header))))
+
+
+def _check_header(path: Path, header: list[str]) -> None:
+    missing = [c for c in ("t", *INPUT_COLUMNS) if c not in header]
+    if missing:
+        raise UserError(f"{path}: missing column(s) {', '.join(missing)}; needed: t, x, p_r, "
+                        f"p_l (and optionally {', '.join(TRUTH_COLUMNS)})")
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise UserError(f"{path}: column(s) {', '.join(twice)} appear more than once in the "
+                        "header; each column must be named once")
+
+
+def _numbers(path: Path, header: list[str], block: list[str], first_row: int) -> np.ndarray:
+    """A block of lines as float64 rows (numpy's C reader), or a message naming the first
+    bad row or cell (found again with the csv module, only when numpy refused)."""
+    try:
+        values = np.loadtxt(block, delimiter=",", dtype=np.float64, ndmin=2, quotechar='"',
+                            comments=None)
+    except ValueError:
+        values = None
+    if values is not None and values.shape[1] == len(header) and np.all(np.isfinite(values)):
+        return values
+    try:
+        rows = list(csv.reader(block))
+    except csv.Error as err:
+        raise UserError(f"{path}: rows {first_row} to {first_row + len(block) - 1} are not "
+                        f"CSV ({err})") from None
+    for r, row in enumerate(rows, start=first_row):
+        if len(row) != len(header):
+            raise UserError(f"{path}: row {r} has {len(row)} cells, the header has "
+                            f"{len(header)}")
+        for c, cell in enumerate(row):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise UserError(f"{path}: row {r}, column {header[c]}: {cell[:40]!r} is not a "
+                                "number") from None
+            if not math.isfinite(value):
+                raise UserError(f"{path}: row {r}, column {header[c]}: {cell[:40]!r} is not "
+                                "finite")
+    raise UserError(f"{path}: rows {first_row} to {first_row + len(block) - 1} cannot be read "
+                    "as numbers")
+
+
+def _check_ranges(path: Path, column: dict[str, np.ndarray],
+                  ranges: dict[str, tuple[float, float]]) -> None:
+    for name, (low, high) in ranges.items():
+        if name not in column:
+            continue
+        slack = RANGE_FACTOR * (high - low)
+        outside = (column[name] < low - slack) | (column[name] > high + slack)
+        if np.any(outside):
+            row = int(np.argmax(outside))
+            raise UserError(f"{path}: row {row + 2}, column {name}: {column[name][row]:g} is "
+                            f"more than {RANGE_FACTOR:g} times the width of its declared "
+                            f"range [{low:g}, {high:g}] outside it; check the recording's "
+                            "units or the configuration's [ranges]")
 
 
 def _check_time(path: Path, t: np.ndarray, fs: float | None) -> None:
@@ -71,12 +196,17 @@ def _check_time(path: Path, t: np.ndarray, fs: float | None) -> None:
         row = int(np.argmax(steps <= 0)) + 3
         raise UserError(f"{path}: the time column is not increasing at row {row}; allowed: "
                         "strictly increasing, evenly spaced times")
-    period = float(np.median(steps))
-    if np.any(np.abs(steps - period) > PERIOD_TOLERANCE * period + 1e-12):
-        row = int(np.argmax(np.abs(steps - period) > PERIOD_TOLERANCE * period + 1e-12)) + 3
+    # each time value carries the rounding of its magnitude; a difference of two, twice that
+    rounding = 2.0 * math.ulp(float(np.max(np.abs(t)))) + sys.float_info.min
+    typical = float(np.median(steps))
+    irregular = np.abs(steps - typical) > PERIOD_TOLERANCE * typical + 2.0 * rounding
+    if np.any(irregular):
+        row = int(np.argmax(irregular)) + 3
         raise UserError(f"{path}: the time column is irregular at row {row} (step "
-                        f"{steps[row - 3]:.6g} s, the median step is {period:.6g} s); allowed: "
-                        "evenly spaced samples")
-    if fs is not None and abs(period * fs - 1.0) > 1e-6:
+                        f"{steps[row - 3]:.6g} s, the median step is {typical:.6g} s); "
+                        "allowed: evenly spaced samples")
+    span = float(t[-1] - t[0])
+    period = span / len(steps)  # rounding of the ends spread over the whole span
+    if fs is not None and abs(period * fs - 1.0) > PERIOD_TOLERANCE + rounding / span:
         raise UserError(f"{path}: sampled at {1 / period:.6g} Hz but the configuration's "
                         f"sampling.fs is {fs:g} Hz; resample the recording or set sampling.fs")

@@ -43,13 +43,13 @@ def test_any_configuration_is_accepted_or_refused_with_a_user_error(raw):
 
 
 EXTREMES = [
-    ("[plant]\nm = 1e300\n", "does not fit a C float"),
+    ("[plant]\nm = 1e300\n", "plant.m = 1e+300 is outside"),
     ("[sampling]\nfs = 1e12\n", "sampling.fs"),
-    ("[sta]\nL = 1e300\n", "does not fit a C float"),
-    ("[friction]\nV = 1e-300\n", "does not fit a C double"),
-    ("[friction]\ndelta = 1e-9\n", "cannot compute this in fixed point"),
-    ("[ranges]\nx = [0, 1e-300]\n", "x1_hat"),
-    ("[ranges]\np_r = [0, 1e12]\n", "q31 refused"),
+    ("[sta]\nL = 1e300\n", "sta.L = 1e+300 is outside"),
+    ("[friction]\nV = 1e-300\n", "friction.V = 1e-300 is outside"),
+    ("[friction]\ndelta = 1e-9\n", "friction.delta = 1e-09 is outside"),
+    ("[ranges]\nx = [0, 1e-300]\n", "ranges.x[1] = 1e-300 is outside"),
+    ("[ranges]\np_r = [0, 1e12]\n", "ranges.p_r[1] = 1e+12 is outside"),
     ("[hosm]\norder = 9\n", "hosm.order"),
     ("[hosm]\ngains = [1, 2]\n", "hosm.gains"),
     ("[plant]\nm = nan\n", "not finite"),
@@ -71,12 +71,13 @@ def test_extreme_configurations_end_with_one_message(tmp_path, capsys, toml, fra
 
 
 def test_valid_but_unusual_values_generate(tmp_path):
-    """Values at the edges of what is allowed still give code, not a traceback."""
+    """Values at the edges of what is allowed still give code, not a traceback (float64:
+    float32's filter coefficients at 100 kHz lose 8 % of the DC gain and are refused)."""
     raw = {"plant": {"m": 1e-3}, "sampling": {"fs": 1.0e5}, "sta": {"L": 1e-3},
            "friction": {"tau": 1.0}}
     config = tmp_path / "edge.toml"
     config.write_text(tomli_w.dumps(raw))
-    assert main(["--target", "float32", "--config", str(config), "--out",
+    assert main(["--target", "float64", "--config", str(config), "--out",
                  str(tmp_path / "o")]) == 0
 
 

@@ -14,6 +14,7 @@ import sympy as sp
 from codegen.backends.c_common import Field, header_context
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
+from codegen.model.lowpass import check_dc_gain
 from codegen.printers.c_float import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.program import Section, StepProgram
 from codegen.rendering import render
@@ -87,6 +88,7 @@ def init_statements(printer: FloatCPrinter, program: StepProgram, c_type: str,
 def render_float_target(program: StepProgram, config: Config, target: str) -> dict[str, str]:
     """{file name: text} for one estimator in one float target."""
     ftype: FloatType = FLOAT_TYPES[target]
+    check_dc_gain(config.filter, config.Ts, target)
     printer = FloatCPrinter(ftype, helper_prefix=f"{program.name}_")
     flags = [(f.name, f.bit, f.meaning) for f in program.flags]
     flags.append((NON_FINITE[0], non_finite_bit(program.flags), NON_FINITE[1]))

@@ -46,7 +46,7 @@ from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower import lower_program
 from codegen.generate import TARGETS, fixed_programs, generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
-from codegen.output import write_files
+from codegen.output import check_writable, write_files
 from codegen.program import build_program
 from codegen.reference import run_reference
 from firmware_sim.budget import check_budget
@@ -459,6 +459,8 @@ def _lines(prefix: str, value: object) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
+    if args.out:
+        check_writable([Path(args.out)])  # now, not after the whole bench
     with tempfile.TemporaryDirectory() as work:
         generated = Path(work)
         generate(config, generated, list(TARGETS))

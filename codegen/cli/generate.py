@@ -11,7 +11,7 @@ from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import force_envelope, simulated_hulls
 from codegen.fixed.explain import explain
-from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, generate, render_all
+from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all
 from codegen.model.estimators import build_models
 from codegen.output import write_files
 from codegen.program import build_program
@@ -58,25 +58,36 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--explain describes the q31 formats: use it with --target q31 or all")
     config = load_config(args.config)
     if args.testbench:
-        written = _generate_with_testbench(args, config, targets)
+        written, total = _generate_with_testbench(args, config, targets)
     else:
         if args.recording or args.scenario or args.samples != DEFAULT_SAMPLES:
             raise UserError("--recording, --scenario and --samples choose the test bench's "
                             "samples: use them with --testbench")
-        written = generate(config, args.out, targets, args.estimator)
+        files = render_all(config, targets, args.estimator)
+        written = write_files({Path(args.out) / rel: text for rel, text in files.items()})
+        total = len(files)
     if args.explain:
         models = build_models(config, args.estimator)
         programs = [build_program(m) for m in models]
         print("\n\n".join(
             explain(f, simulated_hulls(config, m), force_envelope(config, p))
             for m, p, f in zip(models, programs, fixed_programs(config, programs), strict=True)))
-    print(f"generate: {len(written)} file(s) written, the rest unchanged, in {args.out}")
+    print(f"generate: {written_summary(len(written), total)} in {args.out}")
     return 0
 
 
+def written_summary(written: int, total: int) -> str:
+    """What a run changed, counted honestly: nothing to do is "up to date"."""
+    if written == 0:
+        return f"up to date ({total} file(s) unchanged)"
+    unchanged = total - written
+    return f"{written} file(s) written" + (f", {unchanged} unchanged" if unchanged else "")
+
+
 def _generate_with_testbench(args: argparse.Namespace, config: Config,
-                             targets: list[str]) -> list[Path]:
-    """The estimators and their test benches, written together (all or nothing)."""
+                             targets: list[str]) -> tuple[list[Path], int]:
+    """The estimators and their test benches, written together (all or nothing): the files
+    written and the number of files of the run."""
     c_targets = [t for t in targets if t in C_TARGETS]
     if not c_targets:
         raise UserError(f"--testbench writes C test benches; allowed with --target "
@@ -92,7 +103,8 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
     benches = testbench_files(config, rendered, targets, models, programs, data, args.samples,
                               regenerate)
     out = Path(args.out)
-    return write_files({out / rel: text for rel, text in {**rendered, **benches}.items()})
+    files = {out / rel: text for rel, text in {**rendered, **benches}.items()}
+    return write_files(files), len(files)
 
 
 def main(argv: list[str] | None = None) -> int:

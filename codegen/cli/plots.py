@@ -40,18 +40,42 @@ def cost_curve_png(found: LSearch) -> bytes:
     return _png(figure)
 
 
+#: The zoom panel shows this long a stretch around the steepest change of the reference.
+ZOOM_SECONDS = 1.0
+
+
+def zoom_window(t: np.ndarray, trace: np.ndarray) -> tuple[float, float]:
+    """ZOOM_SECONDS of t centred on the largest step of `trace` (the whole record if
+    shorter), so that the zoom shows the edge where estimates differ most."""
+    if t[-1] - t[0] <= ZOOM_SECONDS or len(trace) < 2:
+        return float(t[0]), float(t[-1])
+    centre = float(t[int(np.argmax(np.abs(np.diff(trace))))])
+    start = min(max(centre - ZOOM_SECONDS / 2, float(t[0])), float(t[-1]) - ZOOM_SECONDS)
+    return start, start + ZOOM_SECONDS
+
+
 def traces_png(t: np.ndarray, reference: np.ndarray | None, reference_label: str,
                estimates: dict[str, np.ndarray], ylabel: str, title: str) -> bytes:
-    """Estimates of several targets over a reference trace (the paper's Figs. 3, 5, 8, 9)."""
-    figure = Figure(figsize=SIZE, layout="constrained")
-    axes = figure.add_subplot()
-    if reference is not None:
-        axes.plot(t, reference, color="black", linewidth=1.2, label=reference_label)
-    for label, values in estimates.items():
-        axes.plot(t, values, linewidth=0.8, alpha=0.85, label=label)
-    axes.set_xlabel("t, s")
-    axes.set_ylabel(ylabel)
-    axes.set_title(title)
-    axes.grid(True, alpha=0.3)
-    axes.legend(loc="best")
+    """Estimates of several targets over a reference trace (the paper's Figs. 3, 5, 8, 9):
+    the whole record above, a ZOOM_SECONDS stretch around the reference's steepest change
+    below (marked in the upper panel), one legend outside the data."""
+    figure = Figure(figsize=(SIZE[0] + 2.0, SIZE[1] * 1.6), layout="constrained")
+    whole, zoom = figure.subplots(2, 1)
+    start, end = zoom_window(t, reference if reference is not None
+                             else next(iter(estimates.values())))
+    inside = (t >= start) & (t <= end)
+    for axes, keep in ((whole, slice(None)), (zoom, inside)):
+        if reference is not None:
+            axes.plot(t[keep], reference[keep], color="black", linewidth=1.2,
+                      label=reference_label)
+        for label, values in estimates.items():
+            axes.plot(t[keep], values[keep], linewidth=0.8, alpha=0.85, label=label)
+        axes.set_xlabel("t, s")
+        axes.set_ylabel(ylabel)
+        axes.grid(True, alpha=0.3)
+    whole.axvspan(start, end, color="grey", alpha=0.15)
+    whole.set_title(title)
+    zoom.set_title(f"zoom: {start:.3g} s to {end:.3g} s (shaded above)")
+    handles, labels = whole.get_legend_handles_labels()
+    figure.legend(handles, labels, loc="outside right upper")
     return _png(figure)

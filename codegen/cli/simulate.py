@@ -18,11 +18,11 @@ from codegen.design.l_search import reference_derivative
 from codegen.errors import UserError
 from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
-from codegen.output import write_files
+from codegen.output import check_writable, write_files
 from codegen.reference import run_reference
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
-from firmware_sim.recording import load_csv
+from firmware_sim.recording import csv_text, declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
 
 SUMMARY = "run an estimator on a scenario or recording: metrics and plots"
@@ -52,12 +52,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "(default: reference)")
     p.add_argument("--out", metavar="DIR", default="simulation",
                    help="where metrics.csv and the plots go (default: ./simulation)")
+    p.add_argument("--save-recording", metavar="CSV",
+                   help="also write the simulated scenario as a recording (columns t, x, p_r, "
+                   "p_l and the truth F, v, a, f), the format --recording and tune read")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
 def _data(args: argparse.Namespace, config: Config) -> Scenario:
     if args.recording:
-        return load_csv(args.recording, fs=config.fs)
+        if args.save_recording:
+            raise UserError("--save-recording writes a simulated scenario; with --recording "
+                            "the recording is already a file")
+        return load_csv(args.recording, fs=config.fs, ranges=declared_ranges(config))
     if not 0.01 <= args.duration <= 3600.0:
         raise UserError(f"--duration {args.duration:g}: allowed: 0.01 to 3600 s")
     return PAPER_SCENARIOS[args.scenario](config, duration=args.duration)
@@ -94,7 +100,8 @@ def metrics(data: Scenario, outputs: dict[str, np.ndarray]) -> dict[str, Any]:
     if data.truth is not None:
         peak = float(np.max(np.abs(data.truth["F"])))
         result["peak_load"] = peak
-        result["force_rms_percent_of_peak"] = 100.0 * result["force_error"]["rms"] / peak
+        result["force_rms_percent_of_peak"] = (  # free motion has no load to compare with
+            100.0 * result["force_error"]["rms"] / peak if peak > 0.0 else None)
     return result
 
 
@@ -128,6 +135,10 @@ def run(args: argparse.Namespace) -> int:
     from codegen.cli.plots import traces_png
 
     config = load_config(args.config)
+    out = Path(args.out)
+    names = ["metrics.csv", "velocity.png", "force.png", "force_error.png"]
+    check_writable([*(out / n for n in names),
+                    *([Path(args.save_recording)] if args.save_recording else [])])
     data = _data(args, config)
     runners = list(dict.fromkeys(args.target))
     with tempfile.TemporaryDirectory() as work:
@@ -135,22 +146,26 @@ def run(args: argparse.Namespace) -> int:
     table = {r: metrics(data, o) for r, o in outputs.items()}
     truth = data.truth
     velocity_reference = (truth["v"] if truth is not None else reference_derivative(data, 1)[0])
-    label = "true v" if truth is not None else "filtered differences of x"
-    out = Path(args.out)
+    simulated = not args.recording
+    label = ("true v (simulated)" if simulated else "v column of the recording"
+             ) if truth is not None else "filtered differences of x"
+    load_label = "true load (simulated)" if simulated else "F column of the recording"
+    title = args.estimator.upper()
     files: dict[Path, str | bytes] = {
         out / "metrics.csv": _metrics_csv(table),
         out / "velocity.png": traces_png(data.t, velocity_reference, label,
                                          {r: o["velocity"] for r, o in outputs.items()},
-                                         "velocity, m/s", f"{args.estimator.upper()}: velocity"),
+                                         "velocity, m/s", f"{title}: velocity estimate"),
         out / "force.png": traces_png(data.t, truth["F"] if truth is not None else None,
-                                      "measured load", {r: o["force"] for r, o in
-                                                        outputs.items()},
-                                      "force, N", f"{args.estimator.upper()}: load force"),
+                                      load_label, {r: o["force"] for r, o in outputs.items()},
+                                      "force, N", f"{title}: load force estimate"),
     }
     if truth is not None:
         files[out / "force_error.png"] = traces_png(
             data.t, None, "", {r: o["force"] - truth["F"] for r, o in outputs.items()},
-            "force error, N", f"{args.estimator.upper()}: estimate - load")
+            "force error, N", f"{title}: estimate - {load_label}")
+    if args.save_recording:
+        files[Path(args.save_recording)] = csv_text(data)
     write_files(files)
     report = {"source": data.name, "estimator": args.estimator, "metrics": table}
     print(dump_json(report) if args.json else _text(table, data.name, args.estimator))

@@ -7,21 +7,22 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import tomllib
+import sys
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
 from codegen.cli.common import dump_json, progress_bar
-from codegen.config import Config, config_from_dict, load_config
+from codegen.config import Config, config_from_dict, load_config, read_toml
 from codegen.design.actuator import chattering
 from codegen.design.gains import binomial_gains, levant_gains, sta_gains
 from codegen.design.l_search import EXPECTED_SEARCH_STEPS, LSearch, search_L
 from codegen.design.lowpass import butterworth, gain_at
 from codegen.errors import UserError
-from codegen.output import write_files
-from firmware_sim.recording import load_csv
+from codegen.output import check_writable, write_files
+from firmware_sim.recording import declared_ranges, load_csv
+from firmware_sim.scenarios import Scenario
 
 SUMMARY = "derive gains, chattering frequency, low-pass and L by the paper's procedure"
 DESCRIPTION = ("Derive the estimators' parameters by the paper's procedure: the STA gains "
@@ -147,13 +148,19 @@ def _curve_csv(found: LSearch) -> str:
 def updated_configuration(path: Path, results: dict[str, Any], searched: set[str]) -> str:
     """The file's TOML with the tuned keys set, checked by the configuration's own rules."""
     raw: dict[str, Any] = {}
+    check_writable([path])
     if path.exists():
         try:
-            raw = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-            raise UserError(f"--write {path}: the existing file is not valid TOML ({err}); "
+            raw = read_toml(path.read_text(encoding="utf-8"), f"--write {path}")
+        except (OSError, UnicodeDecodeError) as err:
+            reason = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
+            raise UserError(f"--write {path}: cannot read the existing file ({reason}); "
                             "nothing written") from None
-    sta, hosm, filt = (raw.setdefault(s, {}) for s in ("sta", "hosm", "filter"))
+    for section in ("sta", "hosm", "filter"):
+        if not isinstance(raw.setdefault(section, {}), dict):
+            raise UserError(f"--write {path}: [{section}] in the existing file is "
+                            f"{raw[section]!r}, not a table of keys; nothing written")
+    sta, hosm, filt = (raw[s] for s in ("sta", "hosm", "filter"))
     sta.update(k1=results["sta"]["k1"], k2=results["sta"]["k2"])
     gains = results["hosm"][results["hosm"]["written"]]
     if gains is None:
@@ -170,21 +177,43 @@ def updated_configuration(path: Path, results: dict[str, Any], searched: set[str
     return tomli_w.dumps(raw)
 
 
+#: The L search runs the reference L_grid + 12 times over the recording, on all grid values
+#: at once (20 s at 2 kHz take about 15 s for both estimators): at most this long a stretch.
+MAX_SEARCH_SECONDS = 120.0
+
+
+def shortened(recording: Scenario, fs: float) -> Scenario:
+    """The first MAX_SEARCH_SECONDS of a longer recording, said on stderr: L is a property
+    of the machine's motion, which two minutes show as well as an hour."""
+    keep = int(MAX_SEARCH_SECONDS * fs) + 1
+    if len(recording.t) <= keep:
+        return recording
+    print(f"smo-codegen tune: note: the L search uses the first {MAX_SEARCH_SECONDS:g} s "
+          f"({keep} of {len(recording.t)} samples) of {recording.name}", file=sys.stderr)
+    truth = None if recording.truth is None else {k: v[:keep] for k, v in
+                                                  recording.truth.items()}
+    return Scenario(recording.name, recording.t[:keep], recording.x[:keep],
+                    recording.p_r[:keep], recording.p_l[:keep], truth)
+
+
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if (args.plot or args.curve) and not args.recording:
         raise UserError("--plot and --curve show the L search: give --recording CSV")
     estimators = ["sta", "hosm"] if args.estimator == "both" else [args.estimator]
+    several = args.estimator == "both"
+    check_writable([*(_output_path(p, e, several) for p in (args.plot, args.curve) if p
+                      for e in estimators), *([Path(args.write)] if args.write else [])])
     searched: dict[str, LSearch] = {}
     if args.recording:
-        recording = load_csv(args.recording, fs=config.fs)
+        recording = shortened(load_csv(args.recording, fs=config.fs,
+                                       ranges=declared_ranges(config)), config.fs)
         values = config.tune.L_grid + EXPECTED_SEARCH_STEPS  # each L the reference runs
         with progress_bar(values * len(estimators), "L search") as bar:
             for estimator in estimators:
                 searched[estimator] = search_L(recording, estimator, config, bar.update)
     results = design(config, searched)
     files: dict[Path, str | bytes] = {}
-    several = len(searched) > 1
     for estimator, found in searched.items():
         if args.plot:
             from codegen.cli.plots import cost_curve_png

@@ -12,6 +12,7 @@ import json
 import keyword
 import math
 import re
+import sys
 import tomllib
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from codegen.config.schema import SCHEMA, Key
+from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
 from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.errors import UserError
 
@@ -163,11 +164,19 @@ def load_config(path: str | Path | None = None) -> Config:
         raise UserError(f"cannot read configuration file {path}: {err.strerror}") from None
     except UnicodeDecodeError:
         raise UserError(f"{path}: not UTF-8 text; a TOML file is needed") from None
+    return config_from_dict(read_toml(text, str(path)), source=path.name)
+
+
+def read_toml(text: str, source: str) -> dict[str, Any]:
+    """Parse TOML text; any malformed text (also nesting deeper than the parser's recursion
+    allows) is a UserError naming the source."""
     try:
-        raw = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise UserError(f"{path}: not valid TOML: {err}") from None
-    return config_from_dict(raw, source=path.name)
+        raise UserError(f"{source}: not valid TOML: {err}") from None
+    except RecursionError:
+        raise UserError(f"{source}: values nested too deeply to read; the configuration "
+                        "needs at most a list of numbers inside a table") from None
 
 
 def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
@@ -227,35 +236,44 @@ def _check_against_schema(raw: dict[str, Any], where: str) -> dict[str, dict[str
     return values
 
 
-def _number(label: str, value: Any, where: str, positive: bool) -> float:
+def _number(label: str, value: Any, where: str, spec: Key) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise UserError(f"{where}: {label} = {value!r} is not a number; a finite number is needed")
+    if isinstance(value, int) and abs(value) > sys.float_info.max:
+        raise UserError(f"{where}: {label} = an integer of {len(str(abs(value)))} digits does "
+                        "not fit a double; a finite number is needed")
     if not math.isfinite(value):
         raise UserError(f"{where}: {label} = {value} is not finite; a finite number is needed")
-    if positive and value <= 0:
+    if spec.positive and value <= 0:
         raise UserError(f"{where}: {label} = {value} must be > 0")
+    if spec.limits is not None and value != 0:
+        low, high = spec.limits
+        if not low <= abs(value) <= high:
+            raise UserError(f"{where}: {label} = {value:g} is outside what the targets compute "
+                            f"safely; allowed: {allowed_magnitudes(spec)} "
+                            f"{spec.unit}".removesuffix(" -"))
     return float(value)
 
 
 def _check_value(label: str, value: Any, spec: Key, where: str) -> Any:
     if spec.kind == "number":
-        return _number(label, value, where, spec.positive)
+        return _number(label, value, where, spec)
     if spec.kind == "optional_number":
-        return None if value is None else _number(label, value, where, spec.positive)
+        return None if value is None else _number(label, value, where, spec)
     if spec.kind in ("numbers", "optional_numbers"):
         if value is None and spec.kind == "optional_numbers":
             return None
         if not isinstance(value, list | tuple) or not value:
             raise UserError(f"{where}: {label} = {value!r} must be a non-empty list of numbers")
         return tuple(
-            _number(f"{label}[{i}]", v, where, spec.positive) for i, v in enumerate(value)
+            _number(f"{label}[{i}]", v, where, spec) for i, v in enumerate(value)
         )
     if spec.kind in ("range", "optional_range"):
         if value is None and spec.kind == "optional_range":
             return None
         if not isinstance(value, list | tuple) or len(value) != 2:
             raise UserError(f"{where}: {label} = {value!r} must be a list [min, max]")
-        low, high = (_number(f"{label}[{i}]", v, where, False) for i, v in enumerate(value))
+        low, high = (_number(f"{label}[{i}]", v, where, spec) for i, v in enumerate(value))
         if not low < high:
             raise UserError(f"{where}: {label} = [{low}, {high}]: min must be below max")
         return (low, high)
@@ -312,10 +330,19 @@ def _resolve_actuator(values: dict[str, Any], plant: PlantParams, friction: Fric
                         "21-22 need both); give both or neither")
     omega_h, zeta_h = values["omega_h"], values["zeta_h"]
     if beta is not None:
-        stiffness = 4.0 * beta * plant.A**2 / volume
-        omega_h = omega_h if omega_h is not None else math.sqrt(stiffness / plant.m)
-        zeta_h = (zeta_h if zeta_h is not None
-                  else friction.sigma / (2.0 * math.sqrt(stiffness * plant.m)))
+        stiffness = 4.0 * beta * plant.A**2 / volume  # > 0: every factor is within its limits
+        derived = SCHEMA["actuator"]
+        if omega_h is None:
+            omega_h = _number("actuator.omega_h, sqrt(4 beta A^2 / (volume m)) by eq. 21,",
+                              math.sqrt(stiffness / plant.m), where, derived["omega_h"])
+        if zeta_h is None:
+            zeta = abs(friction.sigma) / (2.0 * math.sqrt(stiffness * plant.m))
+            if zeta == 0.0:
+                raise UserError(f"{where}: friction.sigma = 0 makes eq. 22's hydraulic damping "
+                                "zeta_h 0, and an undamped oil column has no time constant; "
+                                "give actuator.zeta_h (or actuator.omega_h and zeta_h)")
+            zeta_h = _number("actuator.zeta_h, sigma / (2 sqrt(4 beta A^2 m / volume)) by eq. "
+                             "22,", zeta, where, derived["zeta_h"])
     return ActuatorConfig(values["omega_v"], values["zeta_v"],
                           omega_h if omega_h is not None else 5873.0,
                           zeta_h if zeta_h is not None else 0.5, values["K_omega"])
@@ -432,4 +459,5 @@ __all__ = [
     "UserError",
     "config_from_dict",
     "load_config",
+    "read_toml",
 ]

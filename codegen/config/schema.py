@@ -22,52 +22,63 @@ class Key:
     meaning: str
     choices: tuple[str, ...] = ()
     positive: bool = False
+    #: (smallest nonzero, largest) magnitude of a number, in the key's unit: what every
+    #: target computes without overflow, underflow or subnormals (README, "Configuration")
+    limits: tuple[float, float] | None = None
 
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "plant": {
-        "m": Key("number", 1.7, "kg", "lumped moving mass", positive=True),
-        "A": Key("number", 0.0013, "m^2", "piston area, full side", positive=True),
-        "n": Key("number", 0.585, "-", "rod-side area ratio", positive=True),
+        "m": Key("number", 1.7, "kg", "lumped moving mass", positive=True, limits=(1e-4, 1e6)),
+        "A": Key("number", 0.0013, "m^2", "piston area, full side", positive=True,
+                 limits=(1e-7, 10.0)),
+        "n": Key("number", 0.585, "-", "rod-side area ratio", positive=True, limits=(1e-3, 1.0)),
     },
     "friction": {
-        "Fc": Key("number", 135.0, "N", "Coulomb friction level", positive=True),
-        "Fs": Key("number", 360.0, "N", "stiction level, Fs >= Fc", positive=True),
-        "V": Key("number", 0.006, "m/s", "Stribeck velocity", positive=True),
-        "delta": Key("number", 1.5, "-", "Stribeck shape factor", positive=True),
-        "s": Key("number", 150.0, "1/m", "presliding scaling", positive=True),
-        "sigma": Key("number", 350.0, "N*s/m", "viscous coefficient"),
-        "alpha": Key("number", 3.0, "N*s", "presliding damping"),
-        "tau": Key("number", 0.005, "s", "frictional lag", positive=True),
+        "Fc": Key("number", 135.0, "N", "Coulomb friction level", positive=True,
+                  limits=(1e-6, 1e7)),
+        "Fs": Key("number", 360.0, "N", "stiction level, Fs >= Fc", positive=True,
+                  limits=(1e-6, 1e7)),
+        "V": Key("number", 0.006, "m/s", "Stribeck velocity", positive=True, limits=(1e-6, 10.0)),
+        "delta": Key("number", 1.5, "-", "Stribeck shape factor", positive=True,
+                     limits=(0.1, 10.0)),
+        "s": Key("number", 150.0, "1/m", "presliding scaling", positive=True, limits=(1e-3, 1e7)),
+        "sigma": Key("number", 350.0, "N*s/m", "viscous coefficient", limits=(1e-6, 1e8)),
+        "alpha": Key("number", 3.0, "N*s", "presliding damping", limits=(1e-6, 1e6)),
+        "tau": Key("number", 0.005, "s", "frictional lag", positive=True, limits=(1e-6, 100.0)),
     },
     "sampling": {
-        "fs": Key("number", 2000.0, "Hz", "sampling rate, Ts = 1/fs", positive=True),
+        "fs": Key("number", 2000.0, "Hz", "sampling rate, Ts = 1/fs", positive=True,
+                  limits=(1.0, 1e5)),
     },
     "sta": {
         "name": Key("name", "sta_observer", "-", "C name prefix of the STA estimator"),
-        "L": Key("number", 3.1, "m/s^2", "bound of the acceleration x'' (eq. 10)", positive=True),
+        "L": Key("number", 3.1, "m/s^2", "bound of the acceleration x'' (eq. 10)", positive=True,
+                 limits=(1e-6, 1e6)),
         "k1": Key("optional_number", None, "-", "STA gain k1; default 2.028*sqrt(k2) (eq. 10)",
-                  positive=True),
+                  positive=True, limits=(1e-6, 1e6)),
         "k2": Key("optional_number", None, "-", "STA gain k2; default 1.1*L (eq. 10)",
-                  positive=True),
+                  positive=True, limits=(1e-6, 1e6)),
     },
     "hosm": {
         "name": Key("name", "hosm_observer", "-", "C name prefix of the HOSM estimator"),
         "order": Key("number", 4, "-", "number of differentiator states N = r + 1, N >= 3"),
         "L": Key("number", 1040.0, "m/s^N", "bound of the N-th derivative of x (eq. 24)",
-                 positive=True),
+                 positive=True, limits=(1e-6, 1e12)),
         "gains": Key("optional_numbers", None, "-",
                      "k1..kN; default C(N,i)*1.1^(i/N) rounded to 0.1 (the paper's 4.1, 6.3, "
-                     "4.3, 1.1 for N = 4)", positive=True),
+                     "4.3, 1.1 for N = 4)", positive=True, limits=(1e-3, 1e3)),
         "discretisation": Key("choice", "euler", "-",
                               "forward Euler (the paper's) or Livne-Levant",
                               choices=("euler", "livne-levant")),
     },
     "filter": {
         "numerator": Key("numbers", (0.002, 4.28, 8775.0), "-",
-                         "G(s) numerator, highest power of s first (eq. 23)"),
+                         "G(s) numerator, highest power of s first (eq. 23)",
+                         limits=(1e-30, 1e30)),
         "denominator": Key("numbers", (1.0, 132.4, 8775.0), "-",
-                           "G(s) denominator, highest power of s first (eq. 23)"),
+                           "G(s) denominator, highest power of s first (eq. 23)",
+                           limits=(1e-30, 1e30)),
         "discretisation": Key("choice", "tustin", "-", "bilinear (Tustin, no prewarping) or "
                               "zero-order hold", choices=("tustin", "zoh")),
     },
@@ -76,52 +87,62 @@ SCHEMA: dict[str, dict[str, Key]] = {
                         "rounds", choices=("nearest", "floor")),
         "margin": Key("number", 0.5, "-", "differentiator state ranges: the envelope widened "
                       "by this fraction of its size, for the estimate's transients",
-                      positive=True),
+                      positive=True, limits=(1e-3, 10.0)),
     },
     "actuator": {
         "omega_v": Key("number", 125.7, "rad/s", "servo-valve natural frequency w0,v (eq. 19)",
-                       positive=True),
-        "zeta_v": Key("number", 0.8, "-", "servo-valve damping ratio (eq. 19)", positive=True),
+                       positive=True, limits=(1e-2, 1e6)),
+        "zeta_v": Key("number", 0.8, "-", "servo-valve damping ratio (eq. 19)", positive=True,
+                      limits=(1e-3, 100.0)),
         "omega_h": Key("optional_number", None, "rad/s",
                        "hydraulic natural frequency w0,h; default 5873, or sqrt(4 beta A^2 / "
-                       "(volume m)) when beta and volume are given (eq. 21)", positive=True),
+                       "(volume m)) when beta and volume are given (eq. 21)", positive=True,
+                       limits=(1e-2, 1e6)),
         "zeta_h": Key("optional_number", None, "-",
                       "hydraulic damping ratio; default 0.5, or sigma/(4 A) sqrt(volume / "
-                      "(beta m)) when beta and volume are given (eq. 22)", positive=True),
+                      "(beta m)) when beta and volume are given (eq. 22)", positive=True,
+                      limits=(1e-3, 100.0)),
         "beta": Key("optional_number", None, "Pa", "oil bulk modulus, for eqs. 21-22",
-                    positive=True),
+                    positive=True, limits=(1e5, 1e11)),
         "volume": Key("optional_number", None, "m^3", "oil volume of both chambers (Omega), "
-                      "for eqs. 21-22", positive=True),
+                      "for eqs. 21-22", positive=True,
+                      limits=(1e-9, 10.0)),
         "K_omega": Key("number", 0.7071, "-", "chattering frequency w_c = K_omega / mu "
-                       "(eq. 18); 0.7071 gives the paper's 71.1 rad/s", positive=True),
+                       "(eq. 18); 0.7071 gives the paper's 71.1 rad/s", positive=True,
+                       limits=(1e-3, 1e3)),
     },
     "tune": {
         "cutoff_ratio": Key("number", 1.32, "-", "cut-off of the designed Butterworth low-pass "
                             "over w_c (1.32 places it where eq. 23 has its poles)",
-                            positive=True),
+                            positive=True, limits=(1e-3, 1e3)),
         "filter_order": Key("number", 2, "-", "order of the designed Butterworth low-pass, "
                             "1 or 2"),
         "hosm_gains": Key("choice", "binomial", "-", "HOSM gains tune writes: the paper's "
                           "C(N,i)*1.1^(i/N) or Levant's table", choices=("binomial", "levant")),
         "L_span": Key("number", 100.0, "-", "the L search covers [L / L_span, L * L_span] "
-                      "around the configured L, on a log scale", positive=True),
+                      "around the configured L, on a log scale", positive=True,
+                      limits=(1.0, 1e6)),
         "L_grid": Key("number", 50, "-", "points of the L cost curve"),
     },
     "ranges": {
-        "x": Key("range", (0.0, 0.25), "m", "declared stroke range; inputs outside are clamped"),
-        "p_r": Key("range", (0.0, 25.0e6), "Pa", "declared full-side chamber pressure range"),
-        "p_l": Key("range", (0.0, 25.0e6), "Pa", "declared rod-side chamber pressure range"),
-        "v": Key("range", (-1.0, 1.0), "m/s", "piston velocity envelope; must contain 0"),
+        "x": Key("range", (0.0, 0.25), "m", "declared stroke range; inputs outside are clamped",
+                 limits=(1e-9, 1e3)),
+        "p_r": Key("range", (0.0, 25.0e6), "Pa", "declared full-side chamber pressure range",
+                   limits=(1e-3, 1e10)),
+        "p_l": Key("range", (0.0, 25.0e6), "Pa", "declared rod-side chamber pressure range",
+                   limits=(1e-3, 1e10)),
+        "v": Key("range", (-1.0, 1.0), "m/s", "piston velocity envelope; must contain 0",
+                 limits=(1e-9, 1e3)),
         "a": Key("range", (-10.0, 10.0), "m/s^2", "piston acceleration envelope; must "
-                 "contain 0"),
+                 "contain 0", limits=(1e-9, 1e6)),
         "derivatives": Key("optional_numbers", None, "m/s^k",
                            "bounds of the 3rd, 4th, ... derivative of x for the HOSM states "
                            "above the acceleration (hosm.order - 3 values); default each the "
                            "one below over the actuator time constant mu (eqs. 19-22)",
-                           positive=True),
+                           positive=True, limits=(1e-9, 1e30)),
         "F": Key("optional_range", None, "N", "load-force envelope the estimate may report; "
                  "default the hydraulic force of the pressure ranges, widened by the friction "
-                 "bound and m*a"),
+                 "bound and m*a", limits=(1e-6, 1e10)),
     },
 }
 
@@ -136,12 +157,21 @@ def _shown(value: Any) -> str:
     return f"{value:g}"
 
 
+def allowed_magnitudes(spec: Key) -> str:
+    """The limits of a key as README's table and the refusal message say them."""
+    if spec.limits is None:
+        return "-"
+    low, high = spec.limits
+    span = f"{low:g} to {high:g}"
+    return span if spec.positive else f"0 or \\|value\\| {span}"
+
+
 def reference_table() -> str:
     """The Markdown table of every key that README.md carries (a test keeps them equal)."""
-    rows = ["| key | default | unit | meaning |", "|---|---|---|---|"]
+    rows = ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
     for section, keys in SCHEMA.items():
         for name, spec in keys.items():
             choices = f" (`{'`, `'.join(spec.choices)}`)" if spec.choices else ""
             rows.append(f"| `{section}.{name}` | {_shown(spec.default)} | {spec.unit} | "
-                        f"{spec.meaning}{choices} |")
+                        f"{allowed_magnitudes(spec)} | {spec.meaning}{choices} |")
     return "\n".join(rows)

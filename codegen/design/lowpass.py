@@ -9,7 +9,8 @@ import numpy as np
 from scipy.signal import butter, freqs
 
 from codegen.config import FilterConfig
-from codegen.model.lowpass import discretise
+from codegen.errors import UserError
+from codegen.model.lowpass import check_dc_gain, discretise
 
 
 @dataclass(frozen=True)
@@ -27,11 +28,19 @@ class LowpassDesign:
 
 def butterworth(order: int, cutoff: float, Ts: float, method: str) -> LowpassDesign:
     """scipy's analog Butterworth of `order` at `cutoff` rad/s (unit DC gain), discretised by
-    `method` ("tustin" or "zoh") at Ts."""
+    `method` ("tustin" or "zoh") at Ts. A cut-off at or above the Nyquist frequency, or one
+    so low that the discretised filter loses its DC gain, is refused (UserError)."""
+    nyquist = np.pi / Ts
+    if not cutoff < nyquist:
+        raise UserError(f"the designed low-pass cut-off tune.cutoff_ratio * w_c = {cutoff:.4g} "
+                        f"rad/s is not below the Nyquist frequency pi fs = {nyquist:.4g} rad/s; "
+                        "allowed: a smaller tune.cutoff_ratio or actuator.K_omega")
     num, den = butter(order, cutoff, btype="low", analog=True)
     numerator = tuple(float(c) for c in np.trim_zeros(num, "f"))
     denominator = tuple(float(c) for c in den)
-    b, a = discretise(FilterConfig(numerator, denominator, method), Ts)
+    designed = FilterConfig(numerator, denominator, method)
+    check_dc_gain(designed, Ts, "float64")
+    b, a = discretise(designed, Ts)
     return LowpassDesign(order, cutoff, numerator, denominator, b, a, method)
 
 

@@ -30,8 +30,9 @@ class FloatType:
 
     def literal(self, value: float) -> str:
         """The shortest literal that reads back as exactly this value in the type."""
-        number = self.numpy(value)
-        if not np.isfinite(number):
+        finite = np.isfinite(value) and abs(value) <= np.finfo(self.numpy).max
+        number = self.numpy(value) if finite else None  # no numpy overflow warning
+        if number is None:
             raise UserError(
                 f"the constant {value!r} of the generated code does not fit a C {self.c_name}; "
                 "change the configuration values that produce it"
