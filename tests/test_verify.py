@@ -304,3 +304,32 @@ def test_plain_generate_is_unchanged_by_the_testbench_option(tmp_path):
                                          for s in ("_testbench.c", "_vectors.h", "_vectors.c"))}
     assert DEFAULT_SAMPLES == 2000
     assert not any("testbench" in p.name for p in (ROOT / "generated").rglob("*"))
+
+
+# --- README's CI job ------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_the_readme_ci_job_runs_as_written(tmp_path):
+    """The script of "A complete CI job", in a directory with a configuration of the user's
+    own, a recording of it and the committed generated/; then again with one bit changed in
+    the committed C, where it must fail."""
+    _cmake()
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("<!-- ci-example: run by tests/test_verify.py -->\n```sh\n", 1)[1]
+    script = tmp_path / "check-estimators.sh"
+    script.write_text(block.split("```", 1)[0])
+    (tmp_path / "smo.toml").write_text("[sta]\nL = 2.5\n[sampling]\nfs = 1000.0\n")
+    config = config_from_dict({"sta": {"L": 2.5}, "sampling": {"fs": 1000.0}})
+    save_csv(PAPER_SCENARIOS["trapezoid"](config, duration=2.0), tmp_path / "rig.csv")
+    assert main(["generate", "--target", "q31", "--config", str(tmp_path / "smo.toml"),
+                 "--out", str(tmp_path / "generated")]) == 0
+    done = subprocess.run(["sh", str(script)], cwd=tmp_path, capture_output=True, text=True,
+                          check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "100% tests passed" in done.stdout
+    assert ET.parse(tmp_path / "verify-q31.xml").getroot().get("failures") == "0"
+    committed = tmp_path / "generated" / "q31" / "sta_observer.c"
+    committed.write_text(next(_mutants(committed.read_text(), "sta_observer", "q31"))[1])
+    done = subprocess.run(["sh", str(script)], cwd=tmp_path, capture_output=True, text=True,
+                          check=False)
+    assert done.returncode != 0 and "sta_observer.c" in done.stdout
