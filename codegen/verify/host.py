@@ -70,11 +70,19 @@ class HostRunner:
     def one_step(self, states: Columns, inputs: Columns) -> tuple[Columns, Columns]:
         return self.lib.one_step(states, inputs)
 
-    def trace(self, inputs: Columns) -> tuple[Columns, Columns]:
+    def _array(self, struct: str, count: int) -> tuple[object, np.ndarray]:
+        """A C array of NAME_<struct>_t and a numpy view of it."""
         lib = self.lib
-        c_in, count = lib._inputs(inputs)
-        c_out, out_view = lib._array("output", count)
-        c_states, state_view = lib._array("state", count + 1)
-        getattr(lib.lib, f"{lib.name}_trace")(c_in, c_out, c_states, count)
+        cdata = lib.ffi.new(f"{lib.name}_{struct}_t[]", max(count, 1))
+        return cdata, np.frombuffer(lib.ffi.buffer(cdata), dtype=lib.dtype(struct))[:count]
+
+    def trace(self, inputs: Columns) -> tuple[Columns, Columns]:
+        count = len(inputs["x"])
+        c_in, in_view = self._array("input", count)
+        for field in in_view.dtype.names:
+            in_view[field] = inputs[field]
+        c_out, out_view = self._array("output", count)
+        c_states, state_view = self._array("state", count + 1)
+        getattr(self.lib.lib, f"{self.lib.name}_trace")(c_in, c_out, c_states, count)
         return ({f: out_view[f].copy() for f in out_view.dtype.names},
                 {f: state_view[f].copy() for f in state_view.dtype.names})

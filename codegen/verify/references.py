@@ -95,8 +95,8 @@ class FloatReference:
         allowed = per_step_tolerance(self.target, self.model, inputs, expected, states)
         outputs, after = runner.one_step(states, inputs)
         index = np.arange(len(data.t))
-        ulps = f"{ULPS[self.target]:g} ULP of the field's scale"
-        limit = f"{ulps} + e's float32 rounding" if self.target == "float32" else ulps
+        ulps = f"{ULPS[self.target]:g} ULP of scale"
+        limit = f"{ulps} + e's rounding" if self.target == "float32" else ulps
         rows = [compare(self.name, field, OUTPUT_UNITS[field], outputs[field], expected[field],
                         allowed[field], index, data.t, limit) for field in expected]
         rows.append(compare(self.name, "status", "bits", outputs["status"] ^ ref.status[:, 0],
