@@ -306,6 +306,19 @@ def test_plain_generate_is_unchanged_by_the_testbench_option(tmp_path):
     assert not any("testbench" in p.name for p in (ROOT / "generated").rglob("*"))
 
 
+@pytest.mark.parametrize(("args", "message"), [
+    (["--samples", "100"], "use them with --testbench"),
+    (["--testbench", "--samples", "1"], "--samples 1: allowed: 2 or more"),
+    (["--testbench", "--recording", "/nonexistent.csv"], "/nonexistent.csv"),
+])
+def test_bad_testbench_options_are_refused_and_nothing_is_written(args, message, tmp_path,
+                                                                  capsys):
+    out = tmp_path / "out"
+    assert main(["generate", "--target", "float32", "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and not out.exists()
+
+
 # --- README's CI job ------------------------------------------------------------------------
 
 @pytest.mark.slow
