@@ -6,6 +6,7 @@ succeeds or ends so, never anything else."""
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import subprocess
@@ -438,3 +439,40 @@ def test_generate_on_any_configuration_text_succeeds_or_refuses(tmp_path_factory
     assert code in (0, 2)
     if code == 2:
         assert len(err.getvalue().strip().splitlines()) == 1 and not (work / "out").exists()
+
+
+# --- 6. the generated headers say what the code trusts -----------------------------------
+
+@pytest.mark.parametrize("target", ["float64", "float32", "q31"])
+def test_each_header_says_what_its_code_trusts(target):
+    from codegen.generate import render_all
+
+    for estimator, name in (("sta", "sta_observer"), ("hosm", "hosm_observer")):
+        header = render_all(load_config(), [target], estimator)[Path(target) / f"{name}.h"]
+        trust = header[header.index("What this code trusts"):header.index(f"void {name}_init")]
+        for claim in ("NULL is not", f"{name}_init runs on a state before its first "
+                      f"{name}_step", "One thread per instance", "docs/semantics.md",
+                      "does not trust: the inputs"):
+            assert claim in trust, (target, claim)
+        assert ("-ffinite-math-only" in trust) == (target != "q31")
+
+
+def test_a_float_state_never_initialised_gives_nan_with_status_0(tmp_path):
+    """What the float headers warn of is so: a state of 0xFF bytes (NaN in every field)
+    gives NaN outputs with a clean status word, step after step."""
+    from firmware_sim.harness import build
+
+    assert main(["generate", "--target", "float64", "--estimator", "sta", "--out",
+                 str(tmp_path)]) == 0
+    lib = build(tmp_path / "float64", "sta_observer")
+    ffi = lib.ffi
+    state = ffi.new("sta_observer_state_t *")
+    ffi.buffer(state)[:] = b"\xff" * ffi.sizeof("sta_observer_state_t")
+    sample = ffi.new("sta_observer_input_t *", {"x": 0.1, "p_r": 8e6, "p_l": 8e6})
+    out = ffi.new("sta_observer_output_t *")
+    for _ in range(3):
+        lib.lib.sta_observer_step(state, sample, out)
+        assert math.isnan(out.force) and out.status == 0
+    lib.lib.sta_observer_init(state, sample)
+    lib.lib.sta_observer_step(state, sample, out)
+    assert math.isfinite(out.force) and out.status == 0

@@ -1,4 +1,4 @@
-"""q31 inside the declared envelope (SPEC.md section 6, issue 10), on scenarios of our own
+"""q31 inside the declared envelope (docs/semantics.md section 9, issue 10), on scenarios of our own
 that touch each of its edges (firmware_sim/envelope_scenarios.py), for STA and HOSM of orders
 3, 4 and 5, on the paper's cylinder and a heavier one. On every scenario the q31 integer
 model must raise no STATE_SATURATED, stay within 1 % (+1 N) of float64's error against the

@@ -76,7 +76,8 @@ def test_hydraulic_frequency_and_damping_from_the_oil_data(tmp_path, capsys):
 
 
 def _sta_velocity(x: np.ndarray, values: np.ndarray, Ts: float) -> np.ndarray:
-    """SPEC section 3's differentiator, written again in numpy: x2_hat before each update."""
+    """docs/semantics.md section 6's differentiator, written again in numpy: x2_hat before
+    each update."""
     k2 = 1.1 * values
     k1 = 2.028 * np.sqrt(k2)
     x1, x2 = np.full(len(values), x[0]), np.zeros(len(values))
@@ -89,7 +90,8 @@ def _sta_velocity(x: np.ndarray, values: np.ndarray, Ts: float) -> np.ndarray:
 
 
 def _levant_acceleration(x: np.ndarray, values: np.ndarray, gains, Ts: float) -> np.ndarray:
-    """SPEC section 4's differentiator in forward Euler, in numpy: z3_hat before each update."""
+    """docs/semantics.md section 7's differentiator in forward Euler, in numpy: z3_hat
+    before each update."""
     N = len(gains)
     z = [np.full(len(values), x[0])] + [np.zeros(len(values)) for _ in range(N - 1)]
     out = np.empty((len(x), len(values)))

@@ -18,6 +18,32 @@ OUTPUT_UNITS = {
 }
 
 
+def trusted(name: str, target: str) -> list[str]:
+    """What the code of one target trusts its caller with, as the header says beside the
+    functions (README, "Faults, bad input and long runs", threat model)."""
+    floating = target != "q31"
+    garbage = ("    in float it can hold NaN, and then every output is NaN forever, status 0."
+               if floating else
+               "    it can lie outside the state ranges that the no-overflow proof covers.")
+    lines = [
+        "What this code trusts, and does not check:",
+        "- s, in, out and first point to valid objects of these types (NULL is not",
+        "  checked); NAME_run's in and out hold count elements each.",
+        "- NAME_init runs on a state before its first NAME_step. A state it never set",
+        "  (a stack variable, 0xFF bytes) is not detected:",
+        garbage,
+        "- One thread per instance; instances share nothing and may run in parallel.",
+        "- The configuration compiled in, which the generator checked (README,",
+        "  \"Configuration\"); the semantics are those of docs/semantics.md.",
+        *(["- A build without -ffinite-math-only or -ffast-math (isfinite() must work)."]
+          if floating else []),
+        "What it does not trust: the inputs. Any value gives a defined step; values",
+        "outside the declared ranges are clamped and flagged"
+        + ("; NaN and infinities are skipped and flagged." if floating else "."),
+    ]
+    return [line.replace("NAME", name) for line in lines]
+
+
 @dataclass(frozen=True)
 class Field:
     name: str
@@ -59,6 +85,7 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
         "states": [Field(s.name, s.meaning) for s in program.states],
         "status_bits": [(f"{upper}_STATUS_{name}", f"((uint32_t)0x{1 << bit:X}u)", meaning)
                         for name, bit, meaning in flags],
+        "trusts": trusted(program.name, target),
         "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters]
         + list(program.filters),
     }

@@ -1,4 +1,5 @@
-"""The float64 and float32 C targets: the step program printed into the SPEC.md section 5 API.
+"""The float64 and float32 C targets: the step program printed into the API of docs/semantics.md
+section 9.
 
 Around the program, the float targets refuse non-finite inputs: a step with a NaN or
 infinite input leaves the state as it was, repeats the last valid outputs and reports the

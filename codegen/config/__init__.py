@@ -156,7 +156,7 @@ class Config:
 def load_config(path: str | Path | None = None) -> Config:
     """Read and validate a TOML configuration file; None gives the built-in default."""
     if path is None:
-        return config_from_dict({}, source="built-in default (paper Table 1, SPEC.md)")
+        return config_from_dict({}, source="built-in default (paper Table 1, docs/semantics.md)")
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

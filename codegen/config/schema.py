@@ -1,4 +1,5 @@
-"""The configuration schema: every key, its default (paper Table 1, SPEC.md), unit and rule.
+"""The configuration schema: every key, its default (paper Table 1, docs/semantics.md), unit
+and rule.
 
 The schema is data, so that the defaults, the validation and the README's reference table all
 come from this one place.

@@ -14,9 +14,9 @@ import numpy as np
 import sympy as sp
 from scipy.signal import lfilter
 
-#: The estimator outputs of SPEC.md section 5, in struct order.
+#: The estimator outputs of docs/semantics.md section 9, in struct order.
 OUTPUT_NAMES = ("force", "velocity", "acceleration", "friction")
-#: The estimator inputs of SPEC.md section 5, in struct order.
+#: The estimator inputs of docs/semantics.md section 9, in struct order.
 INPUT_NAMES = ("x", "p_r", "p_l")
 
 

@@ -55,7 +55,8 @@ def _plant_parameters(blk: Block, config: Config) -> tuple[sp.Symbol, sp.Symbol,
 
 
 def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
-    """The STA estimator with equivalent output injection and the low-pass G (SPEC.md section 3)."""
+    """The STA estimator with equivalent output injection and the low-pass G
+    (docs/semantics.md section 6)."""
     friction = friction or PaperFriction(config.friction)
     model = Block()
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)

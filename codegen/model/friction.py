@@ -1,7 +1,7 @@
 """Friction laws: the paper's nonlinear friction with presliding and lag (eqs. 2-7), or your own.
 
 A friction law turns a velocity signal into a Block whose output "friction" is the friction
-force of this step. `PaperFriction` is the state machine of SPEC.md section 2;
+force of this step. `PaperFriction` is the state machine of docs/semantics.md section 5;
 `StaticFriction` wraps any sympy expression of the velocity, for users with their own law.
 """
 
@@ -82,7 +82,7 @@ class FrictionLaw(Protocol):
 class PaperFriction:
     """The paper's friction: Stribeck level, presliding since the last reversal, first-order lag.
 
-    State f, z_prev, z_r, d, p as in SPEC.md section 2, all zero initially, forward Euler.
+    State f, z_prev, z_r, d, p as in docs/semantics.md section 5, all zero initially, forward Euler.
     """
 
     params: FrictionParams

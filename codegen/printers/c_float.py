@@ -180,7 +180,7 @@ class FloatCPrinter(C99CodePrinter):
         t, lit = self.ftype.c_name, self.ftype.literal
         definitions = {
             "sign": (
-                f"/* sign(v): -1, 0 or +1; sign(0) = 0 as SPEC.md requires. */\n"
+                f"/* sign(v): -1, 0 or +1; sign(0) = 0 as docs/semantics.md requires. */\n"
                 f"static {t} {self.helper_prefix}sign({t} v)\n{{\n"
                 f"    return (v > {lit(0.0)}) ? {lit(1.0)} : ((v < {lit(0.0)}) ? {lit(-1.0)} "
                 f": {lit(0.0)});\n}}"

@@ -24,8 +24,8 @@ def injection_differences(model: StepModel, x: np.ndarray, states: dict[str, np.
     """{field: |term(e32) - term(e64)|} for the fields the injections feed, per sample.
 
     e is one exactly rounded subtraction in both types, so numpy gives the C's float32 e
-    exactly; the terms are those of SPEC.md (STA: k1 sqrt|e| sign e, k2 sign e through the
-    filter; HOSM: k_i L^(i/N) |e|^((N-i)/N) sign e).
+    exactly; the terms are those of docs/semantics.md (STA: k1 sqrt|e| sign e, k2 sign e
+    through the filter; HOSM: k_i L^(i/N) |e|^((N-i)/N) sign e).
     """
     sta = "x1_hat" in states
     first = states["x1_hat" if sta else "z1_hat"]
