@@ -153,10 +153,11 @@ def trapezoid_scenario(config: Config, duration: float = 20.0, seed: int = 1) ->
     return simulate(config, "trapezoid_0.4Hz", motion, trapezoid_load, duration, seed)
 
 
-def saw_scenario(config: Config, duration: float = 20.0, seed: int = 2) -> Scenario:
+def saw_scenario(config: Config, duration: float = 20.0, seed: int = 2,
+                 sensors: Sensors | None = None) -> Scenario:
     """Paper experiment 2: 2 Hz saw-shaped counteraction with steep load peaks."""
     motion = MoveAndHold(positions=(0.04, 0.16, 0.10), move_time=1.2, hold_time=0.5)
-    return simulate(config, "saw_2Hz", motion, saw_load, duration, seed)
+    return simulate(config, "saw_2Hz", motion, saw_load, duration, seed, sensors)
 
 
 PAPER_SCENARIOS: dict[str, Callable[..., Scenario]] = {

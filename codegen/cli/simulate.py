@@ -24,6 +24,7 @@ from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.recording import csv_text, declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+from firmware_sim.variants_check import paper_semantics
 
 SUMMARY = "run an estimator on a scenario or recording: metrics and plots"
 DESCRIPTION = ("Run an estimator, the float64 Python reference or generated C targets "
@@ -55,6 +56,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--save-recording", metavar="CSV",
                    help="also write the simulated scenario as a recording (columns t, x, p_r, "
                    "p_l and the truth F, v, a, f), the format --recording and tune read")
+    p.add_argument("--paper", action="store_true",
+                   help="also run the paper's semantics (friction.standstill = \"paper\", "
+                   "hosm.filter = \"estimate\") on every target and overlay them, labelled "
+                   "TARGET (paper), against the variants the configuration switches on")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
 
 
@@ -141,8 +146,16 @@ def run(args: argparse.Namespace) -> int:
                     *([Path(args.save_recording)] if args.save_recording else [])])
     data = _data(args, config)
     runners = list(dict.fromkeys(args.target))
+    paper = paper_semantics(config) if args.paper else None
+    if paper is not None and paper.digest() == config.digest():
+        raise UserError("--paper overlays the paper's semantics on the variants, but the "
+                        "configuration switches none on; allowed with friction.standstill = "
+                        "\"hold\" or hosm.filter = \"inertia\"")
     with tempfile.TemporaryDirectory() as work:
         outputs = {r: estimate(config, args.estimator, r, data, Path(work)) for r in runners}
+        if paper is not None:
+            outputs |= {f"{r} (paper)": estimate(paper, args.estimator, r, data,
+                                                 Path(work) / "paper") for r in runners}
     table = {r: metrics(data, o) for r, o in outputs.items()}
     truth = data.truth
     velocity_reference = (truth["v"] if truth is not None else reference_derivative(data, 1)[0])

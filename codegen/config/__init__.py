@@ -67,6 +67,24 @@ class HosmConfig:
     L: float
     gains: tuple[float, ...]
     discretisation: str
+    #: what G filters: "estimate" (eq. 29) or "inertia" (m a only)
+    filter: str = "estimate"
+    #: a Butterworth low-pass on u (with "inertia"): its order (0: none) and cut-off, rad/s
+    pressure_filter_order: int = 0
+    pressure_cutoff: float | None = None
+
+
+#: The HOSM keys of the variants that issue 14 added, at the paper's semantics.
+HOSM_PAPER_VARIANT = {"filter": "estimate", "pressure_filter_order": 0, "pressure_cutoff": None}
+
+
+@dataclass(frozen=True)
+class StandstillConfig:
+    """friction.standstill and its band, m/s (None: derived per estimator,
+    `codegen.model.estimators.standstill_band`)."""
+
+    mode: str
+    band: float | None
 
 
 @dataclass(frozen=True)
@@ -139,6 +157,7 @@ class Config:
     actuator: ActuatorConfig
     tune: TuneConfig
     source: str
+    standstill: StandstillConfig = StandstillConfig("paper", None)
 
     @property
     def Ts(self) -> float:
@@ -149,6 +168,13 @@ class Config:
         [actuator] and [tune]): the same values give the same generated files."""
         values = {k: v for k, v in asdict(self).items()
                   if k not in ("source", "actuator", "tune")}
+        # The variants enter only when switched on: the paper's configuration keeps the
+        # digest, and so the generated files, that it had before they existed.
+        if self.standstill.mode == "paper":
+            del values["standstill"]
+        for key, paper in HOSM_PAPER_VARIANT.items():
+            if values["hosm"][key] == paper:
+                del values["hosm"][key]
         text = json.dumps(values, sort_keys=True, default=list)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -184,6 +210,7 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     where = f"config error in {source}"
     values = _check_against_schema(raw, where)
     plant = PlantParams(**values["plant"])
+    standstill_keys = {k: values["friction"].pop(k) for k in ("standstill", "standstill_band")}
     friction = FrictionParams(**values["friction"])
     fs = values["sampling"]["fs"]
     sta = _resolve_sta(values["sta"])
@@ -193,7 +220,9 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     actuator = _resolve_actuator(values["actuator"], plant, friction, where)
     ranges = _resolve_ranges(values["ranges"], hosm.order, actuator, where)
     tune = _resolve_tune(values["tune"], where)
-    config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, actuator, tune, source)
+    standstill = StandstillConfig(standstill_keys["standstill"], standstill_keys["standstill_band"])
+    config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, actuator, tune, source,
+                    standstill)
     _check_cross_rules(config, where)
     return config
 
@@ -317,7 +346,18 @@ def _resolve_hosm(values: dict[str, Any], where: str) -> HosmConfig:
         raise UserError(
             f"{where}: hosm.gains has {len(gains)} values; hosm.order = {order} needs {order}"
         )
-    return HosmConfig(values["name"], order, values["L"], tuple(gains), values["discretisation"])
+    pressure_order = values["pressure_filter_order"]
+    if pressure_order not in (0, 1, 2):
+        raise UserError(f"{where}: hosm.pressure_filter_order = {pressure_order:g}: allowed: 0 "
+                        "(no pressure low-pass), 1 or 2")
+    if pressure_order and values["filter"] != "inertia":
+        raise UserError(f"{where}: hosm.pressure_filter_order = {pressure_order:g} needs "
+                        "hosm.filter = \"inertia\" (with \"estimate\", G already filters u)")
+    if pressure_order and values["pressure_cutoff"] is None:
+        raise UserError(f"{where}: hosm.pressure_filter_order = {pressure_order:g} needs "
+                        "hosm.pressure_cutoff, the low-pass's cut-off in rad/s")
+    return HosmConfig(values["name"], order, values["L"], tuple(gains), values["discretisation"],
+                      values["filter"], int(pressure_order), values["pressure_cutoff"])
 
 
 def _resolve_actuator(values: dict[str, Any], plant: PlantParams, friction: FrictionParams,
@@ -411,6 +451,11 @@ def _check_cross_rules(config: Config, where: str) -> None:
             f"= {2 * fr.tau:g} s, where the forward-Euler frictional lag is unstable; "
             f"allowed: fs > {1 / (2 * fr.tau):g} Hz or a larger tau"
         )
+    cutoff = config.hosm.pressure_cutoff
+    if config.hosm.pressure_filter_order and not cutoff < math.pi * config.fs:
+        raise UserError(f"{where}: hosm.pressure_cutoff = {cutoff:g} rad/s is not below the "
+                        f"Nyquist frequency pi fs = {math.pi * config.fs:.6g} rad/s; allowed: "
+                        "a lower cut-off")
     if config.sta.name == config.hosm.name:
         raise UserError(f"{where}: sta.name and hosm.name are both {config.sta.name!r}")
     _check_filter(config.filter, where)
@@ -455,6 +500,7 @@ __all__ = [
     "Q31Config",
     "Ranges",
     "StaConfig",
+    "StandstillConfig",
     "TuneConfig",
     "UserError",
     "config_from_dict",

@@ -47,6 +47,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "sigma": Key("number", 350.0, "N*s/m", "viscous coefficient", limits=(1e-6, 1e8)),
         "alpha": Key("number", 3.0, "N*s", "presliding damping", limits=(1e-6, 1e6)),
         "tau": Key("number", 0.005, "s", "frictional lag", positive=True, limits=(1e-6, 100.0)),
+        "standstill": Key("choice", "paper", "-", "the friction machine at rest: the paper's "
+                          "semantics, or hold the direction and the stiction level "
+                          "while the velocity estimate stays inside the band",
+                          choices=("paper", "hold")),
+        "standstill_band": Key("optional_number", None, "m/s", "velocity band of standstill = "
+                               "\"hold\", for both estimators; default per estimator: STA "
+                               "2.5 k2 Ts, HOSM 5 Ts k2 L^(2/N) eps^((N-2)/N) with eps the "
+                               "stroke range / 2^18",
+                               positive=True, limits=(1e-9, 10.0)),
     },
     "sampling": {
         "fs": Key("number", 2000.0, "Hz", "sampling rate, Ts = 1/fs", positive=True,
@@ -72,6 +81,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "discretisation": Key("choice", "euler", "-",
                               "forward Euler (the paper's) or Livne-Levant",
                               choices=("euler", "livne-levant")),
+        "filter": Key("choice", "estimate", "-", "what G filters: the whole estimate u - f - m a "
+                      "(eq. 29) or only the inertial term m a, with u as measured",
+                      choices=("estimate", "inertia")),
+        "pressure_filter_order": Key("number", 0, "-", "order of a Butterworth low-pass on u "
+                                     "with filter = \"inertia\": 0 (none), 1 or 2"),
+        "pressure_cutoff": Key("optional_number", None, "rad/s", "cut-off of that low-pass; "
+                               "needed when pressure_filter_order > 0", positive=True,
+                               limits=(1e-3, 1e7)),
     },
     "filter": {
         "numerator": Key("numbers", (0.002, 4.28, 8775.0), "-",

@@ -40,6 +40,19 @@ def envelope_bounds(envelope: Envelope, chattering: Sequence[float], margin: flo
     return bounds
 
 
+def sta_velocity_step(k2: float, Ts: float) -> float:
+    """The STA's velocity estimate moves by k2 Ts every step (x2 += Ts k2 sign e): at rest it
+    sits on the lattice 0, +-k2 Ts, +-2 k2 Ts."""
+    return k2 * Ts
+
+
+def levant_velocity_step(order: int, L: float, gains: tuple[float, ...], Ts: float,
+                         error: float) -> float:
+    """One step of z2 in the sliding mode when |e| = `error`: Ts k2 L^(2/N) |e|^((N-2)/N)
+    (the injection of eq. 24 into z2; at rest the drift z3 is about 0)."""
+    return Ts * gains[1] * L ** (2.0 / order) * error ** ((order - 2.0) / order)
+
+
 def super_twisting(x: sp.Expr, x_first: sp.Expr, k1: float | sp.Expr, k2: float | sp.Expr,
                    Ts: float, envelope: Envelope | None = None, margin: float = 0.0) -> Block:
     """The STA of eq. (8) in forward Euler, with x1 = x, x2 = 0 at the first sample.
@@ -65,7 +78,7 @@ def super_twisting(x: sp.Expr, x_first: sp.Expr, k1: float | sp.Expr, k2: float 
         x1: x1 + h * (k1_ * sp.sqrt(sp.Abs(e)) * sg + x2),
         x2: x2 + h * k2_ * sg,
     }
-    blk.outputs = {"velocity": x2, "injection": k2_ * sg}
+    blk.outputs = {"position": x1, "velocity": x2, "injection": k2_ * sg}
     return blk
 
 
@@ -120,5 +133,5 @@ def levant(
                 (h**j / math.factorial(j) * z[i + j] for j in range(1, N - i)), sp.Integer(0)
             )
             blk.updates[z[i]] = z[i] + h * injection[i] + taylor
-    blk.outputs = {"velocity": z[1], "acceleration": z[2]}
+    blk.outputs = {"position": z[0], "velocity": z[1], "acceleration": z[2]}
     return blk

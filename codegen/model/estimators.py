@@ -1,18 +1,26 @@
 """The two load-force estimators of the paper, assembled from the blocks.
 
 STA (eqs. 8-10, 15-17, 23): F = u - f(x2) - m G[k2 sign(e)].
-HOSM (eqs. 24-29):          F = G[u - f(z2) - m z3].
-Both start by clamping the inputs to their declared ranges (a status bit says so).
+HOSM (eqs. 24-29):          F = G[u - f(z2) - m z3], or with hosm.filter = "inertia"
+                            F = u - f(z2) - m G[z3] (u optionally through its own low-pass).
+Both start by clamping the inputs to their declared ranges (a status bit says so). With
+friction.standstill = "hold", the friction law is driven through the standstill rule.
 """
 
 from __future__ import annotations
 
 import sympy as sp
 
-from codegen.config import Config
+from codegen.config import Config, FilterConfig
+from codegen.design.lowpass import butterworth
 from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
-from codegen.model.differentiators import levant, super_twisting
-from codegen.model.friction import FrictionLaw, MotionBounds, PaperFriction
+from codegen.model.differentiators import (
+    levant,
+    levant_velocity_step,
+    sta_velocity_step,
+    super_twisting,
+)
+from codegen.model.friction import FrictionLaw, MotionBounds, PaperFriction, Standstill
 from codegen.model.lowpass import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
@@ -49,6 +57,38 @@ def _motion(differentiator: Block) -> MotionBounds:
     return MotionBounds(velocity=velocity, travel=position[1] - position[0])
 
 
+#: The derived standstill band in velocity steps of the estimator at rest: STA's estimate
+#: stays on its lattice within 2 steps, so 2.5 is half way to the next point; HOSM's
+#: chatters by up to 3.4 of its steps on the project's scenarios, and 5 leaves room.
+BAND_STEPS = {"sta": 2.5, "hosm": 5.0}
+#: The stroke sensor the HOSM band assumes: this many bits over the declared stroke (the
+#: project's simulated sensor has 1 um steps over 0.25 m, 18 bits).
+STROKE_SENSOR_BITS = 18
+
+
+def standstill_band(config: Config, estimator: str) -> float:
+    """friction.standstill_band, else the derived band of `estimator` ("sta" or "hosm"): a
+    few of the velocity estimate's steps at rest (README, "The load at standstill")."""
+    if config.standstill.band is not None:
+        return config.standstill.band
+    if estimator == "sta":
+        step = sta_velocity_step(config.sta.k2, config.Ts)
+    else:
+        low, high = config.ranges.x
+        hc = config.hosm
+        step = levant_velocity_step(hc.order, hc.L, hc.gains, config.Ts,
+                                    (high - low) / 2.0**STROKE_SENSOR_BITS)
+    return BAND_STEPS[estimator] * step
+
+
+def _default_friction(config: Config, estimator: str) -> PaperFriction:
+    """The paper's friction law, through the standstill rule the configuration selects."""
+    if config.standstill.mode == "paper":
+        return PaperFriction(config.friction)
+    rule = Standstill(config.standstill.mode, standstill_band(config, estimator))
+    return PaperFriction(config.friction, standstill=rule)
+
+
 def _plant_parameters(blk: Block, config: Config) -> tuple[sp.Symbol, sp.Symbol, sp.Symbol]:
     plant = config.plant
     return blk.parameter("m", plant.m), blk.parameter("A", plant.A), blk.parameter("n", plant.n)
@@ -57,7 +97,7 @@ def _plant_parameters(blk: Block, config: Config) -> tuple[sp.Symbol, sp.Symbol,
 def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
     """The STA estimator with equivalent output injection and the low-pass G
     (docs/semantics.md section 6)."""
-    friction = friction or PaperFriction(config.friction)
+    friction = friction or _default_friction(config, "sta")
     model = Block()
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)
     model.include(inputs)
@@ -67,7 +107,7 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
     model.include(sta)
     u = model.define("u", hydraulic_force(A, n, p_r, p_l))
     velocity = model.define("v_hat", sta.outputs["velocity"])
-    fr = friction.block(velocity, config.Ts, _motion(sta))
+    fr = friction.block(velocity, config.Ts, _motion(sta), sta.outputs["position"])
     model.include(fr)
     f = model.define("f_hat", fr.outputs["friction"])
     chi = lowpass(config.filter, config.Ts, "chi_bar", sta.outputs["injection"])
@@ -82,8 +122,9 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
 
 
 def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
-    """The HOSM estimator of order N with the filtered load estimate of eq. (29)."""
-    friction = friction or PaperFriction(config.friction)
+    """The HOSM estimator of order N with the filtered load estimate of eq. (29), or with G
+    on the inertial term alone (hosm.filter = "inertia")."""
+    friction = friction or _default_friction(config, "hosm")
     hc = config.hosm
     model = Block()
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)
@@ -95,18 +136,46 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
     u = model.define("u", hydraulic_force(A, n, p_r, p_l))
     velocity = model.define("v_hat", diff.outputs["velocity"])
     acceleration = model.define("a_hat", diff.outputs["acceleration"])
-    fr = friction.block(velocity, config.Ts, _motion(diff))
+    fr = friction.block(velocity, config.Ts, _motion(diff), diff.outputs["position"])
     model.include(fr)
     f = model.define("f_hat", fr.outputs["friction"])
-    force = lowpass(config.filter, config.Ts, "force_bar", load_force(u, f, m, acceleration))
-    model.steps.append(force)
+    if hc.filter == "estimate":
+        force = lowpass(config.filter, config.Ts, "force_bar", load_force(u, f, m, acceleration))
+        model.steps.append(force)
+        estimate = force.output
+    else:
+        # G (m z3), not m G (z3): the same by linearity, and the filter's input stays an
+        # expression of its own (the q31 range analysis bounds a filter by its input signal)
+        inertial = lowpass(config.filter, config.Ts, "inertia_bar", m * acceleration)
+        model.steps.append(inertial)
+        if hc.pressure_filter_order:
+            design = butterworth(hc.pressure_filter_order, float(hc.pressure_cutoff), config.Ts,
+                                 config.filter.discretisation)
+            pressure = lowpass(FilterConfig(design.numerator, design.denominator,
+                                            design.method), config.Ts, "u_bar",
+                               hydraulic_force(A, n, p_r, p_l))  # an expression: see above
+            model.steps.append(pressure)
+            u = pressure.output
+        estimate = u - f - inertial.output
     return _finish(
         config, hc.name, model, clamped,
-        outputs={"force": force.output, "velocity": velocity, "acceleration": acceleration,
+        outputs={"force": estimate, "velocity": velocity, "acceleration": acceleration,
                  "friction": f},
         description=f"HOSM load-force estimator, Levant differentiator with N = {hc.order} "
-                    f"states, {hc.discretisation} (Ruderman, Fridman, Pasolli 2019, eqs. 24-29)",
+                    f"states, {hc.discretisation} (Ruderman, Fridman, Pasolli 2019, eqs. 24-29)"
+                    + _variants(config),
     )
+
+
+def _variants(config: Config) -> str:
+    """What the description says of the variants a configuration switches on."""
+    said = []
+    if config.hosm.filter == "inertia":
+        said.append("G on the inertial term m z3 only")
+    if config.hosm.pressure_filter_order:
+        said.append(f"u through a Butterworth low-pass of order "
+                    f"{config.hosm.pressure_filter_order} at {config.hosm.pressure_cutoff:g} rad/s")
+    return "; " + ", ".join(said) if said else ""
 
 
 def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,

@@ -71,11 +71,42 @@ class MotionBounds:
 class FrictionLaw(Protocol):
     """What an estimator needs from a friction law."""
 
-    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None
-              ) -> Block:
-        """The friction block for one step of length dt, driven by `velocity`; with
-        `motion`, its states carry the bounds that follow from it."""
+    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None,
+              position: sp.Expr | None = None) -> Block:
+        """The friction block for one step of length dt, driven by `velocity` (and, for a
+        law that wants it, the position estimate); with `motion`, its states carry the
+        bounds that follow from it."""
         ...
+
+
+#: The ways the friction state machine can treat a velocity estimate near zero: "hold" (what
+#: `friction.standstill = "hold"` selects) and the candidates it was measured against
+#: (`smo-codegen bench`, section `standstill`).
+STANDSTILL_RULES = ("hold", "hysteresis", "deadband", "position")
+
+@dataclass(frozen=True)
+class Standstill:
+    """A standstill rule and its velocity band (m/s), for a velocity estimate that chatters
+    around 0 while the piston rests.
+
+    "hold": only |v| > band reverses the direction, and inside |v| <= band the Stribeck level
+    is S(0) = Fs; the presliding coordinate still integrates v, so slow motion just above the
+    band loses nothing. "hysteresis": only the direction rule. "deadband": inside the band the
+    whole machine sees v = 0 (direction, p and z hold). "position": the paper's direction
+    rule, but p = s (x_hat - x_hat at the last reversal), the position estimate's
+    displacement instead of the integral of the chattering velocity."""
+
+    rule: str
+    band: float
+
+    def __post_init__(self) -> None:
+        if self.rule not in STANDSTILL_RULES:
+            raise ValueError(f"standstill rule {self.rule!r}; allowed: {STANDSTILL_RULES}")
+
+
+def _inside(speed: sp.Expr, band: sp.Expr, value: sp.Expr) -> sp.Expr:
+    """`value` inside the band |speed| <= band, `speed` outside it."""
+    return sp.Piecewise((value, sp.Abs(speed) <= band), (speed, True))
 
 
 @dataclass(frozen=True)
@@ -87,6 +118,8 @@ class PaperFriction:
 
     params: FrictionParams
     prefix: str = "fr_"
+    #: None: exactly the paper's semantics (docs/semantics.md)
+    standstill: Standstill | None = None
 
     def state_bounds(self, motion: MotionBounds, dt: float
                      ) -> dict[str, tuple[tuple[float, float], str]]:
@@ -116,9 +149,9 @@ class PaperFriction:
             "p": ((-presliding, presliding), "s times the travel between reversals"),
         }
 
-    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None
-              ) -> Block:
-        fp, pre = self.params, self.prefix
+    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None,
+              position: sp.Expr | None = None) -> Block:
+        fp, pre, rule = self.params, self.prefix, self.standstill
         bounds = self.state_bounds(motion, dt) if motion is not None else {}
         blk = Block()
         Fc, Fs = blk.parameter("Fc", fp.Fc), blk.parameter("Fs", fp.Fs)
@@ -136,16 +169,35 @@ class PaperFriction:
         d = state("d", "direction of motion, -1, 0 or +1")
         p = state("p", "presliding coordinate s*(displacement since reversal)")
 
-        vel = blk.define(f"{pre}v", velocity)
-        d_new = blk.define(f"{pre}d_new", sp.Piecewise((sp.sign(vel), sp.Ne(vel, 0)), (d, True)))
+        kind = rule.rule if rule is not None else "paper"
+        band = blk.parameter(f"{pre}band", rule.band) if rule is not None else None
+        vel = blk.define(f"{pre}v", _inside(velocity, band, 0) if kind == "deadband"
+                         else velocity)
+        if kind in ("hold", "hysteresis"):
+            direction = sp.Piecewise((1, vel > band), (-1, vel < -band), (d, True))
+        else:
+            direction = sp.Piecewise((sp.sign(vel), sp.Ne(vel, 0)), (d, True))
+        d_new = blk.define(f"{pre}d_new", direction)
         reversal = sp.Ne(d_new, d)
         z_r_new = blk.define(f"{pre}z_r_new", sp.Piecewise((z_prev, reversal), (z_r, True)))
-        p_new = blk.define(f"{pre}p_new", sp.Piecewise((0, reversal), (p, True)) + s * h * vel)
+        if kind == "position":
+            if position is None:
+                raise ValueError("the position standstill rule needs the position estimate")
+            x_r = blk.state(f"{pre}x_r", 0, "position estimate at the last reversal, m")
+            x_r_new = blk.define(f"{pre}x_r_new", sp.Piecewise((position, reversal), (x_r, True)))
+            p_new = blk.define(f"{pre}p_new", s * (position - x_r_new))
+            blk.updates[x_r] = x_r_new
+        else:
+            p_new = blk.define(f"{pre}p_new",
+                               sp.Piecewise((0, reversal), (p, True)) + s * h * vel)
         z = blk.define(f"{pre}z", z_r_new + (d_new - z_r_new) * presliding_map(sp.Abs(p_new)))
         zdot = blk.define(f"{pre}zdot", (z - z_prev) / h)
-        level = blk.define(f"{pre}S", stribeck_curve(vel, Fc, Fs, V, delta,
+        # a signal of its own: nested in the curve's cap, sympy would fold the two selects
+        level_speed = (blk.define(f"{pre}v_level", _inside(vel, band, 0)) if kind == "hold"
+                       else vel)
+        level = blk.define(f"{pre}S", stribeck_curve(level_speed, Fc, Fs, V, delta,
                                                      stribeck_speed_cap(fp.V, fp.delta)))
-        blk.updates = {
+        blk.updates |= {
             f: f + (h / tau) * (sigma * vel + level * z + alpha * zdot - f),
             z_prev: z,
             z_r: z_r_new,
@@ -176,8 +228,8 @@ class StaticFriction:
                 "codegen.model.friction.v nor listed in `parameters`"
             )
 
-    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None
-              ) -> Block:
+    def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None,
+              position: sp.Expr | None = None) -> Block:
         blk = Block()  # no states, so nothing to bound
         blk.parameters.update(self.parameters)
         vel = blk.define(f"{self.prefix}v", velocity)

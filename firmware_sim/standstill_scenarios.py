@@ -1,0 +1,125 @@
+"""Scenarios of our own for the load at standstill (issue 14): a press-like duty cycle, long
+holds with the load changing during the hold, holds after short and after long strokes, and
+slow creeping motion at a given speed, each with exact ground truth (`simulate`).
+
+`segments` splits a run into the parts the standstill figures are about: holding (the true
+velocity is 0), moving (it is not) and reversing (the first `REVERSAL_WINDOW` seconds of a
+motion against the direction of the one before, where presliding friction is at work).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from codegen.config import Config
+from firmware_sim.scenarios import MoveAndHold, Scenario, Sensors, simulate
+
+#: How long after a reversal a sample counts as "reversing", s.
+REVERSAL_WINDOW = 0.15
+
+
+@dataclass(frozen=True)
+class Creep:
+    """Constant-speed creep, alternately up and down: `leg_time` at +speed, then at -speed,
+    the velocity changing between them by minimum-jerk ramps of `ramp_time` (from rest at
+    t = 0). Position, velocity and acceleration are exact."""
+
+    start: float
+    speed: float
+    leg_time: float
+    ramp_time: float = 0.2
+
+    def _ramps(self, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+        """Start times of the velocity ramps and each one's velocity change."""
+        period = self.leg_time + self.ramp_time
+        count = int(t_end / period) + 2
+        starts = np.arange(count) * period
+        changes = np.where(np.arange(count) % 2 == 1, -2.0, 2.0) * self.speed
+        changes[0] = self.speed
+        return starts, changes
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        starts, changes = self._ramps(float(t[-1]) + self.ramp_time)
+        x = np.full(t.shape, self.start)
+        v, a = np.zeros(t.shape), np.zeros(t.shape)
+        T = self.ramp_time
+        for t0, dv in zip(starts, changes, strict=True):
+            tau = np.clip((t - t0) / T, 0.0, 1.0)
+            after = np.maximum(t - t0 - T, 0.0)
+            x += dv * (T * (2.5 * tau**4 - 3 * tau**5 + tau**6) + after)
+            v += dv * tau**3 * (10 - 15 * tau + 6 * tau**2)
+            a += dv / T * 30 * tau**2 * (1 - tau) ** 2
+        return x, v, a
+
+
+def _hold_load(motion: MoveAndHold, low: float, high: float) -> Callable[[np.ndarray], np.ndarray]:
+    """A load at `low` while moving that rises to `high` and back during each hold (a press
+    pressing a part): a raised cosine over the hold, plus a slow ripple of 5 % of the range."""
+    period = motion.move_time + motion.hold_time
+
+    def load(t: np.ndarray) -> np.ndarray:
+        phase = np.mod(t, period) - motion.move_time
+        in_hold = np.clip(phase / motion.hold_time, 0.0, 1.0)
+        bump = 0.5 * (1.0 - np.cos(2.0 * np.pi * in_hold))
+        ripple = 0.05 * (high - low) * np.sin(2.0 * np.pi * 1.3 * t)
+        return low + (high - low) * bump + ripple
+
+    return load
+
+
+def press_scenario(config: Config, duration: float = 15.0, seed: int = 31,
+                   sensors: Sensors | None = None) -> Scenario:
+    """A press: 40 mm strokes in 0.4 s and 1.1 s holds (the piston still 73 % of the time),
+    the load 1 kN while moving and up to 4.5 kN during each hold."""
+    motion = MoveAndHold(positions=(0.08, 0.12), move_time=0.4, hold_time=1.1)
+    return simulate(config, "press", motion, _hold_load(motion, 1000.0, 4500.0), duration, seed,
+                    sensors)
+
+
+def long_holds_scenario(config: Config, duration: float = 17.0, seed: int = 32) -> Scenario:
+    """80 mm strokes in 0.8 s, then 4 s holds in which the load swings from 0.5 to 3 kN and
+    back (a crane holding a load that is being changed)."""
+    motion = MoveAndHold(positions=(0.06, 0.14), move_time=0.8, hold_time=4.0)
+    return simulate(config, "long_holds_changing", motion, _hold_load(motion, 500.0, 3000.0),
+                    duration, seed)
+
+
+def short_long_scenario(config: Config, duration: float = 16.0, seed: int = 33) -> Scenario:
+    """Holds of 1.2 s after strokes of 2 mm and of 100 mm, in both directions: up 2 mm, up
+    100 mm, down 2 mm (a reversal after a long stroke), down 100 mm."""
+    motion = MoveAndHold(positions=(0.05, 0.052, 0.152, 0.150), move_time=0.4, hold_time=1.2)
+    return simulate(config, "short_long_strokes", motion, _hold_load(motion, 800.0, 2500.0),
+                    duration, seed)
+
+
+def creep_scenario(config: Config, speed: float, duration: float = 8.0, seed: int = 34
+                   ) -> Scenario:
+    """Creep at `speed` (m/s) up and down in 2 s legs under a slowly varying 1.5 kN load."""
+    motion = Creep(start=0.1, speed=speed, leg_time=1.8)
+
+    def load(t: np.ndarray) -> np.ndarray:
+        return 1500.0 + 500.0 * np.sin(2.0 * np.pi * 0.3 * t)
+
+    return simulate(config, f"creep_{speed * 1e3:.3g}mm_s", motion, load, duration, seed)
+
+
+def segments(scenario: Scenario) -> dict[str, np.ndarray]:
+    """Boolean masks of the holding, moving and reversing samples (from the true velocity)."""
+    if scenario.truth is None:
+        raise ValueError(f"scenario {scenario.name} has no truth to split by")
+    v = scenario.truth["v"]
+    moving = v != 0.0
+    direction = np.sign(v)
+    reversing = np.zeros(len(v), dtype=bool)
+    previous, since = 0.0, np.inf
+    dt = float(scenario.t[1] - scenario.t[0])
+    for k, d in enumerate(direction.tolist()):
+        if d != 0.0 and d != previous:
+            since = 0.0 if previous != 0.0 else np.inf
+            previous = d
+        reversing[k] = moving[k] and since < REVERSAL_WINDOW
+        since += dt
+    return {"holding": ~moving, "moving": moving, "reversing": reversing}

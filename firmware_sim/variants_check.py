@@ -1,0 +1,203 @@
+"""The variants of issue 14 measured against the paper's semantics (`smo-codegen bench`,
+sections `standstill`, `hosm_filter` and `variants_q31`; README, "Beyond the paper").
+
+- Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` against the paper's
+  friction machine, RMS of F_hat - F over the holding, moving and reversing samples
+  (`firmware_sim.standstill_scenarios.segments`) of each scenario.
+- HOSM filter: eq. (29)'s G on the whole estimate against G on m z3 alone ("inertia"), beside
+  STA, on scenarios of varied motion and load, with the project's sensors and with pressure
+  sensors ten times noisier (with and without the pressure low-pass).
+- q31: each variant's integer model against its float64 reference, both against the truth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from codegen.config import Config, StandstillConfig
+from codegen.fixed.integer_model import IntegerModel
+from codegen.generate import fixed_programs
+from codegen.model.estimators import hosm_estimator, sta_estimator, standstill_band
+from codegen.model.friction import (
+    STANDSTILL_RULES,
+    PaperFriction,
+    Standstill,
+)
+from codegen.program import build_program
+from codegen.reference import run_reference
+from firmware_sim.harness import quantize
+from firmware_sim.scenarios import Scenario, Sensors, saw_scenario, trapezoid_scenario
+from firmware_sim.standstill_scenarios import (
+    creep_scenario,
+    long_holds_scenario,
+    press_scenario,
+    segments,
+    short_long_scenario,
+)
+
+BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
+
+#: The scenarios with holds, by name: (config) -> Scenario.
+HOLD_SCENARIOS: dict[str, Callable[[Config], Scenario]] = {
+    "press": press_scenario,
+    "long_holds_changing": long_holds_scenario,
+    "short_long_strokes": short_long_scenario,
+    "trapezoid": lambda c: trapezoid_scenario(c, 20.0),
+    "saw": lambda c: saw_scenario(c, 20.0),
+}
+
+#: Creep speeds, as multiples of the standstill band.
+CREEP_MULTIPLES = (2.0, 1.2)
+
+#: The changes of each variant to a configuration: friction.standstill and [hosm] keys.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "hold": {"standstill": "hold"},
+    "inertia": {"filter": "inertia"},
+    "hold+inertia": {"standstill": "hold", "filter": "inertia"},
+}
+
+
+def rms(error: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """RMS of `error` over `mask` (all samples when None); NaN over no sample."""
+    chosen = error if mask is None else error[mask]
+    return float(np.sqrt(np.mean(chosen**2))) if chosen.size else float("nan")
+
+
+def segment_rms(estimate: np.ndarray, scenario: Scenario) -> dict[str, float]:
+    """RMS of F_hat - F over all, holding, moving and reversing samples."""
+    error = estimate - scenario.truth["F"]
+    return {"all": rms(error), **{k: rms(error, m) for k, m in segments(scenario).items()}}
+
+
+def varied(config: Config, standstill: str = "paper", **hosm: Any) -> Config:
+    """`config` with friction.standstill (its band as configured or derived) and [hosm]
+    keys changed."""
+    return replace(config, standstill=StandstillConfig(standstill, config.standstill.band),
+                   hosm=replace(config.hosm, **hosm))
+
+
+def scenarios(config: Config, estimator: str) -> dict[str, Scenario]:
+    """The hold scenarios and the creeps at CREEP_MULTIPLES of the estimator's band."""
+    made = {name: make(config) for name, make in HOLD_SCENARIOS.items()}
+    band = standstill_band(config, estimator)
+    for multiple in CREEP_MULTIPLES:
+        made[f"creep_{multiple:g}x_band"] = creep_scenario(config, multiple * band)
+    return made
+
+
+def standstill(config: Config) -> dict[str, Any]:
+    """Per estimator (HOSM with eq. 29 and with "inertia"), rule (and the paper's machine)
+    and scenario: RMS by segment, and the goal's ratio holding / moving."""
+    table: dict[str, Any] = {}
+    estimators = {"sta": (sta_estimator, config),
+                  "hosm": (hosm_estimator, config),
+                  "hosm_inertia": (hosm_estimator, varied(config, filter="inertia"))}
+    for label, (builder, base) in estimators.items():
+        kind = "sta" if label == "sta" else "hosm"
+        band = standstill_band(base, kind)
+        table[f"{label}/band_m_per_s"] = band
+        rules: dict[str, Standstill | None] = {"paper": None}
+        rules |= {rule: Standstill(rule, band) for rule in STANDSTILL_RULES}
+        runs = scenarios(base, kind)
+        for rule, choice in rules.items():
+            model = builder(base, PaperFriction(base.friction, standstill=choice))
+            for name, scenario in runs.items():
+                figures = segment_rms(run_reference(model, scenario.inputs()).outputs["force"]
+                                      [:, 0], scenario)
+                if not name.startswith("creep"):
+                    figures["holding_over_moving"] = figures["holding"] / figures["moving"]
+                table[f"{label}/{rule}/{name}"] = figures
+    return table
+
+
+#: How much noisier than the project's (firmware_sim.scenarios.Sensors) the pressure
+#: sensors of the noisy runs are.
+NOISIER = 10.0
+
+#: Cut-offs of the pressure low-pass measured on the noisy runs, rad/s.
+PRESSURE_CUTOFFS = (100.0, 300.0, 1000.0, 3000.0)
+
+
+def noisy_scenarios(config: Config) -> dict[str, Scenario]:
+    """The press and the saw with pressure sensors NOISIER times noisier."""
+    sensors = Sensors(p_noise=Sensors().p_noise * NOISIER)
+    return {f"press_p_noise_x{NOISIER:g}": press_scenario(config, sensors=sensors),
+            f"saw_p_noise_x{NOISIER:g}": saw_scenario(config, 20.0, sensors=sensors)}
+
+
+def hosm_filter(config: Config) -> dict[str, Any]:
+    """Per scenario: RMS of F_hat - F (all and moving) for HOSM with eq. (29), HOSM with
+    "inertia" and STA; the ratio eq. (29) / inertia; on the noisy-pressure saw, the pressure
+    low-pass (order 2) over PRESSURE_CUTOFFS too."""
+    runs = {name: make(config) for name, make in HOLD_SCENARIOS.items()}
+    noisy = noisy_scenarios(config)
+    runs |= noisy
+    estimators = {"hosm_estimate": hosm_estimator(config),
+                  "hosm_inertia": hosm_estimator(varied(config, filter="inertia")),
+                  "sta": sta_estimator(config)}
+    table: dict[str, Any] = {}
+    for name, scenario in runs.items():
+        peak = float(np.max(np.abs(scenario.truth["F"])))
+        row: dict[str, float] = {}
+        for label, model in estimators.items():
+            figures = segment_rms(run_reference(model, scenario.inputs()).outputs["force"]
+                                  [:, 0], scenario)
+            row[f"{label}_rms"] = figures["all"]
+            row[f"{label}_rms_moving"] = figures["moving"]
+            row[f"{label}_rms_over_peak"] = figures["all"] / peak
+        row["estimate_over_inertia"] = row["hosm_estimate_rms"] / row["hosm_inertia_rms"]
+        row["inertia_over_sta"] = row["hosm_inertia_rms"] / row["sta_rms"]
+        table[name] = row
+    for cutoff in PRESSURE_CUTOFFS:
+        model = hosm_estimator(varied(config, filter="inertia", pressure_filter_order=2,
+                                      pressure_cutoff=cutoff))
+        for name, scenario in noisy.items():
+            table[name][f"hosm_inertia_pressure_{cutoff:g}_rms"] = rms(
+                run_reference(model, scenario.inputs()).outputs["force"][:, 0]
+                - scenario.truth["F"])
+    return table
+
+
+def q31_against_float64(config: Config, estimator: str, scenario: Scenario
+                        ) -> dict[str, float]:
+    """RMS of F_hat - F of the float64 reference and of the q31 integer model, one
+    estimator of `config` on one scenario."""
+    model = BUILDERS[estimator](config)
+    fixed = fixed_programs(config, [build_program(model)])[0]
+    reference = run_reference(model, scenario.inputs()).outputs["force"][:, 0]
+    words = IntegerModel(fixed).run(quantize(scenario.inputs(),
+                                             {s.name: s.fmt.frac_bits for s in fixed.inputs}))
+    force_bits = next(s.fmt.frac_bits for s in fixed.outputs if s.name == "force")
+    truth = scenario.truth["F"]
+    return {"rms_float64": rms(reference - truth),
+            "rms_q31": rms(words["force"].reshape(-1) * 2.0**-force_bits - truth)}
+
+
+def variants_q31(config: Config) -> dict[str, Any]:
+    """Per variant, estimator and scenario (press, trapezoid, saw): float64 and q31 RMS
+    against the truth and whether q31 is within 1 % (+1 N) of float64."""
+    runs = {"press": press_scenario(config), "trapezoid": trapezoid_scenario(config, 20.0),
+            "saw": saw_scenario(config, 20.0)}
+    table: dict[str, Any] = {}
+    for variant, changes in VARIANTS.items():
+        changed = varied(config, **changes)
+        for estimator in BUILDERS:
+            if estimator == "sta" and "hold" not in variant:
+                continue  # the HOSM filter does not touch STA
+            for name, scenario in runs.items():
+                figures = q31_against_float64(changed, estimator, scenario)
+                figures["within_1pc_1N"] = bool(
+                    figures["rms_q31"] <= 1.01 * figures["rms_float64"] + 1.0)
+                table[f"{variant}/{estimator}/{name}"] = figures
+    return table
+
+
+def paper_semantics(config: Config) -> Config:
+    """`config` with every variant of issue 14 switched off: what `simulate --paper`
+    overlays."""
+    return varied(config, "paper", filter="estimate", pressure_filter_order=0,
+                  pressure_cutoff=None)

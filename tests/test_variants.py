@@ -1,0 +1,243 @@
+"""The variants of issue 14: friction.standstill = "hold" and hosm.filter = "inertia" (with
+the optional pressure low-pass). Their keys, their wiring checked independently of the
+model, no regression where the piston moves, no wrong hold on creep at twice the band, and
+every target computing them (float64 C against the reference, q31 C against its integer
+model and within 1 % + 1 N of float64 against the truth). The figures the issue's goals
+name are `smo-codegen bench` output (sections standstill, hosm_filter, variants_q31)."""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import replace
+from functools import cache
+
+import numpy as np
+import pytest
+from scipy.signal import bilinear, butter, lfilter
+
+from codegen.config import UserError, config_from_dict, load_config
+from codegen.fixed.integer_model import IntegerModel
+from codegen.generate import fixed_programs, generate
+from codegen.model.estimators import (
+    build_models,
+    hosm_estimator,
+    sta_estimator,
+    standstill_band,
+)
+from codegen.model.lowpass import discretise
+from codegen.program import build_program
+from codegen.reference import run_reference
+from firmware_sim.harness import build
+from firmware_sim.scenarios import trapezoid_scenario
+from firmware_sim.standstill_scenarios import (
+    creep_scenario,
+    press_scenario,
+    segments,
+    short_long_scenario,
+)
+from firmware_sim.variants_check import rms
+
+HOLD = {"friction": {"standstill": "hold"}}
+INERTIA = {"hosm": {"filter": "inertia"}}
+PRESSURE = {"hosm": {"filter": "inertia", "pressure_filter_order": 2, "pressure_cutoff": 600.0}}
+
+
+@cache
+def _config(key: str):
+    layers = {"paper": {}, "hold": HOLD, "inertia": INERTIA, "pressure": PRESSURE,
+              "hold+inertia": {**HOLD, **INERTIA}}
+    return config_from_dict(layers[key])
+
+
+@cache
+def _scenario(name: str):
+    config = _config("paper")
+    makers = {"press": lambda: press_scenario(config, duration=8.0),
+              "short_long": lambda: short_long_scenario(config, duration=7.0),
+              "trapezoid": lambda: trapezoid_scenario(config, duration=4.0)}
+    for estimator in ("sta", "hosm"):
+        speed = 2.0 * standstill_band(_config("hold"), estimator)
+        makers[f"creep_2x_{estimator}"] = lambda v=speed: creep_scenario(config, v, 6.0)
+    return makers[name]()
+
+
+@cache
+def _force(key: str, estimator: str, scenario: str) -> np.ndarray:
+    model = build_models(_config(key), estimator)[0]
+    return run_reference(model, _scenario(scenario).inputs()).outputs["force"][:, 0]
+
+
+# --- the keys ------------------------------------------------------------------------------
+
+def test_defaults_are_the_papers_and_leave_the_digest_alone():
+    default = load_config()
+    assert default.standstill.mode == "paper" and default.hosm.filter == "estimate"
+    assert default.hosm.pressure_filter_order == 0
+    explicit = config_from_dict({"friction": {"standstill": "paper"},
+                                 "hosm": {"filter": "estimate", "pressure_filter_order": 0}},
+                                source=default.source)
+    assert explicit.digest() == default.digest()
+    assert _config("hold").digest() != default.digest()
+    assert _config("inertia").digest() != default.digest()
+
+
+def test_the_band_is_derived_per_estimator_and_overridable():
+    """STA: 2.5 k2 Ts; HOSM N = 4: 5 Ts k2 L^(1/2) eps^(1/2), eps = 0.25 m / 2^18."""
+    config = _config("hold")
+    assert standstill_band(config, "sta") == pytest.approx(2.5 * 1.1 * 3.1 / 2000.0)
+    assert standstill_band(config, "hosm") == pytest.approx(
+        5.0 / 2000.0 * 6.3 * 1040.0**0.5 * (0.25 / 2**18) ** 0.5)
+    given = config_from_dict({"friction": {"standstill": "hold", "standstill_band": 0.01}})
+    assert standstill_band(given, "sta") == standstill_band(given, "hosm") == 0.01
+    faster = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": 4000.0}})
+    assert standstill_band(faster, "sta") == pytest.approx(standstill_band(config, "sta") / 2)
+
+
+@pytest.mark.parametrize(("raw", "message"), [
+    ({"friction": {"standstill": "freeze"}}, "friction.standstill = 'freeze'"),
+    ({"friction": {"standstill_band": -0.001}}, "friction.standstill_band = -0.001 must be > 0"),
+    ({"hosm": {"filter": "pressure"}}, "hosm.filter = 'pressure'"),
+    ({"hosm": {"pressure_filter_order": 3, "filter": "inertia",
+               "pressure_cutoff": 100.0}}, "allowed: 0 (no pressure low-pass), 1 or 2"),
+    ({"hosm": {"pressure_filter_order": 1, "pressure_cutoff": 100.0}}, "needs hosm.filter"),
+    ({"hosm": {"pressure_filter_order": 1, "filter": "inertia"}}, "needs hosm.pressure_cutoff"),
+    ({"hosm": {"pressure_filter_order": 1, "filter": "inertia", "pressure_cutoff": 7000.0}},
+     "not below the Nyquist frequency"),
+])
+def test_bad_values_are_refused_by_name(raw, message):
+    with pytest.raises(UserError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        config_from_dict(raw)
+
+
+# --- the wiring, checked without the model's filters ---------------------------------------
+
+def test_inertia_filters_m_z3_and_leaves_u_as_measured():
+    """F = u - f - G[m z3], rebuilt from the paper model's own signals with scipy's filter:
+    the two variants share the differentiator and the friction, so their velocity,
+    acceleration and friction agree exactly, and the force follows the formula."""
+    data = _scenario("trapezoid")
+    paper = run_reference(hosm_estimator(_config("paper")), data.inputs()).outputs
+    inertia = run_reference(hosm_estimator(_config("inertia")), data.inputs()).outputs
+    for name in ("velocity", "acceleration", "friction"):
+        np.testing.assert_array_equal(paper[name], inertia[name])
+    plant = _config("paper").plant
+    u = plant.A * (data.p_r - plant.n * data.p_l)
+    b, a = discretise(_config("paper").filter, _config("paper").Ts)
+    expected = u - paper["friction"][:, 0] - lfilter(b, a, plant.m * paper["acceleration"][:, 0])
+    np.testing.assert_allclose(inertia["force"][:, 0], expected, rtol=0, atol=1e-8)
+
+
+def test_pressure_low_pass_is_the_butterworth_on_u():
+    """The pressure filter is scipy's analog Butterworth at the cut-off, Tustin at fs (made
+    here from butter and bilinear, not from the generator's design code)."""
+    data = _scenario("trapezoid")
+    config = _config("pressure")
+    inertia = run_reference(hosm_estimator(_config("inertia")), data.inputs()).outputs
+    filtered = run_reference(hosm_estimator(config), data.inputs()).outputs
+    plant = config.plant
+    u = plant.A * (data.p_r - plant.n * data.p_l)
+    num, den = butter(2, 600.0, analog=True)
+    b, a = bilinear(num, den, fs=config.fs)
+    expected = inertia["force"][:, 0] - u + lfilter(b, a, u)
+    np.testing.assert_allclose(filtered["force"][:, 0], expected, rtol=0, atol=1e-6)
+    assert rms(filtered["force"][:, 0] - inertia["force"][:, 0]) > 1.0  # it does filter
+
+
+# --- the standstill rule where the piston moves --------------------------------------------
+
+@pytest.mark.parametrize("scenario", ["press", "short_long", "creep_2x"])
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_no_regression_while_moving(estimator, scenario):
+    """Issue 14, item 3: on the moving samples "hold" is within 2 % (or 2 N) of the paper's
+    RMS error (the creep at twice the estimator's own band)."""
+    if scenario == "creep_2x":
+        scenario = f"creep_2x_{estimator}"
+    data = _scenario(scenario)
+    moving = segments(data)["moving"]
+    paper = rms(_force("paper", estimator, scenario) - data.truth["F"], moving)
+    hold = rms(_force("hold", estimator, scenario) - data.truth["F"], moving)
+    assert hold <= max(1.02 * paper, paper + 2.0), (paper, hold)
+
+
+def _wrongly_held(estimator: str, widen: float = 1.0) -> float:
+    """The share of the steady samples of the creep at twice the estimator's band on which
+    its "hold" rule, with the band times `widen`, takes the velocity for standstill."""
+    data = _scenario(f"creep_2x_{estimator}")
+    band = widen * standstill_band(_config("hold"), estimator)
+    config = replace(_config("hold"), standstill=replace(_config("hold").standstill, band=band))
+    builder = sta_estimator if estimator == "sta" else hosm_estimator
+    velocity = run_reference(builder(config), data.inputs()).outputs["velocity"][:, 0]
+    speed = float(np.max(np.abs(data.truth["v"])))
+    steady = np.abs(data.truth["v"]) >= 0.999 * speed
+    return float(np.mean(np.abs(velocity[steady]) <= band))
+
+
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_creep_at_twice_the_band_is_not_held(estimator):
+    """Item 3: at 2x the band the velocity estimate never falls into the band on the
+    creep's steady samples."""
+    assert _wrongly_held(estimator) == 0.0
+
+
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_the_creep_check_catches_a_band_too_wide(estimator):
+    """The check above can fail: with the band at the creep speed itself, a good part of
+    the creep's samples are taken for standstill."""
+    assert _wrongly_held(estimator, widen=2.0) > 0.2
+
+
+def test_hold_fixes_the_load_at_standstill():
+    """The point of the rule: on the press cycle STA's holding error falls from hundreds of
+    newtons to a few, and below twice its moving error."""
+    data = _scenario("press")
+    parts = segments(data)
+    paper = _force("paper", "sta", "press") - data.truth["F"]
+    hold = _force("hold", "sta", "press") - data.truth["F"]
+    assert rms(paper, parts["holding"]) > 100.0
+    assert rms(hold, parts["holding"]) < 0.1 * rms(paper, parts["holding"])
+    assert rms(hold, parts["holding"]) <= 2.0 * rms(hold, parts["moving"])
+
+
+# --- every target ----------------------------------------------------------------------------
+
+@cache
+def _generated(key: str) -> str:
+    directory = tempfile.mkdtemp(prefix=f"smo-variant-{key.replace('+', '-')}-")
+    generate(_config(key), directory, ["float64", "q31"])
+    return directory
+
+
+@pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
+                                                ("pressure", "hosm")])
+def test_float64_c_computes_the_variant(key, estimator):
+    """The generated float64 C against the reference: per sample for STA (closed loop, its
+    decisions agree), by RMS for HOSM (README, "How the equivalence is checked")."""
+    data = _scenario("trapezoid")
+    lib = build(f"{_generated(key)}/float64", getattr(_config(key), estimator).name)
+    out = lib.run(data.inputs())["force"]
+    expected = _force(key, estimator, "trapezoid")
+    if estimator == "sta":
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-6)
+    else:
+        assert rms(out - expected) < 1e-3
+
+
+@pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
+                                                ("pressure", "hosm")])
+def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
+    """q31 of each variant: the C equals its integer model on every bit, and its error against
+    the truth is within 1 % (+1 N) of float64's."""
+    data = _scenario("press")
+    config = _config(key)
+    model = build_models(config, estimator)[0]
+    fixed = fixed_programs(config, [build_program(model)])[0]
+    lib = build(f"{_generated(key)}/q31", model.name)
+    words = lib.quantize(data.inputs())
+    out = lib.run(words)
+    integer = IntegerModel(fixed).run({k: v[:, None] for k, v in words.items()})
+    for field, values in out.items():
+        np.testing.assert_array_equal(integer[field][:, 0], values, err_msg=field)
+    q31 = rms(lib.to_float(out)["force"] - data.truth["F"])
+    float64 = rms(_force(key, estimator, "press") - data.truth["F"])
+    assert q31 <= 1.01 * float64 + 1.0, (q31, float64)
+    assert np.all(out["status"] == 0)
