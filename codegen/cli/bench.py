@@ -21,6 +21,12 @@ Envelope: per estimator (STA, HOSM N = 3, 4, 5) and plant (paper, heavy), on the
 firmware_sim/envelope_scenarios.py with their own configurations (not --config): RMS of
 F_hat - F for the float64 reference and the q31 integer model, their ratio, the samples with
 STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's.
+Variants (issue 14; alone with --variants): `standstill`, every standstill rule against the
+paper's friction machine, RMS by holding, moving and reversing samples of the scenarios of
+firmware_sim/standstill_scenarios.py and the paper's; `hosm_filter`, HOSM with eq. (29)
+against "inertia" and STA, and the pressure low-pass on noisier pressure sensors;
+`variants_q31`, each variant's q31 integer model against its float64 (firmware_sim/
+variants_check.py).
 Goals: generate all < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at batch 256
 (issue 2); generate q31 < 10 s, integer model >= 2e5 at batch 256 (issue 3); instructions
 per step, code, state and stack on the cores (issue 5), each reported met or not.
@@ -56,6 +62,7 @@ from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.variants_check import hosm_filter, standstill, variants_q31
 
 SUMMARY = "measure speed, accuracy and equivalence figures"
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
@@ -375,6 +382,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true",
                    help="one repeat each, speed only (no accuracy, equivalence, budget, faults, "
                    "Cortex-M or envelope)")
+    p.add_argument("--variants", action="store_true",
+                   help="only the figures of the standstill and HOSM filter variants "
+                   "(sections standstill, hosm_filter, variants_q31)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
@@ -446,7 +456,14 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         report["cortex_m"] = cortex_m(config, generated)
         report["riscv"] = riscv(config, generated)
         report["envelope"] = envelope()
+        report |= variants(config)
     return report
+
+
+def variants(config: Config) -> dict:
+    """The sections of the variants of issue 14 (firmware_sim/variants_check.py)."""
+    return {"standstill": standstill(config), "hosm_filter": hosm_filter(config),
+            "variants_q31": variants_q31(config)}
 
 
 def _lines(prefix: str, value: object) -> list[str]:
@@ -461,10 +478,13 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if args.out:
         check_writable([Path(args.out)])  # now, not after the whole bench
-    with tempfile.TemporaryDirectory() as work:
-        generated = Path(work)
-        generate(config, generated, list(TARGETS))
-        report = measure(config, args.config, generated, args.quick)
+    if args.variants:
+        report = variants(config)
+    else:
+        with tempfile.TemporaryDirectory() as work:
+            generated = Path(work)
+            generate(config, generated, list(TARGETS))
+            report = measure(config, args.config, generated, args.quick)
     text = dump_json(report)
     if args.out:
         write_files({Path(args.out): text + "\n"})
