@@ -63,7 +63,7 @@ class Q31Reference:
         index = np.arange(len(data.t))
         first = model.init({n: v[:1] for n, v in words.items()})
         expected_out, expected_next, status = model.step(
-            {n: states[n][:-1] for n in model.states}, words)
+            {n: states[n][:-1].astype(np.int64) for n in model.states}, words)
         rows = []
         for field in model.outputs:
             rows.append(compare(self.name, field, "LSB", outputs[field], expected_out[field],
