@@ -6,6 +6,7 @@ succeeds or ends so, never anything else."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import shutil
@@ -280,6 +281,7 @@ CORNERS = {
                            "friction": {"Fc": 1e7, "Fs": 1e7, "sigma": 1e8, "alpha": 1e6,
                                         "s": 1e7, "V": 1e-6, "delta": 10.0, "tau": 1e-4},
                            "sampling": {"fs": 1e5},
+                           "filter": {"numerator": [1e4], "denominator": [1.0, 1e4]},
                            "ranges": {"x": [-1e3, 1e3], "p_r": [-1e10, 1e10],
                                       "p_l": [-1e10, 1e10], "v": [-1e3, 1e3], "a": [-1e6, 1e6]},
                            "sta": {"L": 1e6}, "hosm": {"L": 1e12}},
@@ -310,6 +312,26 @@ def test_the_corners_of_the_allowed_values_stay_finite(corner, builder):
     result = run_reference(builder(config), inputs)
     for name, values in result.outputs.items():
         assert np.all(np.isfinite(values)), name
+
+
+@pytest.mark.parametrize("corner", list(CORNERS))
+def test_the_corners_of_the_allowed_values_stay_finite_in_float32_c(tmp_path, corner):
+    """The same in the generated float32 C, the narrowest float target, both estimators."""
+    from codegen.config import config_from_dict
+    from codegen.generate import generate
+    from firmware_sim.harness import build
+
+    config = config_from_dict(CORNERS[corner], source=corner)
+    generate(config, tmp_path, ["float32"])
+    rng = np.random.default_rng(1)
+    inputs = {}
+    for name in ("x", "p_r", "p_l"):
+        low, high = getattr(config.ranges, name)
+        inputs[name] = rng.choice([low, high, 2 * high - low, 2 * low - high], size=2000)
+    for name in (config.sta.name, config.hosm.name):
+        outputs = build(tmp_path / "float32", name).run(inputs)
+        for field in ("force", "velocity", "acceleration", "friction"):
+            assert np.all(np.isfinite(outputs[field])), (name, field)
 
 
 # --- 5. recordings people actually have -------------------------------------------------
@@ -476,3 +498,33 @@ def test_a_float_state_never_initialised_gives_nan_with_status_0(tmp_path):
     lib.lib.sta_observer_init(state, sample)
     lib.lib.sta_observer_step(state, sample, out)
     assert math.isfinite(out.force) and out.status == 0
+
+
+# --- 7. what a newcomer trips over --------------------------------------------------------
+
+def test_generate_counts_honestly(tmp_path, capsys):
+    out = tmp_path / "out"
+    runs = []
+    for change in (None, None, "float32/sta_observer.c"):
+        if change:
+            (out / change).write_text("edited\n")
+        capsys.readouterr()
+        assert main(["generate", "--target", "float32", "--out", str(out)]) == 0
+        runs.append(capsys.readouterr().out.strip().splitlines()[-1])
+    assert runs[0] == f"generate: 4 file(s) written in {out}"
+    assert runs[1] == f"generate: up to date (4 file(s) unchanged) in {out}"
+    assert runs[2] == f"generate: 1 file(s) written, 3 unchanged in {out}"
+
+
+def test_simulate_saves_a_scenario_as_the_recording_it_reads(tmp_path, capsys):
+    saved = tmp_path / "trapezoid.csv"
+    assert main(["simulate", "--duration", "0.5", "--out", str(tmp_path / "a"),
+                 "--save-recording", str(saved), "--json"]) == 0
+    first = capsys.readouterr().out
+    data = PAPER_SCENARIOS["trapezoid"](load_config(), duration=0.5)
+    back = load_csv(saved, fs=2000.0)
+    assert np.array_equal(back.x, data.x) and np.array_equal(back.truth["F"], data.truth["F"])
+    assert main(["simulate", "--recording", str(saved), "--out", str(tmp_path / "b"),
+                 "--json"]) == 0
+    again = capsys.readouterr().out
+    assert (json.loads(again)["metrics"] == json.loads(first)["metrics"]), "not the same data"

@@ -46,7 +46,8 @@ def _scenario_inputs(count: int = 1500) -> dict[str, np.ndarray]:
     return {k: np.concatenate([p[k][:count] for p in parts]) for k in parts[0]}
 
 
-Q31_KEYS = ["sta", "hosm4", "hosm3", "hosm5"]  # the configurations of tests/test_q31.py
+#: the configurations of tests/test_q31.py; sta_floor takes the floored high word (SMMUL)
+Q31_KEYS = ["sta", "sta_floor", "hosm4", "hosm3", "hosm5"]
 
 
 @cache

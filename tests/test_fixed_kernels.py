@@ -44,6 +44,7 @@ WRAPPERS = {
     "power": "smo_power(a[i], (uint32_t)p, (int32_t)k, (uint32_t)q, (smo_rounding_t)r)",
     "msb": "(int64_t)smo_msb(x[i])",
     "mulhi_round": "smo_mulhi_round(a[i], b[i])",
+    "mulhi_floor": "smo_mulhi_floor(a[i], b[i])",
 }
 
 
@@ -74,9 +75,11 @@ def c_armv6m(tmp_path_factory):
     """The ARMv6-M (Cortex-M0) branches of the products, compiled on the host."""
     directory = tmp_path_factory.mktemp("kernels_armv6m")
     (directory / HEADER_NAME).write_text(kernel_header())
-    cdef = "int32_t mulhi_round(int32_t a, int32_t b); int64_t smul32(int32_t a, int32_t b);"
+    cdef = ("int32_t mulhi_round(int32_t a, int32_t b); int32_t mulhi_floor(int32_t a, "
+            "int32_t b); int64_t smul32(int32_t a, int32_t b);")
     source = (f'#define __ARM_ARCH_6M__ 1\n#include "{HEADER_NAME}"\n'
               "int32_t mulhi_round(int32_t a, int32_t b) { return smo_mulhi_round(a, b); }\n"
+              "int32_t mulhi_floor(int32_t a, int32_t b) { return smo_mulhi_floor(a, b); }\n"
               "int64_t smul32(int32_t a, int32_t b) { return smo_smul32(a, b); }\n")
     return compile_cached("kernels_armv6m", cdef, source, [], [directory])
 
@@ -174,6 +177,13 @@ def test_mulhi_round_is_the_rounded_high_word(c):
     np.testing.assert_array_equal(out, py.mulhi_round(a, b))
     exact = [(x * y + 2**31) // 2**32 for x, y in zip(a.tolist(), b.tolist(), strict=True)]
     assert out.tolist() == exact
+    floored = run_c(c, "mulhi_floor", a=a, b=b)
+    assert floored.tolist() == [x * y // 2**32 for x, y in zip(a.tolist(), b.tolist(),
+                                                              strict=True)]
+    # the estimator's products at shift 32 are these high words, in either rounding
+    for rounding, words in ((Rounding.NEAREST, out), (Rounding.FLOOR, floored)):
+        np.testing.assert_array_equal(run_c(c, "mul", a=a, b=b, p=32, rounding=rounding),
+                                      words)
 
 
 @settings(max_examples=300, deadline=None)
@@ -181,6 +191,7 @@ def test_mulhi_round_is_the_rounded_high_word(c):
 def test_armv6m_products_agree(c_armv6m, a, b):
     for x, y in ((a, b), (a, -(2**31)), (2**31 - 1, b), (a, 1 << 16), (-(1 << 16), b)):
         assert c_armv6m.lib.mulhi_round(x, y) == (x * y + 2**31) >> 32
+        assert c_armv6m.lib.mulhi_floor(x, y) == (x * y) >> 32
         assert c_armv6m.lib.smul32(x, y) == x * y
 
 

@@ -21,7 +21,8 @@ from firmware_sim.metrics import error_metrics
 from firmware_sim.native import run_native
 from tests.conftest import GENERATED, compiled, default_config, paper_scenario, reference
 
-ORDERS = {"sta": {}, "hosm4": {}, "hosm3": {"hosm": {"order": 3, "L": 60.0}},
+ORDERS = {"sta": {}, "sta_floor": {"q31": {"rounding": "floor"}}, "hosm4": {},
+          "hosm3": {"hosm": {"order": 3, "L": 60.0}},
           "hosm5": {"hosm": {"order": 5}},
           # an envelope the paper's motions leave (|v| up to 0.21 m/s): states get held
           "sta_narrow": {"ranges": {"v": [-0.05, 0.05]}}}

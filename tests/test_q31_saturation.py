@@ -8,6 +8,7 @@ that saturated silently would be caught too."""
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import numpy as np
@@ -56,13 +57,20 @@ def _shr_round(value: int, shift: int, nearest: bool) -> int:
 
 
 def _range_ints(fixed: FixedProgram, name: str) -> tuple[int, int]:
+    """A state's range as the integers of its format; a store holds exactly that range."""
     signal = next(s for s in fixed.states if s.name == name)
-    store = next(op for op in fixed.step_ops if op.target == fixed.step_states[name])
-    assert store.kind == "store"
-    low, high = store.args[2], store.args[3]
-    assert signal.fmt.to_float(low) >= signal.interval.low
-    assert signal.fmt.to_float(high) <= signal.interval.high
+    low = math.ceil(math.ldexp(signal.interval.low, signal.fmt.frac_bits))
+    high = math.floor(math.ldexp(signal.interval.high, signal.fmt.frac_bits))
+    store = next((op for op in fixed.step_ops if op.target == fixed.step_states[name]), None)
+    if store is not None and store.kind == "store":
+        assert (store.args[2], store.args[3]) == (low, high)
     return low, high
+
+
+def _unstored(fixed: FixedProgram) -> list[str]:
+    """The states whose next value the lowering proved inside their range: no store."""
+    kinds = {op.target: op.kind for op in fixed.step_ops}
+    return [s.name for s in fixed.states if kinds.get(fixed.step_states[s.name]) != "store"]
 
 
 def _overflowed(op: Op, values: dict[str, int], nearest: bool) -> bool:
@@ -146,6 +154,10 @@ def test_no_operation_can_overflow_and_the_flag_is_exactly_the_held_stores(key):
         overflowed, held, status = _one_step(fixed, model, state, sample)
         assert not overflowed.any()
         np.testing.assert_array_equal((status & bit) != 0, held)
+        _, after, _ = model.step(state, sample)
+        for name in _unstored(fixed):  # proven inside: it is, wherever the state starts
+            low, high = _range_ints(fixed, name)
+            assert np.all((low <= after[name]) & (after[name] <= high)), name
     assert held.any() and not held.all()  # the box reaches beyond the ranges, and not always
 
 

@@ -25,17 +25,21 @@ def _scaled(name: str, shift: int) -> str:
     return name if shift == 0 else f"(int64_t){name} * {_int(1 << shift)}"
 
 
-def _expression(op: Op, rounding: str, saturated: str) -> str:
-    a = op.args
+def _literal(op: Op) -> str:
+    """A constant where it is used: its word, and beside it the value and format it stands
+    for, so that a reviewer can check it against the equations."""
+    return f"{_int(op.args[0])} /* {op.fmt.to_float(op.args[0]):.9g} in {op.fmt} */"
+
+
+def _expression(op: Op, rounding: str, saturated: str, literals: dict[str, str]) -> str:
+    a = tuple(literals.get(arg, arg) if isinstance(arg, str) else arg for arg in op.args)
     match op.kind:
-        case "const":
-            return _int(a[0])
         case "copy":
             return a[0]
-        case "add":
-            return f"smo_add({a[0]}, {a[1]})"
+        case "add":  # proven inside the word: plain int32 arithmetic
+            return f"{a[0]} + {a[1]}"
         case "neg":
-            return f"smo_neg({a[0]})"
+            return f"-{a[0]}"
         case "mul":
             return f"smo_mul({a[0]}, {a[1]}, {a[2]}u, {rounding})"
         case "requant":
@@ -74,13 +78,20 @@ def _expression(op: Op, rounding: str, saturated: str) -> str:
     raise NotImplementedError(f"the q31 C printer has no rule for op {op.kind}")
 
 
-def _statements(ops: list[Op], rounding: str, saturated: str) -> list[str]:
+def _statements(ops: list[Op], rounding: str, saturated: str, literals: dict[str, str]
+                ) -> list[str]:
     return [f"const {'int32_t' if op.fmt is not None else 'bool'} {op.target} = "
-            f"{_expression(op, rounding, saturated)};" for op in ops]
+            f"{_expression(op, rounding, saturated, literals)};"
+            for op in ops if op.kind != "const"]
 
 
-def _reads(ops: list[Op], names: list[str], source: str) -> list[str]:
-    used = {arg for op in ops for arg in op.args if isinstance(arg, str)}
+def _literals(ops: list[Op]) -> dict[str, str]:
+    return {op.target: _literal(op) for op in ops if op.kind == "const"}
+
+
+def _reads(ops: list[Op], names: list[str], source: str, results: list[str]) -> list[str]:
+    """The inputs or states that the ops or the results (a state kept as it was) read."""
+    used = {arg for op in ops for arg in op.args if isinstance(arg, str)} | set(results)
     return [f"const int32_t {n} = {source}->{n};" for n in names if n in used]
 
 
@@ -104,17 +115,24 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     ]
     input_names = [s.name for s in fixed.inputs]
     state_names = [s.name for s in fixed.states]
-    init = _reads(fixed.init_ops, input_names, "first")
-    init += _statements(fixed.init_ops, rounding, saturated)
-    init += [f"s->{n} = {fixed.init_states[n]};" for n in state_names]
-    step = _reads(fixed.step_ops, input_names, "in") + _reads(fixed.step_ops, state_names, "s")
+    init = _reads(fixed.init_ops, input_names, "first", list(fixed.init_states.values()))
+    literals = _literals(fixed.init_ops)
+    init += _statements(fixed.init_ops, rounding, saturated, literals)
+    init += [f"s->{n} = {literals.get(fixed.init_states[n], fixed.init_states[n])};"
+             for n in state_names]
+    results = [*fixed.step_outputs.values(), *fixed.step_states.values(),
+               *fixed.step_flags.values()]
+    step = (_reads(fixed.step_ops, input_names, "in", results)
+            + _reads(fixed.step_ops, state_names, "s", results))
     step.append("uint32_t status = 0u;")
-    step += _statements(fixed.step_ops, rounding, saturated)
-    step += [f"out->{n} = {fixed.step_outputs[n]};" for n in fixed.step_outputs]
+    literals = _literals(fixed.step_ops)
+    step += _statements(fixed.step_ops, rounding, saturated, literals)
+    step += [f"out->{n} = {literals.get(v, v)};" for n, v in fixed.step_outputs.items()]
     step += [f"if ({operand}) {{ status |= {upper}_STATUS_{name}; }}"
              for name, operand in fixed.step_flags.items()]
     step.append("out->status = status;")
-    step += [f"s->{n} = {fixed.step_states[n]};" for n in state_names]
+    step += [f"s->{n} = {literals.get(fixed.step_states[n], fixed.step_states[n])};"
+             for n in state_names]
     source = render("estimator_q31.c.jinja", **context, kernel_header=HEADER_NAME,
                     init_statements=init, step_statements=step)
     header = render("estimator.h.jinja", **context, format_macros=format_macros)

@@ -62,6 +62,15 @@ STEP_CHANGE_BITS = 8
 OWN_TIGHTENING_LSBS = 64
 #: Exponents below this are clamped to it: e^-64 < 2^-92 is 0 in every 32-bit format.
 EXP_FLOOR = -64.0
+#: A product's longest right shift (the 64-bit product of two words has 63 bits).
+MAX_PRODUCT_SHIFT = 62
+#: The shift of a product that keeps only its high word: one instruction (SMMULR) on
+#: ARMv7E-M, the cheapest form on every other core.
+HIGH_WORD_SHIFT = 32
+#: The significant bits a product keeps of its magnitude where its format is coarser than
+#: the tightest (for the high word): three fewer than the tightest format's 31, four more
+#: than float32's 24 (the error bounds take each product's own rounding as it is).
+PRODUCT_PRECISION_BITS = 28
 #: Equal pieces of a root signal's interval over which its rounding errors are bounded (the
 #: geometric pieces toward zero, where the error rules change fastest, come on top).
 EXACT_ROOT_PIECES = 8
@@ -194,6 +203,8 @@ class Lowering:
         self.definitions: dict[sp.Symbol, sp.Basic] = {}
         self.op_of: dict[str, Op] = {}
         self.clamps: dict[tuple[str, int, int], Operand] = {}
+        #: the comparisons made, by their integer form: a comparison is made once
+        self.comparisons: dict[tuple[str, tuple], Operand] = {}
         #: signals a branch narrowed and that get clamped where the branch first uses them
         self.pending: set[sp.Symbol] = set()
 
@@ -346,6 +357,12 @@ class Lowering:
         if operand.fmt == fmt:
             return operand
         shift = operand.fmt.frac_bits - fmt.frac_bits
+        if self._is_constant(operand.name):  # folded: the constant in the new format
+            return self.constant(operand.interval.low, fmt)
+        product = self.op_of.get(operand.name)
+        if product is not None and product.kind == "mul" and shift > 0 \
+                and product.args[2] + shift <= MAX_PRODUCT_SHIFT:
+            return self._fused_product(product, shift, fmt, operand, interval)
         if not -32 <= shift <= 62:
             raise FormatError(
                 f"{self.context}: a term in {operand.fmt} would need a shift of {shift} bits "
@@ -356,12 +373,45 @@ class Lowering:
         return self.emit("requant", (operand.name, shift), fmt, within,
                          check=interval is None)
 
+    def _fused_product(self, product: Op, shift: int, fmt: QFormat, operand: Operand,
+                       interval: Interval | None) -> Operand:
+        """A product moved to a coarser format as one product with the longer shift: one
+        rounding instead of two (the first product, if nothing else uses it, is dropped as
+        dead). A constant factor is requantised so that the shift is 32, the high word
+        (SMMULR): its rounding then costs at most 1/4 LSB of the result, since the bits it
+        drops are below the result's LSB by the factor's own magnitude."""
+        left, right, first_shift = product.args
+        total = first_shift + shift
+        factors = [self.by_name[left], self.by_name[right]]
+        constant = next((f for f in factors if self._is_constant(f.name)), None)
+        if constant is not None and total > HIGH_WORD_SHIFT:
+            other = factors[1] if constant is factors[0] else factors[0]
+            normalised = QFormat(constant.fmt.frac_bits - (total - HIGH_WORD_SHIFT))
+            constant = self.constant(constant.interval.low, normalised)
+            factors, total = [constant, other], HIGH_WORD_SHIFT
+        within = operand.interval if interval is None else _intersect(operand.interval,
+                                                                       interval)
+        return self.emit("mul", (factors[0].name, factors[1].name, total), fmt, within,
+                         check=interval is None)
+
+    def _is_constant(self, name: str) -> bool:
+        op = self.op_of.get(name)
+        return op is not None and op.kind == "const"
+
     def store(self, value: Operand, signal: Signal) -> Operand:
         """`value` moved to the signal's format and held inside its range, setting
         STATE_SATURATED where it was outside (only when the machine left its envelope)."""
         low = math.ceil(math.ldexp(signal.interval.low, signal.fmt.frac_bits))
         high = math.floor(math.ldexp(signal.interval.high, signal.fmt.frac_bits))
         shift = value.fmt.frac_bits - signal.fmt.frac_bits
+        rounding = self._rounding(signal.fmt, shift)
+        # the word stored is an integer of the signal's format: its reach, on that grid
+        lowest = math.ceil(math.ldexp(value.reached.low - rounding, signal.fmt.frac_bits))
+        highest = math.floor(math.ldexp(value.reached.high + rounding, signal.fmt.frac_bits))
+        if low <= lowest and highest <= high:
+            moved = self.to_format(value, signal.fmt)
+            self.check(moved)
+            return moved  # proven inside the range for every input: no hold, no status
         return self.emit("store", (value.name, shift, low, high), signal.fmt, signal.interval)
 
     def _quantized(self, value: float, fmt: QFormat) -> int:
@@ -571,8 +621,13 @@ class Lowering:
     def finish(self, operand: Operand, fmt: QFormat, target: str | None,
                interval: Interval) -> Operand:
         """The operand in `fmt` (chosen for the expression's `interval`), under the name
-        `target` when one is asked for; unchecked until `_lower` has its final errors."""
-        operand = self.to_format(operand, fmt, interval)
+        `target` when one is asked for; unchecked until `_lower` has its final errors. An
+        operand coarser than fmt (a high-word product) stays as it is: shifting it left
+        would add no bits, only an operation."""
+        if operand.fmt is None or operand.fmt.frac_bits >= fmt.frac_bits:
+            operand = self.to_format(operand, fmt, interval)
+        else:
+            fmt = operand.fmt
         if target is None or operand.name == target:
             return operand
         return self.emit("copy", (operand.name,), fmt, operand.interval, target, check=False)
@@ -588,6 +643,9 @@ class Lowering:
         for span in [*spans, *partials[:-1]]:
             work = work.hull(span)
         work_fmt = format_for(work)
+        coarsest = min((o.fmt for o in lowered if o is not None), default=work_fmt)
+        if coarsest.frac_bits < work_fmt.frac_bits and _keeps_precision(coarsest, work):
+            work_fmt = coarsest  # the terms come as high words: no left shift to add them
         terms = [self.constant(float(arg), work_fmt) if operand is None
                  else self.to_format(operand, work_fmt)
                  for arg, operand in zip(expr.args, lowered, strict=True)]
@@ -596,7 +654,7 @@ class Lowering:
             last = term is terms[-1]
             result = self.emit("add", (result.name, term.name), work_fmt,
                                _intersect(partial, interval) if last else partial)
-        return self.to_format(result, fmt)
+        return result  # `finish` moves it to fmt, or keeps it where fmt is finer
 
     def _product(self, coeff_factors: tuple, fmt: QFormat, interval: Interval) -> Operand:
         coefficient, factors = coeff_factors
@@ -608,13 +666,33 @@ class Lowering:
         for operand in operands[1:]:
             partial = result.interval * operand.interval
             part_fmt = format_for(partial)
-            shift = result.fmt.frac_bits + operand.fmt.frac_bits - part_fmt.frac_bits
+            both = result.fmt.frac_bits + operand.fmt.frac_bits
+            shift = both - part_fmt.frac_bits
             if shift < 0:  # the exact product already fits: keep all its bits
-                part_fmt, shift = QFormat(result.fmt.frac_bits + operand.fmt.frac_bits), 0
+                part_fmt, shift = QFormat(both), 0
+            elif shift < HIGH_WORD_SHIFT and _keeps_precision(QFormat(both - HIGH_WORD_SHIFT),
+                                                              partial):
+                part_fmt, shift = QFormat(both - HIGH_WORD_SHIFT), HIGH_WORD_SHIFT
             result = self.emit("mul", (result.name, operand.name, shift), part_fmt, partial)
         if negate:
-            result = self.emit("neg", (self.to_format(result, fmt).name,), fmt, interval)
+            result = self._negated(result, fmt, interval)
         return result
+
+    def _negated(self, product: Operand, fmt: QFormat, interval: Interval) -> Operand:
+        """-product: a product by a constant takes the constant's negation (the same
+        product, no negation); otherwise a negation in the product's format where that is
+        coarser than fmt (no left shift first)."""
+        op = self.op_of.get(product.name)
+        if op is not None and op.kind == "mul":
+            constant = next((self.by_name[a] for a in op.args[:2] if self._is_constant(a)), None)
+            if constant is not None and constant.interval.low != constant.fmt.min_value:
+                other = op.args[1] if op.args[0] == constant.name else op.args[0]
+                negated = self.constant(-constant.interval.low, constant.fmt)
+                return self.emit("mul", (negated.name, other, op.args[2]), product.fmt,
+                                 interval)
+        if product.fmt.frac_bits > fmt.frac_bits:
+            product = self.to_format(product, fmt)
+        return self.emit("neg", (product.name,), product.fmt, interval)
 
     def _sqrt(self, expr: Sqrt, fmt: QFormat, interval: Interval) -> Operand:
         inner = self.lower(expr.args[0])
@@ -701,13 +779,26 @@ class Lowering:
             # x op c on the integer k of x (value k 2^-f), exactly: compare k with c 2^f.
             scaled = Fraction(float(rhs)) * Fraction(2) ** left.fmt.frac_bits
             op, limit = _integer_comparison(op, scaled)
-            result = self.emit("cmpc", (op, left.name, limit), None, flag, target)
+            kind, args = "cmpc", (op, left.name, limit)
         else:
             right = self.lower(rhs)
-            result = self.emit("cmp", (op, left.name, left.fmt.frac_bits, right.name,
-                                       right.fmt.frac_bits), None, flag, target)
+            kind, args = "cmp", (op, left.name, left.fmt.frac_bits, right.name,
+                                 right.fmt.frac_bits)
+        known = self.comparisons.get((kind, args))
+        if known is not None and target is None:
+            return known  # the same words compared the same way: one comparison (p_l < 0)
+        result = self.emit(kind, args, None, flag, target)
+        self.comparisons[(kind, args)] = result
         self.decisions.append(Decision(result.name, expr))
         return result
+
+
+def _keeps_precision(fmt: QFormat, interval: Interval) -> bool:
+    """The error budget of a product or a sum: a format coarser than the tightest is taken
+    (the high word of a product, one instruction; a sum of high words, no shift) only where
+    it keeps PRODUCT_PRECISION_BITS of the value's magnitude, as every product of two words
+    that use most of their bits does."""
+    return fmt.lsb <= interval.magnitude * 2.0**-PRODUCT_PRECISION_BITS
 
 
 def _fits(operand: Operand) -> bool:
@@ -849,7 +940,7 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
         init.context = f"{program.name}, initial value of state {name}"
         value = init.to_format(init.lower(expr), state.fmt)
         fixed.init_states[name] = value.name
-    fixed.init_ops = init.ops
+    fixed.init_ops = _live(init.ops, set(fixed.init_states.values()))
 
     step = Lowering(rounding, base)
     step.definitions = dict(program.step.temporaries)
@@ -889,6 +980,44 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
         stored = step.store(step.lower(expr), state)
         fixed.step_states[name] = stored.name
         fixed.step_errors[f"state.{name}"] = stored.error
-    fixed.step_ops = step.ops
-    fixed.decisions = step.decisions
+    results = {*fixed.step_outputs.values(), *fixed.step_states.values(),
+               *fixed.step_flags.values()}
+    fixed.step_ops, renamed = _named(_live(step.ops, results), results)
+    live = {op.target for op in fixed.step_ops}
+    fixed.decisions = [replace(d, operand=renamed.get(d.operand, d.operand))
+                       for d in step.decisions if renamed.get(d.operand, d.operand) in live]
     return fixed
+
+
+def _named(ops: list[Op], protected: set[str]) -> tuple[list[Op], dict[str, str]]:
+    """The ops with each named signal's own op carrying its name (`e = x_in - x1_hat`
+    rather than `q17 = ...; e = q17`): a copy of an op that nothing else reads is dropped
+    and the op renamed. `protected` names (inputs, states, results) are never renamed."""
+    readers: dict[str, int] = {}
+    for op in ops:
+        for arg in op.args:
+            if isinstance(arg, str):
+                readers[arg] = readers.get(arg, 0) + 1
+    producers = {op.target for op in ops}
+    renamed = {op.args[0]: op.target for op in ops
+               if op.kind == "copy" and op.args[0] in producers
+               and op.args[0] not in protected and readers.get(op.args[0]) == 1}
+    out = []
+    for op in ops:
+        if op.kind == "copy" and op.args[0] in renamed:
+            continue
+        args = tuple(renamed.get(a, a) if isinstance(a, str) else a for a in op.args)
+        out.append(replace(op, target=renamed.get(op.target, op.target), args=args))
+    return out, renamed
+
+
+def _live(ops: list[Op], results: set[str]) -> list[Op]:
+    """The ops that a result depends on, and every store (it may set STATE_SATURATED): what
+    a fused product or a proven state leaves unused is not computed."""
+    needed = set(results)
+    kept = []
+    for op in reversed(ops):
+        if op.target in needed or op.kind == "store":
+            kept.append(op)
+            needed.update(a for a in op.args if isinstance(a, str))
+    return kept[::-1]

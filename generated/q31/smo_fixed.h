@@ -93,20 +93,127 @@ static inline int64_t smo_smul32(int32_t a, int32_t b)
 #endif
 }
 
+/* The high word of the 64-bit product, |result| <= 2^30: rounded, floor((a b + 2^31) / 2^32)
+ * (ties up), or floored, floor(a b / 2^32). On ARMv7E-M (and wherever ACLE's DSP and SIMD32
+ * features are: ARMv6 and later, in ARM or Thumb-2 code) that is the one instruction SMMULR
+ * or SMMUL, which ACLE does not name: a minimal inline asm. On ARMv6-M the four 16 x 16
+ * products of smo_umul32 without the low word; everywhere else (and on the host that tests
+ * it) the portable C. All three give the same bits (tests/test_fixed_kernels.py,
+ * tests/test_cortex_m.py). */
+#if defined(__GNUC__) && defined(__ARM_FEATURE_DSP) && defined(__ARM_FEATURE_SIMD32)
+static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
+{
+    int32_t high;
+    __asm__("smmulr %0, %1, %2" : "=r"(high) : "r"(a), "r"(b));
+    return high;
+}
+
+static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
+{
+    int32_t high;
+    __asm__("smmul %0, %1, %2" : "=r"(high) : "r"(a), "r"(b));
+    return high;
+}
+#elif defined(__ARM_ARCH_6M__)
+/* floor((a b + bias 2^16) / 2^32), bias 0 or 2^15: the bias reaches the high word as the carry
+ * out of the middle sum's bit 15; the unsigned high word, less b if a < 0 and a if b < 0, is
+ * the signed one. */
+static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, uint32_t bias)
+{
+    const uint32_t ua = (uint32_t)a;
+    const uint32_t ub = (uint32_t)b;
+    const uint32_t low = (ua & 0xFFFFu) * (ub & 0xFFFFu);
+    const uint32_t cross1 = (ua & 0xFFFFu) * (ub >> 16);
+    const uint32_t cross2 = (ua >> 16) * (ub & 0xFFFFu);
+    const uint32_t middle = (low >> 16) + (cross1 & 0xFFFFu) + (cross2 & 0xFFFFu) + bias;
+    const uint32_t high = (ua >> 16) * (ub >> 16) + (cross1 >> 16) + (cross2 >> 16)
+                          + (middle >> 16) - ((a < 0) ? ub : 0u) - ((b < 0) ? ua : 0u);
+    return (int32_t)high;
+}
+
+static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
+{
+    return smo_mulhi_biased(a, b, 0x8000u);
+}
+
+static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
+{
+    return smo_mulhi_biased(a, b, 0u);
+}
+#else
+static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
+{
+    return (int32_t)smo_floor_shr(smo_smul32(a, b) + ((int64_t)1 << 31), 32u);
+}
+
+static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
+{
+    return (int32_t)smo_floor_shr(smo_smul32(a, b), 32u);
+}
+#endif
+
+/* floor(a / 2^s) of a word, s in [0, 31]: the arithmetic shift where the compiler has it. */
+static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
+{
+#if ((-1) >> 1) == -1
+    return a >> s;
+#else
+    return (a >= 0) ? (a >> s) : (-1 - ((-1 - a) >> s));
+#endif
+}
+
+/* a / 2^s rounded as r, s in [1, 31], in 32-bit arithmetic: nearest is floor(a / 2^s)
+ * plus the first bit shifted out, floor(a / 2^s + 1/2) without forming a + 2^(s-1), which
+ * could overflow. */
+static inline int32_t smo_shr32_round(int32_t a, uint32_t s, smo_rounding_t r)
+{
+    const int32_t floor = smo_floor_shr32(a, s);
+    return (r == SMO_ROUND_NEAREST) ? floor + (int32_t)((uint32_t)smo_floor_shr32(a, s - 1u) & 1u)
+                                    : floor;
+}
+
+/* a from frac f to frac g, shift = f - g in [-32, 62], as a 64-bit value: right shifts round
+ * as r, left shifts are exact. Words (|shift| <= 30) never leave 32-bit arithmetic. */
+static inline int64_t smo_shift_wide(int32_t a, int32_t shift, smo_rounding_t r)
+{
+    int64_t moved;
+    if (shift > 31) {
+        moved = smo_shr_round((int64_t)a, (uint32_t)shift, r);
+    } else if (shift > 0) {
+        moved = smo_shr32_round(a, (uint32_t)shift, r);
+    } else {
+        moved = (int64_t)a * ((int64_t)1 << (uint32_t)(-shift));
+    }
+    return moved;
+}
+
+/* The rounded or floored high word of the 64-bit product, a b / 2^32: SMMULR and SMMUL, the
+ * estimator's own products wherever the generator chose the shift 32 for them. */
+static inline int32_t smo_mulhi(int32_t a, int32_t b, smo_rounding_t r)
+{
+    return (r == SMO_ROUND_NEAREST) ? smo_mulhi_round(a, b) : smo_mulhi_floor(a, b);
+}
+
 /* a * b / 2^s: formats fa + fb - s out, rounded as r (error <= 1/2 LSB for NEAREST, < 1 LSB
- * for FLOOR); the result fits int32 (proven). s in [0, 62]. */
+ * for FLOOR); the result fits int32 (proven). s in [0, 62]; s = 32 is the high word. */
 static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r)
 {
-    return (int32_t)smo_shr_round(smo_smul32(a, b), s, r);
+    return (s == 32u) ? smo_mulhi(a, b, r) : (int32_t)smo_shr_round(smo_smul32(a, b), s, r);
 }
 
 /* a from frac f to frac g, shift = f - g in [-32, 62]: right shifts round as r, left shifts
  * are exact; the result fits int32 (proven). */
 static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 {
-    const int64_t moved = (shift > 0) ? smo_shr_round((int64_t)a, (uint32_t)shift, r)
-                                      : (int64_t)a * ((int64_t)1 << (uint32_t)(-shift));
-    return (int32_t)moved;
+    int32_t moved;
+    if (shift > 0 && shift < 32) {
+        moved = smo_shr32_round(a, (uint32_t)shift, r);
+    } else if (shift <= 0 && shift >= -30) {
+        moved = a * ((int32_t)1 << (uint32_t)(-shift));
+    } else {
+        moved = (int32_t)smo_shift_wide(a, shift, r);
+    }
+    return moved;
 }
 
 /* a (frac f) stored in frac f - shift, shift in [-32, 62], rounded as r, and held inside
@@ -115,8 +222,7 @@ static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi,
                                 smo_rounding_t r, uint32_t *status, uint32_t bit)
 {
-    const int64_t wide = (shift > 0) ? smo_shr_round((int64_t)a, (uint32_t)shift, r)
-                                     : (int64_t)a * ((int64_t)1 << (uint32_t)(-shift));
+    const int64_t wide = smo_shift_wide(a, shift, r);
     int32_t held;
     if (wide > (int64_t)hi) {
         *status |= bit;
@@ -222,41 +328,6 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
     return smo_sat32((int64_t)root);
 }
 
-/* round(a b / 2^32), ties up: the high word of the 64-bit product, |result| <= 2^30. On
- * ARMv7E-M (and wherever ACLE's DSP and SIMD32 features are: ARMv6 and later, in ARM or
- * Thumb-2 code) that is the one instruction SMMULR, which ACLE does not name: a minimal
- * inline asm. On ARMv6-M the four
- * 16 x 16 products of smo_umul32 without the low word; everywhere else (and on the host that
- * tests it) the portable C. All three give the same bits (tests/test_fixed_kernels.py,
- * tests/test_cortex_m.py). */
-#if defined(__GNUC__) && defined(__ARM_FEATURE_DSP) && defined(__ARM_FEATURE_SIMD32)
-static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
-{
-    int32_t high;
-    __asm__("smmulr %0, %1, %2" : "=r"(high) : "r"(a), "r"(b));
-    return high;
-}
-#elif defined(__ARM_ARCH_6M__)
-static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
-{
-    /* 2^31 added to the product reaches the high word as the carry out of the middle sum's
-     * bit 15; the unsigned high word, less b if a < 0 and a if b < 0, is the signed one */
-    const uint32_t ua = (uint32_t)a;
-    const uint32_t ub = (uint32_t)b;
-    const uint32_t low = (ua & 0xFFFFu) * (ub & 0xFFFFu);
-    const uint32_t cross1 = (ua & 0xFFFFu) * (ub >> 16);
-    const uint32_t cross2 = (ua >> 16) * (ub & 0xFFFFu);
-    const uint32_t middle = (low >> 16) + (cross1 & 0xFFFFu) + (cross2 & 0xFFFFu) + 0x8000u;
-    const uint32_t high = (ua >> 16) * (ub >> 16) + (cross1 >> 16) + (cross2 >> 16)
-                          + (middle >> 16) - ((a < 0) ? ub : 0u) - ((b < 0) ? ua : 0u);
-    return (int32_t)high;
-}
-#else
-static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
-{
-    return (int32_t)smo_floor_shr(smo_smul32(a, b) + ((int64_t)1 << 31), 32u);
-}
-#endif
 
 /* Horner's rule in 32-bit words, p = c[k] + round(p t / 2^32): with t in s32.(32 + d) each
  * step raises the format by d bits, so coefficient k is stored in s32.(f0 - d k) and keeps the

@@ -43,20 +43,20 @@ extern "C" {
 #define STA_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define STA_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define STA_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
-#define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-24224.2, 37711.7], LSB 3.05e-05, from interval analysis; one-step error <= 8.33e-05 */
+#define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-24224.2, 37711.7], LSB 3.05e-05, from interval analysis; one-step error <= 0.000152 */
 #define STA_OBSERVER_VELOCITY_FRAC_BITS 30 /* output velocity: s32.30, range [-1.50317, 1.50317], LSB 9.31e-10, from state x2_hat; one-step error <= 4.66e-10 */
-#define STA_OBSERVER_ACCELERATION_FRAC_BITS 27 /* output acceleration: s32.27, range [-10.7099, 10.7099], LSB 7.45e-09, from interval analysis; one-step error <= 2.47e-08 */
+#define STA_OBSERVER_ACCELERATION_FRAC_BITS 27 /* output acceleration: s32.27, range [-10.7099, 10.7099], LSB 7.45e-09, from interval analysis; one-step error <= 2.46e-08 */
 #define STA_OBSERVER_FRICTION_FRAC_BITS 18 /* output friction: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from state fr_f; one-step error <= 1.91e-06 */
-#define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.125368, 0.375368], LSB 2.33e-10, from envelope of d^0x/dt^0 + 50% + chattering 1.73e-06; one-step error <= 2.89e-08 */
-#define STA_OBSERVER_X2_HAT_FRAC_BITS 30 /* state x2_hat: s32.30, range [-1.50317, 1.50317], LSB 9.31e-10, from envelope of d^1x/dt^1 + 50% + chattering 0.00171; one-step error <= 9.32e-10 */
-#define STA_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.00132 */
-#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 2.03e-06 */
+#define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.125368, 0.375368], LSB 2.33e-10, from envelope of d^0x/dt^0 + 50% + chattering 1.73e-06; one-step error <= 2.9e-08 */
+#define STA_OBSERVER_X2_HAT_FRAC_BITS 30 /* state x2_hat: s32.30, range [-1.50317, 1.50317], LSB 9.31e-10, from envelope of d^1x/dt^1 + 50% + chattering 0.00171; one-step error <= 9.87e-10 */
+#define STA_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.00143 */
+#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 2.18e-06 */
 #define STA_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from direction in {-1, 0, 1}; one-step error <= 4.66e-10 */
-#define STA_OBSERVER_FR_P_FRAC_BITS 24 /* state fr_p: s32.24, range [-75.0738, 75.0738], LSB 5.96e-08, from s times the travel between reversals; one-step error <= 5.97e-08 */
-#define STA_OBSERVER_CHI_BAR_W1_FRAC_BITS 29 /* state chi_bar_w1: s32.29, range [-3.41333, 3.41333], LSB 1.86e-09, from interval analysis of the filter input; one-step error <= 1.08e-09 */
+#define STA_OBSERVER_FR_P_FRAC_BITS 24 /* state fr_p: s32.24, range [-75.0738, 75.0738], LSB 5.96e-08, from s times the travel between reversals; one-step error <= 6.41e-08 */
+#define STA_OBSERVER_CHI_BAR_W1_FRAC_BITS 29 /* state chi_bar_w1: s32.29, range [-3.41333, 3.41333], LSB 1.86e-09, from interval analysis of the filter input; one-step error <= 3.87e-09 */
 #define STA_OBSERVER_CHI_BAR_W2_FRAC_BITS 29 /* state chi_bar_w2: s32.29, range [-3.41333, 3.41333], LSB 1.86e-09, from interval analysis of the filter input; one-step error <= 9.31e-10 */
-#define STA_OBSERVER_CHI_BAR_Y1_FRAC_BITS 29 /* state chi_bar_y1: s32.29, range [-3.72275, 3.72275], LSB 1.86e-09, from interval analysis of the filter input, times l1 gain 1.091; one-step error <= 2.47e-08 */
+#define STA_OBSERVER_CHI_BAR_Y1_FRAC_BITS 29 /* state chi_bar_y1: s32.29, range [-3.72275, 3.72275], LSB 1.86e-09, from interval analysis of the filter input, times l1 gain 1.091; one-step error <= 2.46e-08 */
 #define STA_OBSERVER_CHI_BAR_Y2_FRAC_BITS 29 /* state chi_bar_y2: s32.29, range [-3.72275, 3.72275], LSB 1.86e-09, from interval analysis of the filter input, times l1 gain 1.091; one-step error <= 9.31e-10 */
 
 /* Estimator state: caller-owned, set by sta_observer_init. */
