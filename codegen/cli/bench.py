@@ -237,10 +237,12 @@ def error_budget(config) -> dict:
     return table
 
 
-#: Issue 5's goals per (target, estimator, core): instructions per step at most.
-CORTEX_INSTRUCTION_GOALS = {("q31", "sta", "m4"): 500, ("q31", "sta", "m0"): 2000,
-                            ("q31", "hosm", "m4"): 700, ("q31", "hosm", "m0"): 2800,
+#: The q31 speed goals per (estimator, core): instructions per step at most.
+CORTEX_INSTRUCTION_GOALS = {("q31", "sta", "m0"): 2000, ("q31", "hosm", "m0"): 2500,
                             ("float32", "sta", "m4"): 550}
+#: ... and per core, q31's instructions per step over the generated float32's of the same
+#: estimator, measured in the same run, at most: M4F (an FPU) 1.25, M3 (soft float) 1/6.
+CORTEX_RATIO_GOALS = {"m4": 1.25, "m3": 1 / 6}
 CORTEX_SIZE_GOALS = {"code_bytes": 3072, "state_bytes": 128, "stack_bytes": 96}
 
 
@@ -302,7 +304,18 @@ def cortex_m(config: Config, generated: Path) -> dict:
                         or figures["libm"])}
                 figures["goals"] = goals
                 table[f"{target}/{estimator}/{core}"] = figures
+    for core, limit in CORTEX_RATIO_GOALS.items():
+        for estimator in BUILDERS:
+            _ratio_goal(table, estimator, core, limit)
     return table
+
+
+def _ratio_goal(table: dict, estimator: str, core: str, limit: float) -> None:
+    """q31 over float32 instructions per step of one estimator on one core, and its goal."""
+    q31, float32 = (table[f"{t}/{estimator}/{core}"] for t in ("q31", "float32"))
+    ratio = q31["instructions_per_step"] / float32["instructions_per_step"]
+    q31["q31_over_float32"] = ratio
+    q31["goals"]["q31_over_float32"] = {"goal": f"at most {limit:.3g}", "met": ratio <= limit}
 
 
 def faults(config: Config) -> dict:
