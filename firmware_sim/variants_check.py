@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from codegen.config import Config, StandstillConfig
+from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs
 from codegen.model.estimators import hosm_estimator, sta_estimator, standstill_band
@@ -117,10 +118,6 @@ def standstill(config: Config) -> dict[str, Any]:
 #: How much noisier than the project's (firmware_sim.scenarios.Sensors) the pressure
 #: sensors of the noisy runs are.
 NOISIER = 10.0
-
-#: Cut-offs of the pressure low-pass measured on the noisy runs, rad/s.
-PRESSURE_CUTOFFS = (100.0, 300.0, 1000.0, 3000.0)
-
 
 def noisy_scenarios(config: Config) -> dict[str, Scenario]:
     """The press and the saw with pressure sensors NOISIER times noisier."""

@@ -19,6 +19,7 @@ from codegen.design.actuator import chattering
 from codegen.design.gains import binomial_gains, levant_gains, sta_gains
 from codegen.design.l_search import EXPECTED_SEARCH_STEPS, LSearch, search_L
 from codegen.design.lowpass import butterworth, gain_at
+from codegen.design.placement import placement_report
 from codegen.errors import UserError
 from codegen.output import check_writable, write_files
 from firmware_sim.recording import declared_ranges, load_csv
@@ -128,7 +129,25 @@ def text_report(r: dict[str, Any]) -> str:
             lines.append(f"L search ({estimator}): L = {found['L']:.4g}, mean squared error "
                          f"{found['cost']:.4g} after {found['evaluations']} runs; reference: "
                          f"{found['reference']}")
+    lines += _placement_lines(r.get("hosm_filter_placement"))
     return "\n".join(lines)
+
+
+def _placement_lines(placement: dict[str, Any] | None) -> list[str]:
+    """HOSM's filter placement (codegen/design/placement.py), when a recording was given."""
+    if placement is None:
+        return []
+    guess = placement["prediction"]
+    predicted = ", ".join(f"{k} {v:.3g} N" for k, v in guess["predicted_rms_N"].items())
+    noise = guess["pressure_noise_N"]
+    lines = [f"HOSM filter placement (hosm.filter): pressure noise on u {noise:.3g} N RMS; "
+             f"predicted error through u: {predicted}",
+             f"  expected best: {guess['expected_best']}, because {guess['why']}"]
+    if "measured" in placement:
+        found = placement["measured"]
+        errors = ", ".join(f"{k} {v:.4g} N" for k, v in found["rms_N"].items())
+        lines.append(f"  measured against the recording's F: {errors}; best: {found['best']}")
+    return lines
 
 
 def _output_path(path: str, estimator: str, several: bool) -> Path:
@@ -213,6 +232,8 @@ def run(args: argparse.Namespace) -> int:
             for estimator in estimators:
                 searched[estimator] = search_L(recording, estimator, config, bar.update)
     results = design(config, searched)
+    if args.recording and "hosm" in estimators:
+        results["hosm_filter_placement"] = placement_report(config, recording)
     files: dict[Path, str | bytes] = {}
     for estimator, found in searched.items():
         if args.plot:
