@@ -6,6 +6,7 @@ from pathlib import Path
 
 from codegen.backends.c_float import FLOAT_TYPES, render_float_target
 from codegen.backends.c_q31 import render_q31_target
+from codegen.backends.st import render_st_target
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
@@ -14,9 +15,10 @@ from codegen.fixed.lower import FixedProgram, FormatError, lower_program
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
+from codegen.printers.st import ST_TYPES
 from codegen.program import StepProgram, build_program
 
-TARGETS = (*FLOAT_TYPES, "q31")
+TARGETS = (*FLOAT_TYPES, "q31", *ST_TYPES)
 ESTIMATORS = ("sta", "hosm")
 
 
@@ -33,7 +35,8 @@ def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedPro
 
 def render_all(config: Config, targets: list[str], estimator: str = "all",
                friction: FrictionLaw | None = None) -> dict[Path, str]:
-    """{relative path: text} of `<target>/<name>.{h,c}` for the selection, nothing written."""
+    """{relative path: text} of every file of the selection (`<target>/<name>.h`, `.c`,
+    `.st`, ...), nothing written."""
     models = build_models(config, estimator, friction)
     programs = [build_program(m) for m in models]
     files: dict[Path, str] = {}
@@ -42,6 +45,9 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
             fixed = fixed_programs(config, programs)
             rendered = [render_q31_target(p, f, config) for p, f in zip(programs, fixed,
                                                                          strict=True)]
+        elif target in ST_TYPES:
+            rendered = [render_st_target(p, m, config, target)
+                        for p, m in zip(programs, models, strict=True)]
         else:
             rendered = [render_float_target(p, config, target) for p in programs]
         for texts in rendered:

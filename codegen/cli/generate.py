@@ -27,7 +27,8 @@ DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target", required=True, choices=[*TARGETS, "all"],
                    help="C target: float64 (double), float32 (float), q31 (int32 fixed "
-                   "point, no floating point, no libm), or all of them")
+                   "point, no floating point, no libm); PLC target: st-lreal or st-real "
+                   "(IEC 61131-3 Structured Text and PLCopen XML); or all of them")
     p.add_argument("--config", metavar="FILE",
                    help="TOML configuration file (default: the built-in paper parameters)")
     p.add_argument("--out", metavar="DIR", default="generated",

@@ -1,0 +1,262 @@
+"""The PLC targets: generated ST parsed by blark and executed by firmware_sim/st_executor.py
+(from the parse tree, REAL in float32, LREAL in float64) against the float64 reference one
+step at a time and against the truth in closed loop; the test benches; PLCopen XML."""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+
+import numpy as np
+import pytest
+import sympy as sp
+from lxml import etree
+
+from codegen.backends.st import LREAL_FRACTIONS, REAL_FRACTIONS, TESTBENCH_SAMPLES
+from codegen.generate import generate
+from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.reference import run_reference
+from codegen.verify.tolerance import per_step_tolerance
+from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
+from firmware_sim.st_executor import (
+    EstimatorBlock,
+    Library,
+    StError,
+    load_block,
+    run_testbench,
+)
+from tests.conftest import ESTIMATOR_NAMES, GENERATED, OUTPUTS, model, paper_scenario, reference
+from tests.test_custom_friction import LAW
+
+TARGETS = {"st-lreal": "LREAL", "st-real": "REAL"}
+SCENARIOS = ["trapezoid", "saw"]
+TC6 = "{http://www.plcopen.org/xml/tc6_0200}"
+
+
+@cache
+def block(target: str, estimator: str) -> EstimatorBlock:
+    return load_block(str(GENERATED / target / f"{ESTIMATOR_NAMES[estimator]}.st"),
+                      TARGETS[target])
+
+
+def _source(target: str, name: str) -> str:
+    return (GENERATED / target / name).read_text()
+
+
+def test_the_targets_are_committed():
+    for target in TARGETS:
+        names = sorted(p.name for p in (GENERATED / target).iterdir())
+        assert names == sorted(f"{n}{suffix}" for n in ESTIMATOR_NAMES.values()
+                               for suffix in (".st", ".xml", "_testbench.st"))
+
+
+@pytest.mark.parametrize("target", TARGETS)
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_block_interface_and_language(target, estimator):
+    """Exactly the interface of the issue, plain second-edition ST, standard functions only."""
+    unit = block(target, estimator).unit
+    t = TARGETS[target]
+    sections = {s: {n: v.type for n, v in unit.variables.items() if v.section == s}
+                for s in ("input", "output")}
+    assert sections["input"] == {"x": t, "p_r": t, "p_l": t, "reset": "BOOL"}
+    assert sections["output"] == {"force": t, "velocity": t, "acceleration": t,
+                                  "friction": t, "status": "DWORD"}
+    constants = {n: v.initial for n, v in unit.variables.items() if v.section == "constant"}
+    assert constants == {"status_input_clamped": 1, "status_non_finite_input": 4}
+    text = _source(target, f"{ESTIMATOR_NAMES[estimator]}.st")
+    calls = set(re.findall(r"\b([A-Z_]+)\(", text))
+    assert calls <= {"SQRT", "EXP", "LN", "ABS"}
+    for forbidden in ("METHOD", "{attribute", "{", "SEL(", "#pragma", "__", "REF_TO"):
+        assert forbidden not in text
+
+
+@pytest.mark.parametrize("target", TARGETS)
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_one_step_from_the_reference_state(target, estimator, scenario):
+    """LREAL within 1e-12 of each field's scale; REAL within the C float32 target's bound."""
+    ref = reference(estimator, scenario)
+    states = {name: values[:, 0] for name, values in ref.states.items()}
+    data = paper_scenario(scenario)
+    out, after = block(target, estimator).one_step(states, data.inputs())
+    np.testing.assert_array_equal(out["status"], ref.status[:, 0])
+    expected = {field: ref.outputs[field][:, 0] for field in OUTPUTS}
+    if target == "st-real":  # the C float32 target's bound (codegen/verify/tolerance.py)
+        allowed = per_step_tolerance("float32", model(estimator), data.inputs(), expected,
+                                     states)
+    else:
+        allowed = {f: 1e-12 * max(float(np.max(np.abs(v))), 1.0)
+                   for f, v in {**expected, **states}.items()}
+    for field in OUTPUTS:
+        excess = np.abs(out[field] - expected[field]) - allowed[field]
+        assert np.max(excess) <= 0, (field, int(np.argmax(excess)), np.max(excess))
+    for name, values in states.items():
+        excess = np.abs(after[name][:-1] - values[1:]) - np.broadcast_to(
+            allowed[name], values.shape)[:-1]
+        assert np.max(excess) <= 0, (name, int(np.argmax(excess)), np.max(excess))
+
+
+@pytest.mark.parametrize("target", TARGETS)
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_closed_loop_accuracy_against_the_truth(target, estimator, scenario):
+    data = paper_scenario(scenario)
+    out = block(target, estimator).run(data.inputs())
+    truth = data.truth["F"]
+    err_st = np.sqrt(np.mean((out["force"] - truth) ** 2))
+    err_ref = np.sqrt(np.mean((reference(estimator, scenario).outputs["force"][:, 0]
+                               - truth) ** 2))
+    assert err_st <= 1.01 * err_ref + 1.0, (err_st, err_ref)
+
+
+@pytest.mark.parametrize("target", TARGETS)
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_testbench_passes_in_the_executor(target, estimator):
+    name = ESTIMATOR_NAMES[estimator]
+    final = run_testbench(_source(target, f"{name}.st"), _source(target, f"{name}_testbench.st"))
+    assert final["done"] and final["passed"] and final["first_failure"] == 0
+    assert final["k"] == TESTBENCH_SAMPLES + 1
+    fractions = LREAL_FRACTIONS if target == "st-lreal" else REAL_FRACTIONS
+    text = _source(target, f"{name}_testbench.st")
+    for field, fraction in fractions.items():
+        assert f"{field}: relative {fraction:g}, absolute" in text  # printed in the file
+
+
+def _mutated(text: str) -> str:
+    """The piston area (the coefficient of p_r_in) 10 % larger: one constant changed."""
+    match = re.search(r"(L?REAL)#(0\.0013)\*p_r_in", text)
+    assert match, "the area constant is not where the mutation expects it"
+    return text.replace(match.group(0), f"{match.group(1)}#0.00143*p_r_in")
+
+
+@pytest.mark.parametrize("target", ["st-real"])  # REAL's bench has the looser tolerances
+def test_a_mutated_block_fails_the_executor_check_and_its_test_bench(target):
+    source = _source(target, "sta_observer.st")
+    mutant = EstimatorBlock(Library().load(_mutated(source))[0], TARGETS[target])
+    ref = reference("sta", "trapezoid")
+    states = {n: v[:, 0] for n, v in ref.states.items()}
+    out, _ = mutant.one_step(states, paper_scenario("trapezoid").inputs())
+    expected = ref.outputs["force"][:, 0]
+    assert np.max(np.abs(out["force"] - expected)) > 100.0  # N, far beyond either bound
+    final = run_testbench(_mutated(source), _source(target, "sta_observer_testbench.st"))
+    assert final["done"] and not final["passed"] and final["first_failure"] >= 1
+
+
+def test_the_executor_refuses_what_the_printer_never_emits():
+    base = "FUNCTION_BLOCK f\nVAR_INPUT a : LREAL; END_VAR\nVAR_OUTPUT y : {t}; END_VAR\n{s}\n" \
+           "END_FUNCTION_BLOCK\n"
+    for statement, t, message in [("y := SIN(a);", "LREAL", "SIN"),
+                                  ("y := a;", "REAL", "assignment of LREAL to REAL"),
+                                  ("y := a + 1;", "LREAL", "mixed types"),
+                                  ("WHILE a > LREAL#0.0 DO y := a; END_WHILE;", "LREAL",
+                                   "WhileStatement")]:
+        with pytest.raises(StError, match=message):
+            Library().load(base.format(t=t, s=statement))
+    (unit,) = Library().load(base.format(t="LREAL", s="y := LN(a);"))
+    instance = unit.instance()
+    with pytest.raises(StError, match=r"LN of 0\.0"):
+        unit.run(instance)  # a = 0: what some PLCs fault on
+
+
+def test_non_finite_inputs_skip_the_step_as_in_c():
+    lib = block("st-real", "sta")
+    data = paper_scenario("trapezoid").inputs()
+    inputs = {n: v[:400].copy() for n, v in data.items()}
+    inputs["p_r"][200:210] = np.nan
+    inputs["x"][300] = np.inf
+    out = lib.run(inputs)
+    bad = ~np.isfinite(inputs["p_r"]) | ~np.isfinite(inputs["x"])
+    assert np.all(out["status"][bad] == 4)
+    for field in OUTPUTS:
+        held = out[field][np.flatnonzero(bad)]
+        before = out[field][np.flatnonzero(bad) - 1]
+        assert np.all((held == before) | bad[np.flatnonzero(bad) - 1])
+    ref = run_reference(model("sta"), {n: v.astype(np.float32).astype(np.float64)
+                                       for n, v in inputs.items()})
+    np.testing.assert_array_equal(out["status"], ref.status[:, 0])
+
+
+def test_reset_initialises_again_from_the_current_inputs():
+    lib = block("st-lreal", "hosm")
+    data = paper_scenario("trapezoid").inputs()
+    instance = lib.unit.instance()
+    for k in range(500):
+        for n, v in data.items():
+            instance[n] = float(v[k])
+        lib.unit.run(instance)
+    instance["reset"] = True
+    lib.unit.run(instance)
+    fresh = lib.unit.instance()
+    for n in data:
+        fresh[n] = instance[n]
+    lib.unit.run(fresh)
+    for name in (*OUTPUTS, *lib.states):
+        assert instance[name] == fresh[name], name
+
+
+@pytest.mark.parametrize("target", TARGETS)
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_plcopen_xml_is_well_formed_and_declares_the_interface(target, estimator):
+    name = ESTIMATOR_NAMES[estimator]
+    root = etree.parse(str(GENERATED / target / f"{name}.xml")).getroot()
+    assert root.tag == f"{TC6}project"
+    for child in ("fileHeader", "contentHeader", "types", "instances"):
+        assert root.find(f"{TC6}{child}") is not None, child
+    pous = {p.get("name"): p for p in root.iter(f"{TC6}pou")}
+    assert {n: p.get("pouType") for n, p in pous.items()} == {
+        name: "functionBlock", f"{name}_testbench": "program"}
+    unit = block(target, estimator).unit
+    interface = pous[name].find(f"{TC6}interface")
+    lists = {"inputVars": "input", "outputVars": "output", "tempVars": "temp"}
+    for xml_list, section in lists.items():
+        declared = {v.get("name").lower(): next(iter(v.find(f"{TC6}type"))).tag[len(TC6):]
+                    for v in interface.find(f"{TC6}{xml_list}")}
+        assert declared == {n: v.type for n, v in unit.variables.items()
+                            if v.section == section}, xml_list
+    body = pous[name].find(f"{TC6}body/{TC6}ST")
+    text = "".join(body.itertext())
+    st_text = _source(target, f"{name}.st")
+    assert text.strip() in st_text  # the same body as the .st file
+    bench = pous[f"{name}_testbench"].find(f"{TC6}interface")
+    arrays = [v for v in bench.iter(f"{TC6}variable") if v.find(f"{TC6}type/{TC6}array")
+              is not None]
+    assert len(arrays) == 8
+    for array in arrays:
+        assert len(array.findall(f"{TC6}initialValue/{TC6}arrayValue/{TC6}value")) \
+            == TESTBENCH_SAMPLES
+
+
+@pytest.fixture(scope="module")
+def custom_st(tmp_path_factory, config):
+    out = tmp_path_factory.mktemp("custom_st")
+    generate(config, out, ["st-lreal"], "all", friction=LAW)
+    return out / "st-lreal"
+
+
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_a_users_friction_law_prints_and_executes(custom_st, config, estimator):
+    """tanh has no ST function: it prints as sign(a) (1 - EXP(-2|a|)) / (1 + EXP(-2|a|))."""
+    name = ESTIMATOR_NAMES[estimator]
+    text = (custom_st / f"{name}.st").read_text()
+    assert "fr_z" not in text and "EXP(" in text
+    motion = MoveAndHold(positions=(0.05, 0.15), move_time=0.9, hold_time=0.35)
+    scenario = simulate(config, "custom", motion, trapezoid_load, duration=2.0, seed=5,
+                        friction=LAW)
+    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
+    ref = run_reference(builder(config, friction=LAW), scenario.inputs(), record_states=True)
+    lib = load_block(str(custom_st / f"{name}.st"), "LREAL")
+    out, _ = lib.one_step({k: v[:, 0] for k, v in ref.states.items()}, scenario.inputs())
+    for field in OUTPUTS:
+        expected = ref.outputs[field][:, 0]
+        assert np.max(np.abs(out[field] - expected)) <= 1e-12 * max(np.max(np.abs(expected)),
+                                                                     1)
+
+
+def test_a_function_st_cannot_express_is_refused_naming_it(config, tmp_path):
+    from codegen.errors import UserError
+    from codegen.model.friction import StaticFriction, v
+
+    law = StaticFriction(300.0 * sp.atan(v / 0.001))
+    with pytest.raises(UserError, match="cannot express atan"):
+        generate(config, tmp_path, ["st-real"], "sta", friction=law)
+    assert not any(tmp_path.iterdir())
