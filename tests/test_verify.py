@@ -303,7 +303,9 @@ def test_plain_generate_is_unchanged_by_the_testbench_option(tmp_path):
     assert extra == {"CMakeLists.txt", *(f"{n}{s}" for n in NAMES
                                          for s in ("_testbench.c", "_vectors.h", "_vectors.c"))}
     assert DEFAULT_SAMPLES == 2000
-    assert not any("testbench" in p.name for p in (ROOT / "generated").rglob("*"))
+    for target in TARGETS:  # the committed C targets carry no test bench
+        assert {p.name for p in (ROOT / "generated" / target).iterdir()} <= {
+            f"{n}.{e}" for n in NAMES for e in ("c", "h")} | {"smo_fixed.h"}
 
 
 @pytest.mark.parametrize(("args", "message"), [
