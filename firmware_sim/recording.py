@@ -50,12 +50,17 @@ def csv_text(scenario: Scenario) -> str:
     return buffer.getvalue().decode("ascii")
 
 
+#: The forces of a recording without a declared ranges.F: the limit of that key's values.
+FORCE_LIMIT = (-1e10, 1e10)
+
+
 def declared_ranges(config: Config) -> dict[str, tuple[float, float]]:
-    """The declared envelope of each recording column that has one (load_csv refuses values
-    far outside it)."""
+    """The declared envelope of each recording column (load_csv refuses values far outside
+    it); the load F and the friction f, unless ranges.F declares them, within FORCE_LIMIT."""
     r = config.ranges
-    ranges = {"x": r.x, "p_r": r.p_r, "p_l": r.p_l, "v": r.v, "a": r.a}
-    return {**ranges, "F": r.F} if r.F is not None else ranges
+    force = r.F if r.F is not None else FORCE_LIMIT
+    return {"x": r.x, "p_r": r.p_r, "p_l": r.p_l, "v": r.v, "a": r.a, "F": force,
+            "f": FORCE_LIMIT}
 
 
 def load_csv(path: str | Path, fs: float | None = None,

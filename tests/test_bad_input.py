@@ -528,3 +528,36 @@ def test_simulate_saves_a_scenario_as_the_recording_it_reads(tmp_path, capsys):
                  "--json"]) == 0
     again = capsys.readouterr().out
     assert (json.loads(again)["metrics"] == json.loads(first)["metrics"]), "not the same data"
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(recordings())
+def test_simulate_on_any_recording_succeeds_or_refuses(tmp_path_factory, data):
+    """Through the command line: exit 0, or exit 2 with one line and nothing written."""
+    import contextlib
+    import io
+
+    work = tmp_path_factory.mktemp("sim")
+    (work / "r.csv").write_bytes(data)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(["simulate", "--recording", str(work / "r.csv"), "--out",
+                     str(work / "out")])
+    assert code in (0, 2)
+    if code == 2:
+        assert len(err.getvalue().strip().splitlines()) == 1 and not (work / "out").exists()
+
+
+def test_tune_searches_the_first_two_minutes_of_a_longer_recording(capsys):
+    from codegen.cli.tune import MAX_SEARCH_SECONDS, shortened
+    from firmware_sim.scenarios import Scenario
+
+    count = int((MAX_SEARCH_SECONDS + 1.0) * 2000)
+    ones = np.ones(count)
+    data = Scenario("long", np.arange(count) / 2000.0, 0.1 * ones, 8e6 * ones, 8e6 * ones,
+                    {k: ones for k in ("F", "v", "a", "f")})
+    short = shortened(data, 2000.0)
+    assert len(short.t) == int(MAX_SEARCH_SECONDS * 2000) + 1 and short.truth["F"].shape == \
+        short.t.shape
+    assert "uses the first 120 s" in capsys.readouterr().err
+    assert shortened(short, 2000.0) is short
