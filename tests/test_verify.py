@@ -115,6 +115,17 @@ def test_verify_passes_on_the_paper_scenarios_everywhere(target, core, scenario,
     assert out.count(": PASS") == 2 and "40000 samples" in out
 
 
+def test_verify_takes_a_firmware_tree_with_its_own_files_and_a_test_bench(tmp_path, capsys):
+    """DIR itself holding the target's files, beside the firmware's own C (never compiled by
+    verify) and a generated test bench with its vectors."""
+    tree = tmp_path / "firmware"
+    shutil.copytree(_testbench("q31", 400), tree)
+    (tree / "main.c").write_text("#error the firmware's own file is not verify's\n")
+    status, out, _ = _verify(capsys, "--generated", str(tree), "--target", "q31",
+                             "--recording", str(_recording()))
+    assert status == 0 and out.count(": PASS") == 2, out
+
+
 def test_a_mismatched_configuration_is_refused_with_one_line(tmp_path, capsys):
     (tmp_path / "other.toml").write_text("[sta]\nL = 3.0\n")
     report = tmp_path / "verify.xml"

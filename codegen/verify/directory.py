@@ -56,11 +56,24 @@ def find_estimators(directory: Path, target: str, config: Config,
     return found
 
 
-def _check_preamble(path: Path, target: str, config: Config) -> None:
+def support_sources(directory: Path, estimators: list[str]) -> list[Path]:
+    """The generated C files that every estimator links with: neither an estimator's own,
+    nor a test bench or its vectors (`generate --testbench`), nor the firmware's own files."""
+    own = {f"{n}.c" for n in estimators}
+    return [p for p in sorted(directory.glob("*.c"))
+            if p.name not in own and not p.stem.endswith(("_testbench", "_vectors"))
+            and PREAMBLE.search(_head(p))]
+
+
+def _head(path: Path) -> str:
     try:
-        head = path.read_text(encoding="utf-8", errors="replace")[:2000]
+        return path.read_text(encoding="utf-8", errors="replace")[:2000]
     except OSError as err:
         raise UserError(f"cannot read {path}: {err.strerror}") from None
+
+
+def _check_preamble(path: Path, target: str, config: Config) -> None:
+    head = _head(path)
     made = PREAMBLE.search(head)
     if made is None:
         return  # not a generated file (the firmware's own, a test bench's vectors...)

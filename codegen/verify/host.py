@@ -42,13 +42,6 @@ void {name}_trace(const {name}_input_t *in, {name}_output_t *out, {name}_state_t
 """
 
 
-def support_sources(directory: Path, estimators: list[str]) -> list[Path]:
-    """The directory's C files that every estimator links with: none of the estimators'
-    own, no test bench (`generate --testbench`) and no vectors."""
-    own = {f"{n}{suffix}.c" for n in estimators for suffix in ("", "_testbench", "_vectors")}
-    return [p for p in sorted(directory.glob("*.c")) if p.name not in own]
-
-
 class HostRunner:
     """One estimator built on the host (-std=c99 -O2 -ffp-contract=off, as the harness)."""
 

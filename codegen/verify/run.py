@@ -12,8 +12,8 @@ from codegen.model.estimators import build_models
 from codegen.program import build_program
 from codegen.verify.compare import Row
 from codegen.verify.core import CoreRunner
-from codegen.verify.directory import find_estimators, target_directory
-from codegen.verify.host import HostRunner, support_sources
+from codegen.verify.directory import find_estimators, support_sources, target_directory
+from codegen.verify.host import HostRunner
 from codegen.verify.references import FloatReference, Q31Reference
 from firmware_sim.scenarios import Scenario
 
