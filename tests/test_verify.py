@@ -231,6 +231,8 @@ def test_verify_fails_on_a_mutated_copy_and_says_where(target, tmp_path, capsys)
     first = re.search(r"FAIL: \d+ field\(s\) differ, first: sta_observer (.+) at sample (\d+) "
                       r"\(t = ([\d.e-]+) s\)", out)
     assert first, out
+    if target == "float32":  # a 6 % change of a coefficient costs accuracy too
+        assert re.search(r"\| force - true load \(closed loop\) \|.*\| FAIL \|", out), out
     failures = ET.parse(report).getroot().findall(".//failure")
     assert failures and all("differs first at sample" in f.get("message") for f in failures)
 
