@@ -237,6 +237,16 @@ def test_verify_fails_on_a_mutated_copy_and_says_where(target, tmp_path, capsys)
     assert failures and all("differs first at sample" in f.get("message") for f in failures)
 
 
+@pytest.mark.parametrize(("target", "core"), [("q31", "m4"), ("float32", "m0")])
+def test_verify_on_a_core_fails_on_a_mutated_copy(target, core):
+    _cores()
+    copy = _copy_with(_fresh(target) / target, "sta_observer", _live_mutant(target)[1])
+    data = PAPER_SCENARIOS["trapezoid"](default_config(), duration=0.5)
+    result = verify(default_config(), copy, target, data, core)
+    failed = {(r.estimator, r.field) for r in result.rows if not r.passed}
+    assert failed and {e for e, _ in failed} == {"sta_observer"}
+
+
 @pytest.mark.parametrize("target", [pytest.param("q31", marks=pytest.mark.slow), "float32"])
 def test_the_testbench_fails_on_a_mutated_copy_and_says_where(target, tmp_path):
     _cmake()
