@@ -9,7 +9,6 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
-import keyword
 import math
 import re
 import sys
@@ -20,17 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from codegen.config.names import check_name, check_pair
 from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
 from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.errors import UserError
-
-C_KEYWORDS = frozenset(
-    (
-        "auto break case char const continue default do double else enum extern float for "
-        "goto if inline int long register restrict return short signed sizeof static struct "
-        "switch typedef union unsigned void volatile while _Bool _Complex _Imaginary"
-    ).split()
-)
 
 
 @dataclass(frozen=True)
@@ -314,14 +306,7 @@ def _check_value(label: str, value: Any, spec: Key, where: str) -> Any:
             )
         return value
     if spec.kind == "name":
-        if not isinstance(value, str) or not re.fullmatch(r"[a-z_][a-z0-9_]{0,40}", value):
-            raise UserError(
-                f"{where}: {label} = {value!r} is not a usable C name; allowed: lower-case "
-                "letters, digits and '_', not starting with a digit, at most 41 characters"
-            )
-        if value in C_KEYWORDS or keyword.iskeyword(value):
-            raise UserError(f"{where}: {label} = {value!r} is a reserved word; choose another")
-        return value
+        return check_name(label, value, where)
     raise AssertionError(f"schema kind {spec.kind!r} has no check")
 
 
@@ -456,8 +441,7 @@ def _check_cross_rules(config: Config, where: str) -> None:
         raise UserError(f"{where}: hosm.pressure_cutoff = {cutoff:g} rad/s is not below the "
                         f"Nyquist frequency pi fs = {math.pi * config.fs:.6g} rad/s; allowed: "
                         "a lower cut-off")
-    if config.sta.name == config.hosm.name:
-        raise UserError(f"{where}: sta.name and hosm.name are both {config.sta.name!r}")
+    check_pair({"sta.name": config.sta.name, "hosm.name": config.hosm.name}, where)
     _check_filter(config.filter, where)
 
 

@@ -1,0 +1,139 @@
+"""Estimator names: the one check that a name is a valid identifier in every target.
+
+A name becomes C functions and types (`NAME_init`, `NAME_state_t`), upper-cased C macros
+(`NAME_H`, `NAME_STATUS_*`, `NAME_<FIELD>_FRAC_BITS`), an ST function block `NAME` and a
+program `NAME_testbench` (ST is case-insensitive), and file names (`NAME.h`, `NAME.st`, ...).
+Every target is checked whichever one is generated, so that a configuration that works for
+one target works for all. Each refusal is one line naming the key, the value, the rule and
+what is allowed.
+"""
+
+from __future__ import annotations
+
+import keyword
+import re
+
+from codegen.errors import UserError
+
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto "
+    "if inline int long register restrict return short signed sizeof static struct switch "
+    "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split()
+)
+
+#: IEC 61131-3 keywords (second edition, Annex C: language keywords, elementary types,
+#: standard functions and function blocks) and the third edition's, which CODESYS and
+#: TwinCAT reserve too. ST compares them case-insensitively.
+ST_KEYWORDS = frozenset((
+    "ABS ACOS ACTION ADD AND ANY ANY_BIT ANY_DATE ANY_DERIVED ANY_ELEMENTARY ANY_INT "
+    "ANY_MAGNITUDE ANY_NUM ANY_REAL ANY_STRING ARRAY ASIN AT ATAN BOOL BY BYTE CASE CHAR "
+    "CLASS CONCAT CONFIGURATION CONSTANT COS CTD CTU CTUD DATE DATE_AND_TIME DELETE DINT DIV "
+    "DO DT DWORD ELSE ELSIF EN END_ACTION END_CASE END_CLASS END_CONFIGURATION END_FOR "
+    "END_FUNCTION END_FUNCTION_BLOCK END_IF END_INTERFACE END_METHOD END_NAMESPACE "
+    "END_PROGRAM END_REPEAT END_RESOURCE END_STEP END_STRUCT END_TRANSITION END_TYPE "
+    "END_VAR END_WHILE ENO EQ EXIT EXP EXPT EXTENDS F_EDGE F_TRIG FALSE FINAL FIND FOR FROM "
+    "FUNCTION FUNCTION_BLOCK GE GT IF IMPLEMENTS INITIAL_STEP INSERT INT INTERFACE INTERNAL "
+    "INTERVAL LE LEFT LEN LIMIT LINT LN LOG LREAL LT LWORD MAX METHOD MID MIN MOD MOVE MUL "
+    "MUX NAMESPACE NE NON_RETAIN NOT NULL OF ON OR OVERLAP OVERRIDE PRIORITY PRIVATE "
+    "PROGRAM PROTECTED PUBLIC R_EDGE R_TRIG READ_ONLY READ_WRITE REAL REF REF_TO REPEAT "
+    "REPLACE RESOURCE RETAIN RETURN RIGHT ROL ROR RS SEL SHL SHR SIN SINGLE SINT SQRT SR "
+    "STEP STRING STRUCT SUB SUPER TAN TASK THEN THIS TIME TIME_OF_DAY TO TOD TOF TON TP "
+    "TRANSITION TRUE TRUNC TYPE UDINT UINT ULINT UNTIL USINT USING VAR VAR_ACCESS VAR_CONFIG "
+    "VAR_EXTERNAL VAR_GLOBAL VAR_IN_OUT VAR_INPUT VAR_OUTPUT VAR_TEMP WCHAR WHILE WITH WORD "
+    "WSTRING XOR"
+).split())
+
+NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,40}")
+#: What follows NAME_ in C functions and types, and NAME_ (upper-cased) in macros.
+C_SUFFIXES = ("state_t", "input_t", "output_t", "init", "step", "run", "sign", "expf", "logf")
+FIELDS = ("X", "P_R", "P_L", "FORCE", "VELOCITY", "ACCELERATION", "FRICTION", "X1_HAT",
+          "X2_HAT", *(f"Z{i}_HAT" for i in range(1, 9)), "FR_F", "FR_Z_PREV", "FR_Z_R", "FR_D",
+          "FR_P", *(f"{f}_{s}{k}" for f in ("CHI_BAR", "FORCE_BAR") for s in "WY" for k in (1, 2)))
+MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
+                  "STATUS_NON_FINITE_INPUT", *(f"{f}_FRAC_BITS" for f in FIELDS))
+FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
+#: The support file of a target beside the estimators' files.
+SUPPORT_FILES = ("smo_fixed.h",)
+#: The ST block's own interface and the test bench's instance of it.
+ST_INTERFACE = ("x", "p_r", "p_l", "reset", "force", "velocity", "acceleration", "friction",
+                "status", "initialised", "observer")
+
+#: C99 7.1.3 and the future library directions of 7.26, which reserve identifiers by their
+#: beginning: (pattern, what reserves it).
+C99_RESERVED = (
+    (re.compile(r"(is|to)[a-z]"), "7.26.2 (ctype.h: is... and to... with a lower-case letter)"),
+    (re.compile(r"(str|mem|wcs)[a-z]"),
+     "7.26.10-11 (stdlib.h, string.h: str..., mem..., wcs... with a lower-case letter)"),
+    (re.compile(r"u?int\w*_t\Z"), "7.26.8 (stdint.h: types int..._t and uint..._t)"),
+    (re.compile(r"E[0-9A-Z]"), "7.26.3 (errno.h: macros E with a digit or capital)"),
+    (re.compile(r"(FE|FP|LC)_[A-Z]"), "7.6, 7.11, 7.12 (macros FE_, FP_, LC_ with a capital)"),
+    (re.compile(r"SIG_?[A-Z]"), "7.26.6 (signal.h: macros SIG and SIG_ with a capital)"),
+    (re.compile(r"(PRI|SCN)[a-zX]"), "7.26.4 (inttypes.h: macros PRI and SCN)"),
+)
+
+
+def c_identifiers(name: str) -> list[str]:
+    upper = name.upper()
+    return [f"{name}_{s}" for s in C_SUFFIXES] + [f"{upper}_{s}" for s in MACRO_SUFFIXES]
+
+
+def st_identifiers(name: str) -> list[str]:
+    return [name.upper(), f"{name}_testbench".upper()]
+
+
+def file_names(name: str) -> list[str]:
+    return [f"{name}{suffix}" for suffix in FILE_SUFFIXES]
+
+
+def check_name(label: str, value: object, where: str) -> str:
+    """One name on its own: a valid identifier in C99, C++ and ST, nothing reserved."""
+    allowed = ("allowed: a letter, then letters, digits and single '_' (not at the end), at "
+               "most 41 characters")
+    if not isinstance(value, str) or not NAME.fullmatch(value):
+        reason = ("C99 7.1.3 reserves identifiers that begin with '_'"
+                  if isinstance(value, str) and value.startswith("_")
+                  else "not a usable C name or ST identifier")
+        raise UserError(f"{where}: {label} = {value!r}: {reason}; {allowed}")
+    if "__" in value or value.endswith("_"):
+        raise UserError(
+            f"{where}: {label} = {value!r} gives identifiers with '__' ({value}_init), which "
+            f"IEC 61131-3 does not allow and C++ reserves; {allowed}")
+    if value in C_KEYWORDS or keyword.iskeyword(value):
+        raise UserError(f"{where}: {label} = {value!r} is a C (or Python) keyword; choose "
+                        "another name")
+    for identifier in st_identifiers(value):
+        if identifier in ST_KEYWORDS:
+            raise UserError(f"{where}: {label} = {value!r} is the IEC 61131-3 keyword "
+                            f"{identifier} (ST ignores case); choose another name")
+    if value.lower() in ST_INTERFACE:
+        raise UserError(f"{where}: {label} = {value!r} is also a variable of the ST block "
+                        f"({', '.join(ST_INTERFACE)}, ST ignores case); choose another name")
+    for file in file_names(value):
+        if file.lower() in SUPPORT_FILES:
+            raise UserError(f"{where}: {label} = {value!r} writes {file}, the file q31's "
+                            "kernels are in; choose another name")
+    for identifier in c_identifiers(value):
+        for pattern, rule in C99_RESERVED:
+            if pattern.match(identifier):
+                raise UserError(f"{where}: {label} = {value!r} gives the C identifier "
+                                f"{identifier}, which C99 {rule} reserves; choose another name")
+    return value
+
+
+def check_pair(names: dict[str, str], where: str) -> None:
+    """The two estimators' names: nothing one generates is something the other generates,
+    in C (case-sensitive, macros upper-cased), in ST and in file names (both compared
+    without case: ST, and the file systems of Windows and macOS)."""
+    (label_a, a), (label_b, b) = names.items()
+    if a == b:
+        raise UserError(f"{where}: {label_a} and {label_b} are both {a!r}")
+    kinds = (("C identifier", c_identifiers, str), ("ST identifier", st_identifiers, str.upper),
+             ("file", file_names, str.lower))
+    for kind, derive, fold in kinds:
+        common = {fold(i) for i in derive(a)} & {fold(i) for i in derive(b)}
+        if common:
+            why = "macros are upper-cased" if kind.startswith("C") else "case is ignored"
+            raise UserError(
+                f"{where}: {label_a} = {a!r} and {label_b} = {b!r} both give the {kind} "
+                f"{sorted(common)[0]} ({why}); allowed: names that differ after "
+                "upper-casing, neither of them the other's NAME_testbench")

@@ -1,0 +1,77 @@
+"""Estimator names that would break some target are refused by the configuration, through
+the real command line: one line on stderr, exit status 2, nothing written. And the names
+codegen/config/names.py derives are every name-based identifier the generated files use."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from codegen.config.names import c_identifiers, file_names, st_identifiers
+from tests.conftest import ESTIMATOR_NAMES, GENERATED
+
+CASES = {
+    "leading underscore (C99 7.1.3)": ({"sta": "_sta"}, "C99 7.1.3 reserves"),
+    "capital after underscore": ({"hosm": "_Hosm"}, "begin with '_'"),
+    "double underscore": ({"sta": "sta__x"}, "'__'"),
+    "trailing underscore": ({"hosm": "hosm_"}, "'__'"),
+    "C keyword": ({"sta": "double"}, "C (or Python) keyword"),
+    "ST keyword, any case": ({"sta": "Function_Block"}, "IEC 61131-3 keyword FUNCTION_BLOCK"),
+    "ST keyword of a test bench": ({"hosm": "var"}, "IEC 61131-3 keyword VAR"),
+    "C99 future library: str...": ({"sta": "strobe"}, "C99 7.26.10-11"),
+    "C99 errno macros: E...": ({"hosm": "engine"}, "C99 7.26.3"),
+    "C99 stdint types": ({"sta": "uint_obs"}, "C99 7.26.8"),
+    "the block's own variable": ({"sta": "Force"}, "variable of the ST block"),
+    "a file q31 writes": ({"sta": "smo_fixed"}, "writes smo_fixed.h"),
+    "same after upper-casing": ({"sta": "Obs", "hosm": "obs"}, "macros are upper-cased"),
+    "a test bench's name": ({"sta": "obs", "hosm": "obs_testbench"}, "case is ignored"),
+    "the same name": ({"sta": "obs", "hosm": "obs"}, "are both 'obs'"),
+    "not a string": ({"sta": 3}, "not a usable C name"),
+}
+
+
+def _toml(names: dict) -> str:
+    return "".join(f"[{section}]\nname = {value!r}\n".replace("'", '"')
+                   for section, value in names.items())
+
+
+#: One class of each kind runs in the quick suite; every class runs in CI (slow): each run
+#: is a fresh `generate` process (2-3 s of imports).
+QUICK = {"leading underscore (C99 7.1.3)", "ST keyword, any case", "a file q31 writes",
+         "same after upper-casing"}
+
+
+@pytest.mark.parametrize("case", [c if c in QUICK else pytest.param(c, marks=pytest.mark.slow)
+                                  for c in CASES])
+def test_a_bad_name_is_refused_in_one_line(case, tmp_path):
+    names, message = CASES[case]
+    (tmp_path / "c.toml").write_text(_toml(names))
+    command = shutil.which("generate")
+    assert command, "the console script `generate` is not installed (pip install -e .)"
+    result = subprocess.run([command, "--target", "all", "--config", "c.toml", "--out", "o"],
+                            cwd=tmp_path, capture_output=True, text=True, check=False)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_derived_names_cover_every_generated_identifier():
+    """Each identifier that starts with an estimator's name, in every generated file, is one
+    of the identifiers the name check derives (so a collision cannot hide elsewhere)."""
+    for name in ESTIMATOR_NAMES.values():
+        derived = set(c_identifiers(name)) | {i.upper() for i in st_identifiers(name)}
+        for path in sorted(GENERATED.glob("*/*")):
+            if path.suffix == ".xml":
+                continue
+            text = re.sub(r"\(\*.*?\*\)|/\*.*?\*/", "", path.read_text(), flags=re.S)
+            text = text.replace(f'"{name}.h"', "")  # the include of its own header
+            found = set(re.findall(rf"\b{name}\w*|\b{name.upper()}\w*", text, flags=re.I))
+            for identifier in found:
+                folded = identifier if path.suffix in (".c", ".h") else identifier.upper()
+                assert folded in derived, (path, identifier)
+        assert {p.name for p in GENERATED.glob(f"*/{name}*")} == set(file_names(name))
