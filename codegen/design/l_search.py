@@ -57,8 +57,9 @@ def reference_derivative(recording: Scenario, derivative: int) -> tuple[np.ndarr
     if recording.truth is not None:
         return recording.truth[column], f"truth column {column}"
     if len(recording.t) < 64:
-        raise UserError(f"{recording.name}: {len(recording.t)} samples; the L search needs at "
-                        "least 64 to differentiate x")
+        raise UserError(f"{recording.name}: {len(recording.t)} samples; differentiating x (for "
+                        "the L search, and for simulate's velocity error without a v column) "
+                        "needs at least 64")
     sos = butter(4, REFERENCE_CUTOFF_HZ, fs=recording.fs, output="sos")
     values = recording.x
     for _ in range(derivative):
