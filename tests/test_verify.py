@@ -119,9 +119,9 @@ def test_verify_takes_a_firmware_tree_with_its_own_files_and_a_test_bench(tmp_pa
     """DIR itself holding the target's files, beside the firmware's own C (never compiled by
     verify) and a generated test bench with its vectors."""
     tree = tmp_path / "firmware"
-    shutil.copytree(_testbench("q31", 400), tree)
+    shutil.copytree(_testbench("float32", 400), tree)
     (tree / "main.c").write_text("#error the firmware's own file is not verify's\n")
-    status, out, _ = _verify(capsys, "--generated", str(tree), "--target", "q31",
+    status, out, _ = _verify(capsys, "--generated", str(tree), "--target", "float32",
                              "--recording", str(_recording()))
     assert status == 0 and out.count(": PASS") == 2, out
 
@@ -264,10 +264,8 @@ def test_the_testbench_fails_on_a_mutated_copy_and_says_where(target, tmp_path):
 @cache
 def _testbench(target: str, samples: int) -> Path:
     out = Path(tempfile.mkdtemp(prefix=f"smo-testbench-{samples}-"))
-    done = subprocess.run(["generate", "--target", target, "--out", str(out), "--testbench",
-                           "--recording", str(_recording()), "--samples", str(samples)],
-                          capture_output=True, text=True, check=False)
-    assert done.returncode == 0, done.stderr
+    assert main(["generate", "--target", target, "--out", str(out), "--testbench",
+                 "--recording", str(_recording()), "--samples", str(samples)]) == 0
     return out / target
 
 
