@@ -1,13 +1,15 @@
 """Scenarios to and from CSV: columns t, x, p_r, p_l, and F, v, a, f when the truth is known.
 
-Reading streams the file (the csv module over lines of bounded length, numbers converted a
-block of rows at a time into numpy arrays), so memory follows the samples, not the bytes, and
-every malformed file gets one message naming its row and column.
+Reading streams the file: lines of bounded length, converted a block of rows at a time by
+numpy's C reader (and, only where it refuses a block, once more by the csv module to name the
+bad row and cell), so memory follows the samples, not the bytes, and every malformed file
+gets one message naming its row and column.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import sys
 from collections.abc import Iterator
@@ -32,22 +34,20 @@ BLOCK_ROWS = 65536
 RANGE_FACTOR = 10.0
 
 
-def save_csv(scenario: Scenario, path: str | Path) -> None:
-    """Write the scenario with full double precision (17 significant digits)."""
+def csv_text(scenario: Scenario) -> str:
+    """The scenario as CSV text with full double precision (17 significant digits)."""
     columns = {"t": scenario.t, **scenario.inputs()}
     if scenario.truth is not None:
         columns.update({k: scenario.truth[k] for k in TRUTH_COLUMNS})
-    table = np.column_stack(list(columns.values()))
-    np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
+    buffer = io.StringIO()
+    np.savetxt(buffer, np.column_stack(list(columns.values())), delimiter=",",
+               header=",".join(columns), comments="", fmt="%.17g")
+    return buffer.getvalue()
 
 
-def csv_text(scenario: Scenario) -> str:
-    """The scenario as save_csv writes it, as text (for writing through codegen.output)."""
-    import io
-
-    buffer = io.BytesIO()
-    save_csv(scenario, buffer)
-    return buffer.getvalue().decode("ascii")
+def save_csv(scenario: Scenario, path: str | Path) -> None:
+    """Write the scenario as csv_text gives it (commands write it through codegen.output)."""
+    Path(path).write_text(csv_text(scenario), encoding="ascii")
 
 
 #: The forces of a recording without a declared ranges.F: the limit of that key's values.
