@@ -11,11 +11,10 @@ import numpy as np
 
 from codegen.errors import UserError
 from codegen.verify.directory import Found
+from codegen.verify.references import Columns
 from firmware_sim import pil
 from firmware_sim.cortex_m import missing_tools
 from firmware_sim.harness import CompiledEstimator
-
-Columns = dict[str, np.ndarray]
 
 
 class CoreRunner:

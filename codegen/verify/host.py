@@ -8,9 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from codegen.verify.directory import Found
+from codegen.verify.references import Columns
 from firmware_sim.harness import CompiledEstimator, compile_cached, declarations, frac_bits
-
-Columns = dict[str, np.ndarray]
 
 
 def _driver(name: str) -> str:
