@@ -233,6 +233,7 @@ def custom_st(tmp_path_factory, config):
     return out / "st-lreal"
 
 
+@pytest.mark.slow  # two more blocks for blark to parse (2-3 s each)
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
 def test_a_users_friction_law_prints_and_executes(custom_st, config, estimator):
     """tanh has no ST function: it prints as sign(a) (1 - EXP(-2|a|)) / (1 + EXP(-2|a|))."""
