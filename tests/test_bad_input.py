@@ -548,7 +548,7 @@ def test_simulate_on_any_recording_succeeds_or_refuses(tmp_path_factory, data):
         assert len(err.getvalue().strip().splitlines()) == 1 and not (work / "out").exists()
 
 
-def test_tune_searches_the_first_two_minutes_of_a_longer_recording(capsys):
+def test_tune_searches_the_first_minute_of_a_longer_recording(capsys):
     from codegen.cli.tune import MAX_SEARCH_SECONDS, shortened
     from firmware_sim.scenarios import Scenario
 
@@ -559,5 +559,5 @@ def test_tune_searches_the_first_two_minutes_of_a_longer_recording(capsys):
     short = shortened(data, 2000.0)
     assert len(short.t) == int(MAX_SEARCH_SECONDS * 2000) + 1 and short.truth["F"].shape == \
         short.t.shape
-    assert "uses the first 120 s" in capsys.readouterr().err
+    assert f"uses the first {MAX_SEARCH_SECONDS:g} s" in capsys.readouterr().err
     assert shortened(short, 2000.0) is short

@@ -198,12 +198,12 @@ def updated_configuration(path: Path, results: dict[str, Any], searched: set[str
 
 #: The L search runs the reference L_grid + 12 times over the recording, on all grid values
 #: at once (20 s at 2 kHz take about 15 s for both estimators): at most this long a stretch.
-MAX_SEARCH_SECONDS = 120.0
+MAX_SEARCH_SECONDS = 60.0
 
 
 def shortened(recording: Scenario, fs: float) -> Scenario:
     """The first MAX_SEARCH_SECONDS of a longer recording, said on stderr: L is a property
-    of the machine's motion, which two minutes show as well as an hour."""
+    of the machine's motion, which a minute shows as well as an hour."""
     keep = int(MAX_SEARCH_SECONDS * fs) + 1
     if len(recording.t) <= keep:
         return recording
