@@ -261,3 +261,22 @@ def test_a_function_st_cannot_express_is_refused_naming_it(config, tmp_path):
     with pytest.raises(UserError, match="cannot express atan"):
         generate(config, tmp_path, ["st-real"], "sta", friction=law)
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.slow  # generates, parses and compiles (about 10 s)
+def test_simulate_runs_the_st_through_the_executor(tmp_path):
+    import csv
+    import shutil
+    import subprocess
+
+    command = shutil.which("smo-codegen")
+    assert command, "the console script `smo-codegen` is not installed (pip install -e .)"
+    result = subprocess.run([command, "simulate", "--duration", "1", "--target", "float64",
+                             "st-lreal", "st-real", "--out", "o"], cwd=tmp_path,
+                            capture_output=True, text=True, check=False)
+    assert result.returncode == 0, result.stderr
+    with open(tmp_path / "o" / "metrics.csv") as handle:
+        rows = {(r["target"], r["quantity"]): float(r["rms"]) for r in csv.DictReader(handle)}
+    assert rows[("st-lreal", "force_error")] == pytest.approx(rows[("float64", "force_error")],
+                                                              rel=1e-9)
+    assert rows[("st-real", "force_error")] < 2 * rows[("float64", "force_error")]

@@ -19,11 +19,13 @@ from codegen.errors import UserError
 from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
 from codegen.output import check_writable, write_files
+from codegen.printers.st import ST_TYPES
 from codegen.reference import run_reference
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.recording import csv_text, declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+from firmware_sim.st_executor import load_block
 from firmware_sim.variants_check import paper_semantics
 
 SUMMARY = "run an estimator on a scenario or recording: metrics and plots"
@@ -49,7 +51,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="which estimator (default: sta)")
     p.add_argument("--target", nargs="+", choices=RUNNERS, default=["reference"],
                    metavar="TARGET", help="what runs the estimator: reference (Python float64) "
-                   "or a generated target float64, float32, q31; several are overlaid "
+                   "or a generated target float64, float32, q31 (C, compiled here), st-lreal, "
+                   "st-real (Structured Text, run by firmware_sim/st_executor.py); several are "
+                   "overlaid "
                    "(default: reference)")
     p.add_argument("--out", metavar="DIR", default="simulation",
                    help="where metrics.csv and the plots go (default: ./simulation)")
@@ -82,6 +86,9 @@ def estimate(config: Config, estimator: str, runner: str, data: Scenario,
         result = run_reference(model, data.inputs())
         return {**{k: v[:, 0] for k, v in result.outputs.items()}, "status": result.status[:, 0]}
     generate(config, workdir, [runner], estimator)
+    if runner in ST_TYPES:  # the Structured Text, run by the executor of its subset
+        return load_block(str(workdir / runner / f"{model.name}.st"),
+                          ST_TYPES[runner].name).run(data.inputs())
     lib = build(workdir / runner, model.name)
     if runner == "q31":
         words = lib.run(lib.quantize(data.inputs()))
