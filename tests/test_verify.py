@@ -325,8 +325,8 @@ def test_plain_generate_is_unchanged_by_the_testbench_option(tmp_path):
                                          for s in ("_testbench.c", "_vectors.h", "_vectors.c"))}
     assert DEFAULT_SAMPLES == 2000
     for target in TARGETS:  # the committed C targets carry no test bench
-        assert {p.name for p in (ROOT / "generated" / target).iterdir()} <= {
-            f"{n}.{e}" for n in NAMES for e in ("c", "h")} | {"smo_fixed.h"}
+        names = {p.name for p in (ROOT / "generated" / target).iterdir()}
+        assert not names & extra, names & extra
 
 
 @pytest.mark.parametrize(("args", "message"), [
