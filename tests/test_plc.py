@@ -280,3 +280,34 @@ def test_simulate_runs_the_st_through_the_executor(tmp_path):
     assert rows[("st-lreal", "force_error")] == pytest.approx(rows[("float64", "force_error")],
                                                               rel=1e-9)
     assert rows[("st-real", "force_error")] < 2 * rows[("float64", "force_error")]
+
+
+@pytest.mark.parametrize(("plant", "scenario", "variant"),
+                         [("heavy", "rate_1kHz", "hosm3"), ("paper", "velocity_edge", "hosm5"),
+                          ("heavy", "heavy_loads", "sta")])
+def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
+    """Other plants, rates and orders (HOSM N = 3 and 5 print their cube and fifth roots as
+    guarded EXP(LN(.) / n)): LREAL one step within 1e-12, REAL closed loop within 1 % (+1 N)
+    of float64 against the truth."""
+    from firmware_sim.envelope_check import VARIANTS, envelope_scenario
+    from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
+
+    case = ENVELOPE_SCENARIOS[scenario]
+    config = envelope_config(PLANTS[plant], case.config, VARIANTS[variant], source=plant)
+    estimator = "sta" if variant == "sta" else "hosm"
+    generate(config, tmp_path, list(TARGETS), estimator)
+    data = envelope_scenario(plant, scenario, min(case.duration, 2.0))
+    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
+    ref = run_reference(builder(config), data.inputs(), record_states=True)
+    name = ESTIMATOR_NAMES[estimator]
+    lreal = load_block(str(tmp_path / "st-lreal" / f"{name}.st"), "LREAL")
+    out, _ = lreal.one_step({k: v[:, 0] for k, v in ref.states.items()}, data.inputs())
+    for field in OUTPUTS:
+        expected = ref.outputs[field][:, 0]
+        assert np.max(np.abs(out[field] - expected)) <= 1e-12 * max(np.max(np.abs(expected)),
+                                                                     1), field
+    real = load_block(str(tmp_path / "st-real" / f"{name}.st"), "REAL").run(data.inputs())
+    truth = data.truth["F"]
+    err_real = np.sqrt(np.mean((real["force"] - truth) ** 2))
+    err_ref = np.sqrt(np.mean((ref.outputs["force"][:, 0] - truth) ** 2))
+    assert err_real <= 1.01 * err_ref + 1.0, (err_real, err_ref)

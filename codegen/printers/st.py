@@ -82,16 +82,28 @@ def _rewrite(expr: sp.Basic) -> sp.Basic:
     if isinstance(expr, Cbrt):
         (a,) = args
         third = 1 / sp.Float(3)
-        return sp.Piecewise((sp.exp(third * sp.log(a)), a > 0),
-                            (-sp.exp(third * sp.log(-a)), a < 0), (0, True))
+        return sp.Piecewise((_exp_log(third, a), a > 0), (-_exp_log(third, -a), a < 0),
+                            (0, True))
     if isinstance(expr, sp.tanh):
         (a,) = args  # tanh a = sign(a) (1 - e)/(1 + e), e = exp(-2|a|) <= 1: no overflow
         small = sp.exp(-2 * sp.Abs(a))
         return _rewrite(sp.sign(a)) * (1 - small) / (1 + small)
     if isinstance(expr, sp.Pow) and not (expr.exp.is_Integer and expr.exp != 0):
         return _power(args[0], args[1], expr)
-    return expr.func(*args, evaluate=False) if isinstance(expr, sp.Add | sp.Mul) else \
-        expr.func(*args)
+    return _rebuild(expr, args)
+
+
+def _rebuild(expr: sp.Basic, args: list[sp.Basic]) -> sp.Basic:
+    """expr with new arguments, unevaluated: sympy would fold EXP(y LN b) back into b^y."""
+    try:
+        return expr.func(*args, evaluate=False)
+    except TypeError:  # a node without the keyword evaluates nothing anyway
+        return expr.func(*args)
+
+
+def _exp_log(factor: sp.Expr, base: sp.Expr) -> sp.Expr:
+    """EXP(factor * LN(base)), kept as written."""
+    return sp.exp(sp.Mul(factor, sp.log(base, evaluate=False), evaluate=False), evaluate=False)
 
 
 def _power(base: sp.Expr, exponent: sp.Expr, node: sp.Basic) -> sp.Expr:
@@ -103,7 +115,7 @@ def _power(base: sp.Expr, exponent: sp.Expr, node: sp.Basic) -> sp.Expr:
             "for a base that may be negative or an exponent that is not positive; allowed: "
             f"{', '.join(STANDARD_FUNCTIONS)} and the arithmetic operators"
         )
-    return sp.Piecewise((sp.exp(exponent * sp.log(base)), base > 0), (0, True))
+    return sp.Piecewise((_exp_log(exponent, base), base > 0), (0, True))
 
 
 class StExpressionPrinter(C99CodePrinter):
@@ -211,10 +223,7 @@ class StStatements:
             return sp.Symbol(name, real=True)
         if not expr.args or isinstance(expr, sp.Symbol):
             return expr
-        args = [self._lift(a, depth) for a in expr.args]
-        if isinstance(expr, sp.Add | sp.Mul):
-            return expr.func(*args, evaluate=False)
-        return expr.func(*args)
+        return _rebuild(expr, [self._lift(a, depth) for a in expr.args])
 
     def _branch(self, target: str, expr: sp.Piecewise, depth: int) -> None:
         *branches, (last_value, last_condition) = expr.args
