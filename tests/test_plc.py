@@ -282,9 +282,10 @@ def test_simulate_runs_the_st_through_the_executor(tmp_path):
     assert rows[("st-real", "force_error")] < 2 * rows[("float64", "force_error")]
 
 
-@pytest.mark.parametrize(("plant", "scenario", "variant"),
-                         [("heavy", "rate_1kHz", "hosm3"), ("paper", "velocity_edge", "hosm5"),
-                          ("heavy", "heavy_loads", "sta")])
+@pytest.mark.parametrize(("plant", "scenario", "variant"), [
+    pytest.param("heavy", "rate_1kHz", "hosm3", marks=pytest.mark.slow),  # 5-7 s each
+    pytest.param("paper", "velocity_edge", "hosm5", marks=pytest.mark.slow),
+    ("heavy", "heavy_loads", "sta")])
 def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     """Other plants, rates and orders (HOSM N = 3 and 5 print their cube and fifth roots as
     guarded EXP(LN(.) / n)): LREAL one step within 1e-12, REAL closed loop within 1 % (+1 N)
