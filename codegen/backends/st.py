@@ -13,6 +13,7 @@ calls) as they were and reports NON_FINITE_INPUT alone.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -26,7 +27,7 @@ from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram
 from codegen.reference import run_reference
 from codegen.rendering import render
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
 
 #: Samples of the test bench (at fs): the first second of the paper's trapezoid scenario
 #: at 2 kHz, which starts a move under a rising load.
@@ -170,14 +171,19 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     return blocks, body
 
 
+@lru_cache(maxsize=4)
+def _testbench_scenario(config: Config) -> Scenario:
+    """The bench's scenario, simulated once for both estimators and both types."""
+    duration = TESTBENCH_SAMPLES / config.fs
+    return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
+
+
 def testbench_vectors(model: StepModel, config: Config, st_type: StType
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
     """Inputs as the PLC's type holds them, and the float64 reference's outputs and status
     on exactly those inputs."""
-    duration = TESTBENCH_SAMPLES / config.fs
-    scenario = PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
     inputs = {n: v[:TESTBENCH_SAMPLES].astype(st_type.numpy).astype(np.float64)
-              for n, v in scenario.inputs().items()}
+              for n, v in _testbench_scenario(config).inputs().items()}
     ref = run_reference(model, inputs)
     return inputs, {n: v[:, 0] for n, v in ref.outputs.items()}, ref.status[:, 0]
 
