@@ -15,10 +15,10 @@ TYPES = {"st-lreal": "LREAL", "st-real": "REAL"}
 SECTIONS = ("input", "output", "var", "temp", "constant")
 
 
-def figures(generated: Path) -> list[dict]:
+def figures(generated: Path, duration: float = 20.0) -> list[dict]:
     """One row per block: its lines, its variables per section, executor steps per second
-    on the 20 s trapezoid scenario (40,000 calls)."""
-    inputs = PAPER_SCENARIOS["trapezoid"](load_config(), duration=20.0).inputs()
+    on the trapezoid scenario (20 s: 40,000 calls)."""
+    inputs = PAPER_SCENARIOS["trapezoid"](load_config(), duration=duration).inputs()
     rows = []
     for target, real_type in TYPES.items():
         for path in sorted((generated / target).glob("*_observer.st")):

@@ -312,3 +312,15 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     err_real = np.sqrt(np.mean((real["force"] - truth) ** 2))
     err_ref = np.sqrt(np.mean((ref.outputs["force"][:, 0] - truth) ** 2))
     assert err_real <= 1.01 * err_ref + 1.0, (err_real, err_ref)
+
+
+def test_readme_figures_are_the_generated_blocks():
+    """Lines and variables in README's PLC table are those of the committed blocks."""
+    from firmware_sim.st_figures import SECTIONS, figures
+    from tests.conftest import ROOT
+
+    readme = (ROOT / "README.md").read_text()
+    for row in figures(GENERATED, duration=0.5):
+        cells = [str(row["lines"]), *(str(row[s]) for s in SECTIONS)]
+        line = f"| {row['target']} | `{row['block']}` | {' | '.join(cells)} |"
+        assert line in readme, line
