@@ -62,7 +62,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                   limits=(1.0, 1e5)),
     },
     "sta": {
-        "name": Key("name", "sta_observer", "-", "C name prefix of the STA estimator"),
+        "name": Key("name", "sta_observer", "-",
+                    "name of the STA estimator in every target (C prefix, ST block, files)"),
         "L": Key("number", 3.1, "m/s^2", "bound of the acceleration x'' (eq. 10)", positive=True,
                  limits=(1e-6, 1e6)),
         "k1": Key("optional_number", None, "-", "STA gain k1; default 2.028*sqrt(k2) (eq. 10)",
@@ -71,7 +72,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                   positive=True, limits=(1e-6, 1e6)),
     },
     "hosm": {
-        "name": Key("name", "hosm_observer", "-", "C name prefix of the HOSM estimator"),
+        "name": Key("name", "hosm_observer", "-",
+                    "name of the HOSM estimator in every target (C prefix, ST block, files)"),
         "order": Key("number", 4, "-", "number of differentiator states N = r + 1, N >= 3"),
         "L": Key("number", 1040.0, "m/s^N", "bound of the N-th derivative of x (eq. 24)",
                  positive=True, limits=(1e-6, 1e12)),
