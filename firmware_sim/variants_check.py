@@ -5,8 +5,8 @@ sections `standstill`, `hosm_filter` and `variants_q31`; README, "Beyond the pap
   friction machine, RMS of F_hat - F over the holding, moving and reversing samples
   (`firmware_sim.standstill_scenarios.segments`) of each scenario.
 - HOSM filter: eq. (29)'s G on the whole estimate against G on m z3 alone ("inertia"), beside
-  STA, on scenarios of varied motion and load, with the project's sensors and with pressure
-  sensors ten times noisier (with and without the pressure low-pass).
+  STA, on scenarios of varied motion and load, with the project's sensors and with noisier
+  pressure sensors (with and without the pressure low-pass).
 - q31: each variant's integer model against its float64 reference, both against the truth.
 """
 
@@ -116,14 +116,19 @@ def standstill(config: Config) -> dict[str, Any]:
 
 
 #: How much noisier than the project's (firmware_sim.scenarios.Sensors) the pressure
-#: sensors of the noisy runs are.
-NOISIER = 10.0
+#: sensors of the noisy runs are: the saw ten times, the press (slow loads) a hundred.
+NOISIER = {"saw": 10.0, "press": 100.0}
+
 
 def noisy_scenarios(config: Config) -> dict[str, Scenario]:
-    """The press and the saw with pressure sensors NOISIER times noisier."""
-    sensors = Sensors(p_noise=Sensors().p_noise * NOISIER)
-    return {f"press_p_noise_x{NOISIER:g}": press_scenario(config, sensors=sensors),
-            f"saw_p_noise_x{NOISIER:g}": saw_scenario(config, 20.0, sensors=sensors)}
+    """The saw and the press with noisier pressure sensors (NOISIER)."""
+    def sensors(kind: str) -> Sensors:
+        return Sensors(p_noise=Sensors().p_noise * NOISIER[kind])
+
+    return {f"saw_p_noise_x{NOISIER['saw']:g}": saw_scenario(config, 20.0,
+                                                             sensors=sensors("saw")),
+            f"press_p_noise_x{NOISIER['press']:g}": press_scenario(config,
+                                                                   sensors=sensors("press"))}
 
 
 def hosm_filter(config: Config) -> dict[str, Any]:

@@ -42,6 +42,7 @@ def test_pressure_noise_is_read_off_u(factor):
     assert pressure_noise(u) == pytest.approx(_noise_on_u(sensors), rel=0.1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("kind", "best"), [("saw", "inertia"),
                                             ("noisy_press", "inertia+pressure_300")])
 def test_the_prediction_picks_what_the_truth_measures(kind, best):
@@ -56,6 +57,7 @@ def test_the_prediction_picks_what_the_truth_measures(kind, best):
         assert guess["predicted_rms_N"][name] == pytest.approx(error, rel=0.25, abs=5.0), name
 
 
+@pytest.mark.slow
 def test_tune_reports_the_placement_with_and_without_truth(tmp_path, capsys):
     path = tmp_path / "saw.csv"
     save_csv(_run("saw"), path)

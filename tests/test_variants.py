@@ -10,6 +10,7 @@ from __future__ import annotations
 import tempfile
 from dataclasses import replace
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,6 +28,8 @@ from codegen.model.estimators import (
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
+from firmware_sim.bare_metal import run_report
+from firmware_sim.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
 from firmware_sim.harness import build
 from firmware_sim.scenarios import trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
@@ -36,6 +39,7 @@ from firmware_sim.standstill_scenarios import (
     short_long_scenario,
 )
 from firmware_sim.variants_check import rms
+from tests.conftest import require_debian_tools
 
 HOLD = {"friction": {"standstill": "hold"}}
 INERTIA = {"hosm": {"filter": "inertia"}}
@@ -207,6 +211,7 @@ def _generated(key: str) -> str:
     return directory
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
 def test_float64_c_computes_the_variant(key, estimator):
@@ -222,6 +227,7 @@ def test_float64_c_computes_the_variant(key, estimator):
         assert rms(out - expected) < 1e-3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
 def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
@@ -241,3 +247,24 @@ def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
     float64 = rms(_force(key, estimator, "press") - data.truth["F"])
     assert q31 <= 1.01 * float64 + 1.0, (q31, float64)
     assert np.all(out["status"] == 0)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("core", list(CORES))
+@pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
+                                                ("pressure", "hosm")])
+def test_q31_variant_is_bit_exact_on_every_core(key, estimator, core):
+    """The cores the embedded tests run (Cortex-M4F, M3, M0): every output of 3000 press
+    samples equals the integer model's (and so the host's, above)."""
+    require_debian_tools(missing_tools, PACKAGES)
+    config = _config(key)
+    model = build_models(config, estimator)[0]
+    fixed = fixed_programs(config, [build_program(model)])[0]
+    directory = Path(_generated(key)) / "q31"
+    lib = build(directory, model.name)
+    words = {k: v[:3000] for k, v in lib.quantize(_scenario("press").inputs()).items()}
+    firmware = build_firmware(directory, lib, core, words, len(words["x"]), report=True)
+    on_core = run_report(firmware, lib).outputs
+    expected = IntegerModel(fixed).run(words)
+    for field, values in expected.items():
+        np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
