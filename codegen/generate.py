@@ -12,6 +12,7 @@ from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
 from codegen.fixed.formats import Rounding
 from codegen.fixed.lower import FixedProgram, FormatError, lower_program
+from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
@@ -34,15 +35,20 @@ def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedPro
 
 
 def render_all(config: Config, targets: list[str], estimator: str = "all",
-               friction: FrictionLaw | None = None) -> dict[Path, str]:
+               friction: FrictionLaw | None = None,
+               lowered: list[tuple[StepModel, StepProgram, FixedProgram]] | None = None
+               ) -> dict[Path, str]:
     """{relative path: text} of every file of the selection (`<target>/<name>.h`, `.c`,
-    `.st`, ...), nothing written."""
+    `.st`, ...), nothing written. With q31 among the targets, `lowered` (if given) receives
+    each estimator's model, program and q31 lowering, so that `--explain` lowers once."""
     models = build_models(config, estimator, friction)
     programs = [build_program(m) for m in models]
     files: dict[Path, str] = {}
     for target in targets:
         if target == "q31":
             fixed = fixed_programs(config, programs)
+            if lowered is not None:
+                lowered.extend(zip(models, programs, fixed, strict=True))
             rendered = [render_q31_target(p, f, config) for p, f in zip(programs, fixed,
                                                                          strict=True)]
         elif target in ST_TYPES:

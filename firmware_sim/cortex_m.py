@@ -10,6 +10,7 @@ Debian's gcc-arm-none-eabi with newlib, the emulator qemu-system-arm.
 from __future__ import annotations
 
 import re
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,6 +98,18 @@ def emulator(core: str) -> tuple[str, ...]:
     """The QEMU command that runs the core, up to -kernel."""
     spec = CORES[core]
     return ("qemu-system-arm", "-machine", spec.machine, "-cpu", spec.cpu)
+
+
+def code_bytes_at_os(generated: Path, name: str, core: str) -> int:
+    """Bytes of code of the estimator's object file built with -Os for `core` (the size a
+    firmware built for size gets; the instruction counts are of -O2 builds)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        obj = Path(tmp) / f"{name}.o"
+        run_tool(["arm-none-eabi-gcc", *CORES[core].flags, "-std=c99", "-Os",
+                  "-ffunction-sections", "-fdata-sections", f"-I{generated}", "-c",
+                  str(generated / f"{name}.c"), "-o", str(obj)], f"compiling {name} at -Os")
+        out = run_tool(["arm-none-eabi-size", str(obj)], "size").splitlines()[-1]
+    return int(out.split()[0])
 
 
 def linked_library_routines(firmware: Firmware) -> list[str]:

@@ -27,8 +27,8 @@ WRAPPERS = {
     "floor_shr": "smo_floor_shr(x[i], (uint32_t)p)",
     "shr_round": "smo_shr_round(x[i], (uint32_t)p, (smo_rounding_t)r)",
     "sat32": "smo_sat32(x[i])",
-    "add": "smo_add(a[i], b[i])",
-    "neg": "smo_neg(a[i])",
+    "add": "a[i] + b[i]",  # the generated code's + and - on words: plain int32
+    "neg": "-a[i]",
     "mul": "smo_mul(a[i], b[i], (uint32_t)p, (smo_rounding_t)r)",
     "requant": "smo_requant(a[i], (int32_t)p, (smo_rounding_t)r)",
     "abs_sat": "smo_abs(a[i])",
@@ -184,6 +184,18 @@ def test_mulhi_round_is_the_rounded_high_word(c):
     for rounding, words in ((Rounding.NEAREST, out), (Rounding.FLOOR, floored)):
         np.testing.assert_array_equal(run_c(c, "mul", a=a, b=b, p=32, rounding=rounding),
                                       words)
+
+
+def test_armv6m_high_words_at_the_extremes(c_armv6m):
+    """The ARMv6-M high word's partial sums are proven inside int32 at the extremes of both
+    factors' halves: check exactly there (and around), in both roundings."""
+    halves = [0, 1, 0x7FFF, 0x8000, 0xFFFF]
+    values = sorted({v for h in (-0x8000, -1, 0, 1, 0x7FFF) for low in halves
+                     for v in (h * 65536 + low,) if -(2**31) <= v < 2**31} | set(EDGES.tolist()))
+    for x in values:
+        for y in values:
+            assert c_armv6m.lib.mulhi_round(x, y) == (x * y + 2**31) >> 32, (x, y)
+            assert c_armv6m.lib.mulhi_floor(x, y) == (x * y) >> 32, (x, y)
 
 
 @settings(max_examples=300, deadline=None)

@@ -161,9 +161,10 @@ def test_explain_prints_the_format_table(tmp_path):
 
 
 @pytest.mark.parametrize(("toml", "fragments"), [
-    ("[ranges]\np_r = [0.0, 1e12]\np_l = [0.0, 1e12]\n", ["force output", "36 bits",
-                                                          "narrower pressure"]),
-    ("[hosm]\nL = 1e22\n", ["hosm_observer", "z4_hat", "32-bit words carry"]),
+    # inside the configuration's limits, beyond what 32 bits resolve
+    ("[ranges]\nF = [-1e9, 1e9]\n", ["force output", "38 bits", "narrower ranges.F"]),
+    ("[ranges]\nderivatives = [1e9]\n", ["hosm_observer", "z4_hat", "8 bits",
+                                         "narrow the declared [ranges]"]),
 ])
 def test_unholdable_ranges_are_refused_and_nothing_is_written(tmp_path, toml, fragments):
     (tmp_path / "c.toml").write_text(toml)

@@ -14,11 +14,6 @@ import pytest
 from tests.conftest import ROOT, default_config, paper_scenario, reference
 
 DOC = ROOT / "docs" / "semantics.md"
-#: Files that still cite the old, external SPEC.md and that this change may not edit (the
-#: q31 backend belongs to the q31 rewrite); generated/ follows the templates when regenerated.
-NOT_YET = {"codegen/backends/c_q31.py"}
-
-
 def sign(v: float) -> float:
     return float((v > 0) - (v < 0)) if math.isfinite(v := float(v)) else math.nan
 
@@ -158,7 +153,7 @@ def test_the_friction_machine_of_the_page_matches_the_reference_step_by_step():
 
 def test_the_repository_cites_its_own_semantics():
     """No file of the repository sends its reader to SPEC.md, which users never receive."""
-    skip = {".git", "build", "generated", ".hypothesis", ".pytest_cache", ".ruff_cache",
+    skip = {".git", "build", ".hypothesis", ".pytest_cache", ".ruff_cache",
             "smo_codegen.egg-info", "__pycache__"}
     citing = []
     for path in ROOT.rglob("*"):
@@ -166,7 +161,7 @@ def test_the_repository_cites_its_own_semantics():
         if skip & set(relative.parts) or not path.is_file() or path.suffix not in (
                 ".py", ".md", ".jinja", ".toml", ".c", ".h", ".txt", ""):
             continue
-        if str(relative) in NOT_YET or relative == Path("tests/test_semantics_doc.py"):
+        if relative == Path("tests/test_semantics_doc.py"):
             continue
         if "SPEC.md" in path.read_text(encoding="utf-8", errors="replace"):
             citing.append(str(relative))

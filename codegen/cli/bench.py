@@ -243,7 +243,8 @@ CORTEX_INSTRUCTION_GOALS = {("q31", "sta", "m0"): 2000, ("q31", "hosm", "m0"): 2
 #: ... and per core, q31's instructions per step over the generated float32's of the same
 #: estimator, measured in the same run, at most: M4F (an FPU) 1.25, M3 (soft float) 1/6.
 CORTEX_RATIO_GOALS = {"m4": 1.25, "m3": 1 / 6}
-CORTEX_SIZE_GOALS = {"code_bytes": 3072, "state_bytes": 128, "stack_bytes": 96}
+#: Size goals on the M4 (code built with -Os, as firmware built for size is).
+CORTEX_SIZE_GOALS = {"code_bytes_os": 3072, "state_bytes": 128, "stack_bytes": 96}
 
 
 def cortex_m(config: Config, generated: Path) -> dict:
@@ -279,6 +280,7 @@ def cortex_m(config: Config, generated: Path) -> dict:
                     "instructions_per_step_by_function": dict(sorted(
                         by_function.items(), key=lambda kv: -kv[1])),
                     "code_bytes": sizes["estimator_text"],
+                    "code_bytes_os": cm.code_bytes_at_os(generated / target, name, core),
                     "data_bytes": sizes["estimator_data"] + sizes["estimator_bss"],
                     "state_bytes": lib.ffi.sizeof(f"{name}_state_t"),
                     "stack_bytes": stack, "stack_path": path,

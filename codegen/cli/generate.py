@@ -58,21 +58,23 @@ def run(args: argparse.Namespace) -> int:
     if args.explain and "q31" not in targets:
         raise UserError("--explain describes the q31 formats: use it with --target q31 or all")
     config = load_config(args.config)
+    lowered: list = []  # each estimator's (model, program, q31 lowering), for --explain
     if args.testbench:
         written, total = _generate_with_testbench(args, config, targets)
     else:
         if args.recording or args.scenario or args.samples != DEFAULT_SAMPLES:
             raise UserError("--recording, --scenario and --samples choose the test bench's "
                             "samples: use them with --testbench")
-        files = render_all(config, targets, args.estimator)
+        files = render_all(config, targets, args.estimator, lowered=lowered)
         written = write_files({Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
     if args.explain:
-        models = build_models(config, args.estimator)
-        programs = [build_program(m) for m in models]
-        print("\n\n".join(
-            explain(f, simulated_hulls(config, m), force_envelope(config, p))
-            for m, p, f in zip(models, programs, fixed_programs(config, programs), strict=True)))
+        if not lowered:  # the test bench's path renders on its own
+            models = build_models(config, args.estimator)
+            programs = [build_program(m) for m in models]
+            lowered = list(zip(models, programs, fixed_programs(config, programs), strict=True))
+        print("\n\n".join(explain(f, simulated_hulls(config, m), force_envelope(config, p))
+                            for m, p, f in lowered))
     print(f"generate: {written_summary(len(written), total)} in {args.out}")
     return 0
 

@@ -5,8 +5,9 @@ operations of one lowered step."""
 from __future__ import annotations
 
 from codegen.fixed.analysis import DerivedRange
+from codegen.fixed.format_choice import HIGH_WORD_SHIFT, PRODUCT_PRECISION_BITS
 from codegen.fixed.intervals import Interval
-from codegen.fixed.lower import HIGH_WORD_SHIFT, PRODUCT_PRECISION_BITS, FixedProgram, Signal
+from codegen.fixed.program import FixedProgram, Signal
 
 
 def _span(interval: Interval) -> str:

@@ -1,6 +1,7 @@
 """The Python integer model of a q31 estimator: the lowered program printed as one Python
 function over the numpy twins of the C kernels, vectorised over a batch of independent runs
-(int64 arrays [batch]). It is the C printer's twin: the same ops, the same kernels."""
+(int64 arrays [batch]). It is the C printer's twin: the same ops, each kind's Python form
+from its record in `ops.py` beside its C form."""
 
 from __future__ import annotations
 
@@ -9,71 +10,24 @@ from collections.abc import Callable
 import numpy as np
 
 from codegen.fixed import kernels
-from codegen.fixed.lower import FixedProgram, Op
-
-_COMPARE = {"<": "np.less", "<=": "np.less_equal", ">": "np.greater",
-            ">=": "np.greater_equal", "==": "np.equal", "!=": "np.not_equal"}
+from codegen.fixed.ops import KINDS, Op
+from codegen.fixed.program import FixedProgram
 
 
 def _v(name: str) -> str:
     return f"v_{name}"
 
 
-def _expression(op: Op) -> str:
-    a = op.args
-    match op.kind:
-        case "const":
-            return f"np.int64({a[0]})"
-        case "copy":
-            return _v(a[0])
-        case "add":
-            return f"k.add({_v(a[0])}, {_v(a[1])})"
-        case "neg":
-            return f"k.neg({_v(a[0])})"
-        case "mul":
-            return f"k.mul({_v(a[0])}, {_v(a[1])}, {a[2]}, R)"
-        case "requant":
-            return f"k.requant({_v(a[0])}, {a[1]}, R)"
-        case "abs":
-            return f"k.abs_sat({_v(a[0])})"
-        case "sign":
-            return f"k.sign({_v(a[0])}) * {1 << a[1]}"
-        case "sqrt":
-            return f"k.sqrt({_v(a[0])}, {a[1]}, R)"
-        case "exp":
-            return f"k.exp({_v(a[0])}, {a[1]}, {a[2]}, R)"
-        case "ln":
-            return f"k.ln({_v(a[0])}, {a[1]})"
-        case "power":
-            return f"k.power({_v(a[0])}, {a[1]}, {a[2]}, {a[3]}, R)"
-        case "select":
-            return f"np.where({_v(a[0])}, {_v(a[1])}, {_v(a[2])})"
-        case "clamp":
-            return f"k.clamp({_v(a[0])}, {a[1]}, {a[2]})"
-        case "cmpc":
-            return f"{_COMPARE[a[0]]}({_v(a[1])}, {a[2]})"
-        case "cmp":
-            common = max(a[2], a[4])
-            return (f"{_COMPARE[a[0]]}(np.int64({_v(a[1])}) << {common - a[2]}, "
-                    f"np.int64({_v(a[3])}) << {common - a[4]})")
-        case "and":
-            return f"np.logical_and.reduce([{', '.join(map(_v, a))}])"
-        case "or":
-            return f"np.logical_or.reduce([{', '.join(map(_v, a))}])"
-        case "not":
-            return f"np.logical_not({_v(a[0])})"
-    raise NotImplementedError(f"the integer model has no rule for op {op.kind}")
-
-
 def _lines(ops: list[Op]) -> list[str]:
+    """Each op as its kind's Python; a store also reports whether it held its value."""
     lines = []
     for op in ops:
-        if op.kind == "store":
-            lines.append(f"{_v(op.target)}, hit = k.store({_v(op.args[0])}, {op.args[1]}, "
-                         f"{op.args[2]}, {op.args[3]}, R)")
+        expression = KINDS[op.kind].python(op.args)
+        if KINDS[op.kind].sets_status:
+            lines.append(f"{_v(op.target)}, hit = {expression}")
             lines.append("saturated = saturated | hit")
         else:
-            lines.append(f"{_v(op.target)} = {_expression(op)}")
+            lines.append(f"{_v(op.target)} = {expression}")
     return lines
 
 

@@ -32,6 +32,16 @@ static inline int64_t smo_floor_shr(int64_t x, uint32_t s)
 #endif
 }
 
+/* floor(a / 2^s) of a word, s in [0, 31]: the arithmetic shift where the compiler has it. */
+static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
+{
+#if ((-1) >> 1) == -1
+    return a >> s;
+#else
+    return (a >= 0) ? (a >> s) : (-1 - ((-1 - a) >> s));
+#endif
+}
+
 /* x / 2^s rounded as r; s in [0, 62], |x| <= 2^62. */
 static inline int64_t smo_shr_round(int64_t x, uint32_t s, smo_rounding_t r)
 {
@@ -45,22 +55,10 @@ static inline int32_t smo_sat32(int64_t x)
     return (x > INT32_MAX) ? INT32_MAX : ((x < INT32_MIN) ? INT32_MIN : (int32_t)x);
 }
 
-/* The estimator's own arithmetic (smo_add, smo_neg, smo_mul, smo_requant) does not
+/* The estimator's own arithmetic (+ and - on words, smo_mul, smo_requant) does not
  * saturate: the generator has proven, for every input word and every state inside its range,
- * that each result fits its word (codegen/fixed/lower.py, Lowering.check), so there is no
+ * that each result fits its word (codegen/fixed/lowering.py, Lowering.check), so there is no
  * overflow to catch and no saturation to pay for. */
-
-/* a + b, same format. */
-static inline int32_t smo_add(int32_t a, int32_t b)
-{
-    return a + b;
-}
-
-/* -a (never INT32_MIN: proven). */
-static inline int32_t smo_neg(int32_t a)
-{
-    return -a;
-}
 
 /* The exact 64-bit products of two 32-bit words. Cores without a 32 x 32 -> 64 multiply
  * (ARMv6-M: the Cortex-M0) form them from four 16 x 16 products instead of calling the
@@ -115,30 +113,29 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
     return high;
 }
 #elif defined(__ARM_ARCH_6M__)
-/* floor((a b + bias 2^16) / 2^32), bias 0 or 2^15: the bias reaches the high word as the carry
- * out of the middle sum's bit 15; the unsigned high word, less b if a < 0 and a if b < 0, is
- * the signed one. */
-static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, uint32_t bias)
+/* floor((a b + bias 2^16) / 2^32), bias 0 or 2^15, from signed high and unsigned low
+ * halves: a b = ah bh 2^32 + (ah bl + al bh) 2^16 + al bl. Each partial sum below stays
+ * inside int32 for every a and b (t <= 2^31 - 1 and |middle| < 2^31, at the extremes too),
+ * so four 16 x 16 products and no 64-bit arithmetic give the exact high word. */
+static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, int32_t bias)
 {
-    const uint32_t ua = (uint32_t)a;
-    const uint32_t ub = (uint32_t)b;
-    const uint32_t low = (ua & 0xFFFFu) * (ub & 0xFFFFu);
-    const uint32_t cross1 = (ua & 0xFFFFu) * (ub >> 16);
-    const uint32_t cross2 = (ua >> 16) * (ub & 0xFFFFu);
-    const uint32_t middle = (low >> 16) + (cross1 & 0xFFFFu) + (cross2 & 0xFFFFu) + bias;
-    const uint32_t high = (ua >> 16) * (ub >> 16) + (cross1 >> 16) + (cross2 >> 16)
-                          + (middle >> 16) - ((a < 0) ? ub : 0u) - ((b < 0) ? ua : 0u);
-    return (int32_t)high;
+    const int32_t ah = smo_floor_shr32(a, 16u);
+    const int32_t bh = smo_floor_shr32(b, 16u);
+    const int32_t al = (int32_t)((uint32_t)a & 0xFFFFu);
+    const int32_t bl = (int32_t)((uint32_t)b & 0xFFFFu);
+    const int32_t t = (ah * bl) + (int32_t)(((uint32_t)al * (uint32_t)bl) >> 16) + bias;
+    const int32_t middle = (al * bh) + (int32_t)((uint32_t)t & 0xFFFFu);
+    return (ah * bh) + smo_floor_shr32(t, 16u) + smo_floor_shr32(middle, 16u);
 }
 
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
-    return smo_mulhi_biased(a, b, 0x8000u);
+    return smo_mulhi_biased(a, b, 0x8000);
 }
 
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
-    return smo_mulhi_biased(a, b, 0u);
+    return smo_mulhi_biased(a, b, 0);
 }
 #else
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
@@ -151,16 +148,6 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
     return (int32_t)smo_floor_shr(smo_smul32(a, b), 32u);
 }
 #endif
-
-/* floor(a / 2^s) of a word, s in [0, 31]: the arithmetic shift where the compiler has it. */
-static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
-{
-#if ((-1) >> 1) == -1
-    return a >> s;
-#else
-    return (a >= 0) ? (a >> s) : (-1 - ((-1 - a) >> s));
-#endif
-}
 
 /* a / 2^s rounded as r, s in [1, 31], in 32-bit arithmetic: nearest is floor(a / 2^s)
  * plus the first bit shifted out, floor(a / 2^s + 1/2) without forming a + 2^(s-1), which
@@ -283,37 +270,62 @@ static inline uint32_t smo_clz64(uint64_t a)
 #endif
 }
 
-/* floor(sqrt(n)), exact. n is normalised to m = n 4^k in [2^62, 2^64); three Newton steps
- * for 1/sqrt of its top word (multiplications only) give sqrt(m) to a few units, and r is
- * then corrected until r^2 <= n < (r + 1)^2, so the result is exact whatever the estimate. */
-static inline uint64_t smo_isqrt64(uint64_t n)
+/* floor(sqrt(n)), exact, and n - floor(sqrt(n))^2 in *rest. n is normalised to m = n 4^k in
+ * [2^62, 2^64), and 1/sqrt of its top word u in [1/4, 1) is refined from a table seed by
+ * Newton's y (3 - u y^2) / 2: twice in 16-bit words (single 32-bit products, which the
+ * Cortex-M0 has), twice in 32-bit words. That gives sqrt(m) to a few units; the remainder
+ * n - r^2, formed once, then steps r until r^2 <= n < (r + 1)^2 with additions only, so the
+ * result is exact whatever the estimate. */
+static inline uint64_t smo_isqrt64_rest(uint64_t n, uint64_t *rest)
 {
     /* 1/sqrt(u) in s32.30 at the midpoints u = (i + 1/2)/16, i = 4..15: the seeds */
     static const uint32_t rsqrt_seed[12] = { 2024667000u, 1831380208u, 1684624773u, 1568300315u, 1473161629u, 1393471397u, 1325455684u, 1266516759u, 1214800200u, 1168942037u, 1127913670u, 1090922784u };
     uint32_t half_shift;
     uint32_t top;
+    uint32_t u16;
     uint32_t y;
-    uint32_t r;
+    uint64_t r;
+    int64_t remainder;
     int step;
     if (n == 0u) {
+        *rest = 0u;
         return 0u;
     }
     half_shift = smo_clz64(n) >> 1;
     top = (uint32_t)((n << (2u * half_shift)) >> 32); /* u = top / 2^32 in [1/4, 1) */
-    y = rsqrt_seed[(top >> 28) - 4u];
-    for (step = 0; step < 3; ++step) {
+    u16 = top >> 16;                                   /* u, s.16 */
+    y = rsqrt_seed[(top >> 28) - 4u] >> 16;            /* 1/sqrt(u) in (1, 2], s.14 */
+    for (step = 0; step < 2; ++step) {
+        const uint32_t uy2 = (u16 * ((y * y) >> 14)) >> 16;  /* u y^2, s.14 */
+        y = (y * (3u * 16384u - uy2)) >> 15;                 /* y (3 - u y^2) / 2, s.14 */
+    }
+    y <<= 16; /* s.30 */
+    for (step = 0; step < 2; ++step) {
         const uint32_t y2 = (uint32_t)(smo_umul32(y, y) >> 30);       /* y^2, s.30 */
         const uint32_t uy2 = (uint32_t)(smo_umul32(top, y2) >> 32);   /* u y^2, s.30 */
         y = (uint32_t)(smo_umul32(y, 0xC0000000u - uy2) >> 31);      /* y (3 - u y^2) / 2 */
     }
-    r = (uint32_t)((smo_umul32(top, y) >> 30) >> half_shift); /* sqrt(u) 2^32 / 2^half_shift */
-    while (smo_umul32(r, r) > n) {
-        r -= 1u;
+    r = (smo_umul32(top, y) >> 30) >> half_shift; /* sqrt(u) 2^32 / 2^half_shift */
+    if (r > 0xFFFFFFFFu) {
+        r = 0xFFFFFFFFu;
     }
-    while (r < 0xFFFFFFFFu && smo_umul32(r + 1u, r + 1u) <= n) {
+    remainder = (int64_t)(n - smo_umul32((uint32_t)r, (uint32_t)r)); /* a few units of r */
+    while (remainder < 0) {
+        r -= 1u;
+        remainder += (int64_t)(2u * r + 1u);
+    }
+    while ((uint64_t)remainder > 2u * r) {
+        remainder -= (int64_t)(2u * r + 1u);
         r += 1u;
     }
+    *rest = (uint64_t)remainder;
     return r;
+}
+
+static inline uint64_t smo_isqrt64(uint64_t n)
+{
+    uint64_t rest;
+    return smo_isqrt64_rest(n, &rest);
 }
 
 /* sqrt(a) for a >= 0 in frac f, result in frac g with shift = 2g - f in [0, 33]; a < 0 gives
@@ -321,8 +333,9 @@ static inline uint64_t smo_isqrt64(uint64_t n)
 static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
 {
     const uint64_t n = (uint64_t)((a > 0) ? a : 0) << shift;
-    uint64_t root = smo_isqrt64(n);
-    if (r == SMO_ROUND_NEAREST && n - smo_umul32((uint32_t)root, (uint32_t)root) > root) {
+    uint64_t rest;
+    uint64_t root = smo_isqrt64_rest(n, &rest);
+    if (r == SMO_ROUND_NEAREST && rest > root) {
         root += 1u;
     }
     return smo_sat32((int64_t)root);

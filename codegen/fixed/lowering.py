@@ -1,0 +1,509 @@
+"""The fixed-point lowering of one section (init or step): sympy expressions become
+three-address integer operations (`ops.py`), each in its own 32-bit format.
+
+Every signal gets a format (`format_choice.py`) that holds its interval: inputs their
+declared range, states the range derived from the declared envelope (`analysis`), every other
+signal the interval analysis of one step from those, so that no operation can leave its
+format for any input (inputs are clamped to their ranges first) and any state inside its
+range: `check` proves it, op by op, from the kinds' rules. A state store is the one place a
+value can leave its range (the machine left its envelope): it is held at the range's bound and
+raises STATE_SATURATED, unless the value is proven inside it. A value computed in a branch is
+computed from operands clamped to the branch's conditions, so that the branch not taken
+cannot overflow either. Constants are quantised in the format that keeps their precision,
+products are formed in 64 bits (their high word where the error budget allows), and every
+right shift rounds as configured.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import ChainMap
+from dataclasses import replace
+from fractions import Fraction
+
+import sympy as sp
+
+from codegen.fixed.error_budget import OWN_TIGHTENING_LSBS, OneSignalBounds, OwnErrors
+from codegen.fixed.format_choice import (
+    HIGH_WORD_SHIFT,
+    MAX_PRODUCT_SHIFT,
+    fits,
+    format_for,
+    keeps_precision,
+)
+from codegen.fixed.formats import QFormat, Rounding
+from codegen.fixed.intervals import Interval, bound, narrow, narrowed
+from codegen.fixed.kernels import power_constant
+from codegen.fixed.ops import (
+    LN_FRAC,
+    SIGN_FRAC,
+    Op,
+    Operand,
+    computed_interval,
+    error_bound,
+    intersect,
+    shift_rounding,
+)
+from codegen.fixed.program import Decision, Signal
+from codegen.fixed.refusal import FormatError
+from codegen.program.powers import Cbrt, RootN, Sqrt
+
+#: Exponents below this are clamped to it: e^-64 < 2^-92 is 0 in every 32-bit format.
+EXP_FLOOR = -64.0
+
+
+class Lowering(OneSignalBounds):
+    """Lowers the expressions of one section (init or step) into `ops`."""
+
+    def __init__(self, rounding: Rounding, env: dict[sp.Symbol, Operand]) -> None:
+        self.rounding = rounding
+        self.env = dict(env)
+        self.ops: list[Op] = []
+        self.counter = 0
+        self.memo: dict[sp.Basic, Operand] = {}
+        self.bounds_env: dict | None = None
+        self.bounds_cache: dict = {}
+        self.context = "a signal"
+        self.by_name: dict[str, Operand] = {o.name: o for o in env.values()}
+        self.decisions: list[Decision] = []
+        #: the section's named temporaries, for error bounds through one signal
+        self.definitions: dict[sp.Symbol, sp.Basic] = {}
+        self.op_of: dict[str, Op] = {}
+        self.clamps: dict[tuple[str, int, int], Operand] = {}
+        #: the comparisons made, by their integer form: a comparison is made once
+        self.comparisons: dict[tuple[str, tuple], Operand] = {}
+        #: signals a branch narrowed and that get clamped where the branch first uses them
+        self.pending: set[sp.Symbol] = set()
+
+    # --- helpers -------------------------------------------------------------------------
+    def _name(self) -> str:
+        self.counter += 1
+        return f"q{self.counter}"
+
+    def emit(self, kind: str, args: tuple, fmt: QFormat | None, interval: Interval,
+             target: str | None = None, error: float | None = None,
+             own: float | None = None, check: bool = True) -> Operand:
+        """Append one op. With `check`, prove that its value fits its format: the interval
+        holds the exact value, and the value computed is within its own rounding of it."""
+        name = target or self._name()
+        op = Op(name, kind, args, fmt)
+        self.ops.append(op)
+        self.op_of[name] = op
+        if error is None:
+            error = error_bound(op, self.by_name, self.rounding)
+        if own is None:
+            own = error_bound(op, OwnErrors(self.by_name), self.rounding)
+        reach = None if fmt is None else intersect(
+            self._reach(op), Interval(interval.low - own, interval.high + own))
+        operand = Operand(name, fmt, interval, error, own, reach)
+        self.by_name[name] = operand
+        if check:
+            self.check(operand)
+        return operand
+
+    def _reach(self, op: Op) -> Interval:
+        """Where the value computed by `op` can be, from where its operands' values can be
+        (not their exact values): the op's image of those, widened by its own rounding with
+        its operands taken as exact. Unlike `interval` +- `own`, this needs no Lipschitz
+        bound, so it stays tight through |e|^(1/5) near e = 0."""
+        known = self.by_name
+        exact = {n: Operand(n, o.fmt, o.reached) for n, o in known.items()
+                 if n in op.args and isinstance(n, str)}
+        return computed_interval(op, ChainMap(exact, known), self.rounding)
+
+    @staticmethod
+    def _within(operand: Operand, interval: Interval) -> Operand:
+        """The operand's reach narrowed by `interval` (the exact value's) +- its own rounding."""
+        return replace(operand, reach=intersect(operand.reached, Interval(
+            interval.low - operand.own, interval.high + operand.own)))
+
+    def check(self, operand: Operand) -> None:
+        """The proof that an op cannot leave its format (for any input, any state in its
+        range), or the error that says the lowering got it wrong."""
+        reached = operand.reached
+        if not fits(operand):
+            raise FormatError(
+                f"{self.context}: {operand.name} in {operand.fmt} can reach "
+                f"[{reached.low:.6g}, {reached.high:.6g}], beyond its 32-bit word, and the "
+                "lowering cannot prove otherwise; narrow the declared [ranges] that feed it "
+                "(if they are physical, this is a bug of codegen/fixed/lowering.py: report it)")
+
+    # --- error bounds ----------------------------------------------------------------------
+    def _rounding(self, fmt: QFormat | None, shift: int) -> float:
+        return shift_rounding(self.rounding, fmt, shift)
+
+    def intervals(self) -> dict[sp.Symbol, Interval]:
+        return {s: o.interval for s, o in self.env.items()}
+
+    def interval_of(self, expr: sp.Basic) -> Interval:
+        if self.bounds_env is not self.env:
+            self.bounds_env, self.bounds_cache = self.env, {}
+        return bound(expr, self.intervals(), self.lsbs(), self.bounds_cache)
+
+    def to_format(self, operand: Operand, fmt: QFormat, interval: Interval | None = None
+                  ) -> Operand:
+        """The operand requantised into fmt; `interval`, where given, is the enclosure of the
+        expression that fmt was chosen for, tighter than the operand's (which a product's
+        factors give), and the caller checks the result once its errors are final."""
+        if operand.fmt == fmt:
+            return operand
+        shift = operand.fmt.frac_bits - fmt.frac_bits
+        if self._is_constant(operand.name):  # folded: the constant in the new format
+            return self.constant(operand.interval.low, fmt)
+        product = self.op_of.get(operand.name)
+        if product is not None and product.kind == "mul" and shift > 0 \
+                and product.args[2] + shift <= MAX_PRODUCT_SHIFT:
+            return self._fused_product(product, shift, fmt, operand, interval)
+        if not -32 <= shift <= 62:
+            raise FormatError(
+                f"{self.context}: a term in {operand.fmt} would need a shift of {shift} bits "
+                f"to join {fmt}: the values meeting there span more than 32-bit words carry; "
+                "narrow the declared [ranges], or the L or gains that make them so large")
+        within = operand.interval if interval is None else intersect(operand.interval,
+                                                                       interval)
+        return self.emit("requant", (operand.name, shift), fmt, within,
+                         check=interval is None)
+
+    def _fused_product(self, product: Op, shift: int, fmt: QFormat, operand: Operand,
+                       interval: Interval | None) -> Operand:
+        """A product moved to a coarser format as one product with the longer shift: one
+        rounding instead of two (the first product, if nothing else uses it, is dropped as
+        dead). A constant factor is requantised so that the shift is 32, the high word
+        (SMMULR): its rounding then costs at most 1/4 LSB of the result, since the bits it
+        drops are below the result's LSB by the factor's own magnitude."""
+        left, right, first_shift = product.args
+        total = first_shift + shift
+        factors = [self.by_name[left], self.by_name[right]]
+        constant = next((f for f in factors if self._is_constant(f.name)), None)
+        if constant is not None and total > HIGH_WORD_SHIFT:
+            other = factors[1] if constant is factors[0] else factors[0]
+            normalised = QFormat(constant.fmt.frac_bits - (total - HIGH_WORD_SHIFT))
+            constant = self.constant(constant.interval.low, normalised)
+            factors, total = [constant, other], HIGH_WORD_SHIFT
+        within = operand.interval if interval is None else intersect(operand.interval,
+                                                                       interval)
+        return self.emit("mul", (factors[0].name, factors[1].name, total), fmt, within,
+                         check=interval is None)
+
+    def _is_constant(self, name: str) -> bool:
+        op = self.op_of.get(name)
+        return op is not None and op.kind == "const"
+
+    def store(self, value: Operand, signal: Signal) -> Operand:
+        """`value` moved to the signal's format and held inside its range, setting
+        STATE_SATURATED where it was outside (only when the machine left its envelope)."""
+        low = math.ceil(math.ldexp(signal.interval.low, signal.fmt.frac_bits))
+        high = math.floor(math.ldexp(signal.interval.high, signal.fmt.frac_bits))
+        shift = value.fmt.frac_bits - signal.fmt.frac_bits
+        rounding = self._rounding(signal.fmt, shift)
+        # the word stored is an integer of the signal's format: its reach, on that grid
+        lowest = math.ceil(math.ldexp(value.reached.low - rounding, signal.fmt.frac_bits))
+        highest = math.floor(math.ldexp(value.reached.high + rounding, signal.fmt.frac_bits))
+        if low <= lowest and highest <= high:
+            moved = self.to_format(value, signal.fmt)
+            self.check(moved)
+            return moved  # proven inside the range for every input: no hold, no status
+        return self.emit("store", (value.name, shift, low, high), signal.fmt, signal.interval)
+
+    def _quantized(self, value: float, fmt: QFormat) -> int:
+        """The integer of a constant in fmt; one that fmt cannot hold is a lowering error,
+        never a silently saturated constant."""
+        integer = fmt.quantize(value, Rounding.NEAREST)
+        if abs(fmt.to_float(integer) - value) > fmt.lsb:
+            raise FormatError(f"{self.context}: the constant {value:.6g} does not fit {fmt}; "
+                              "this is a bug of codegen/fixed/lowering.py: report it")
+        return integer
+
+    def constant(self, value: float, fmt: QFormat | None = None) -> Operand:
+        fmt = fmt or QFormat.for_range(value, value)
+        integer = self._quantized(value, fmt)
+        error = abs(fmt.to_float(integer) - value)
+        return self.emit("const", (integer,), fmt, Interval(value, value), error=error,
+                         own=error)
+
+    # --- expressions -------------------------------------------------------------------------
+    def lower(self, expr: sp.Basic, target: str | None = None) -> Operand:
+        if expr.is_Symbol:
+            operand = self.env[expr]
+            if expr in self.pending and operand.fmt is not None:
+                operand = self.env[expr] = self._clamped(operand)
+                self.pending = self.pending - {expr}
+            if target is None:
+                return operand
+            return self.emit("copy", (operand.name,), operand.fmt, operand.interval, target)
+        if expr in self.memo and target is None:
+            return self.memo[expr]
+        operand = self._lower(expr, target)
+        self.memo[expr] = operand
+        return operand
+
+    def _lower(self, expr: sp.Basic, target: str | None) -> Operand:
+        if isinstance(expr, sp.logic.boolalg.Boolean) and not expr.is_Symbol:
+            return self._boolean(expr, target)
+        interval = self.interval_of(expr)
+        fmt = format_for(interval)
+        if expr.is_Number:
+            integer = self._quantized(float(expr), fmt)
+            error = abs(fmt.to_float(integer) - float(expr))
+            return self.emit("const", (integer,), fmt, interval, target, error=error,
+                             own=error)
+        result = self.finish(self._operation(expr, fmt, interval), fmt, target, interval)
+        better = self._through_one_signal(expr, result, "error")
+        if better is not None and better < result.error:
+            result = replace(result, error=better)
+        result = self._within(result, interval)
+        if result.own > OWN_TIGHTENING_LSBS * result.fmt.lsb:  # worth the one-signal bound
+            better = self._through_one_signal(expr, result, "own")
+            if better is not None and better < result.own:
+                result = self._within(replace(result, own=better), interval)
+        self.by_name[result.name] = result
+        self.check(result)
+        return result
+
+    def _operation(self, expr: sp.Basic, fmt: QFormat, interval: Interval) -> Operand:
+        """The operation of one node, its result in some format (`_lower` moves it to fmt)."""
+        if isinstance(expr, sp.Add):
+            return self._sum(expr, fmt, interval)
+        if isinstance(expr, sp.Mul):
+            return self._product(expr.as_coeff_mul(), fmt, interval)
+        if isinstance(expr, sp.Pow) and expr.exp.is_Integer and expr.exp > 1:
+            return self._product((sp.Integer(1), (expr.base,) * int(expr.exp)), fmt, interval)
+        if isinstance(expr, sp.Abs):
+            inner = self.lower(expr.args[0])
+            return self.emit("abs", (inner.name,), inner.fmt, interval)
+        if isinstance(expr, sp.sign):
+            inner = self.lower(expr.args[0])
+            result = self.emit("sign", (inner.name, SIGN_FRAC), QFormat(SIGN_FRAC), interval)
+            self.decisions.append(Decision(result.name, expr))
+            return result
+        if isinstance(expr, Sqrt):
+            return self._sqrt(expr, fmt, interval)
+        if isinstance(expr, Cbrt | RootN):
+            n = 3 if isinstance(expr, Cbrt) else int(expr.args[1])
+            inner = self._bounded_frac(self.lower(expr.args[0]), 31)
+            return self.emit("power", (inner.name, inner.fmt.frac_bits, power_constant(1, n),
+                                       fmt.frac_bits), fmt, interval)
+        if isinstance(expr, sp.exp):
+            inner = self._bounded_frac(self._exp_argument(self.lower(expr.args[0])), 32)
+            return self.emit("exp", (inner.name, inner.fmt.frac_bits, fmt.frac_bits), fmt,
+                             interval)
+        if isinstance(expr, sp.log):
+            argument = self.lower(expr.args[0])
+            inner = self._bounded_frac(argument, 31)
+            if inner is not argument and argument.interval.low > 0:
+                # The requantisation can round a positive argument of a few LSB to 0: keep
+                # it at least one LSB, as the branch that guards the log promises.
+                inner = self.emit("clamp", (inner.name, 1, inner.fmt.max_int), inner.fmt,
+                                  inner.interval, error=inner.error + inner.fmt.lsb,
+                                  own=inner.own + inner.fmt.lsb)
+            return self.emit("ln", (inner.name, inner.fmt.frac_bits), QFormat(LN_FRAC), interval)
+        if isinstance(expr, sp.Piecewise):
+            return self._select(expr, fmt, interval)
+        raise NotImplementedError(
+            f"the q31 lowering has no rule for {type(expr).__name__} in {expr}; add one to "
+            "codegen/fixed/lowering.py (and, for a new kind of op, its record to ops.py)"
+        )
+
+    def _exp_argument(self, operand: Operand) -> Operand:
+        """An exponent that can fall below EXP_FLOOR, clamped there (at the floor or one LSB
+        below): e^y is below 2^-92 there, 0 in every format, so the clamp changes no result,
+        and the argument fits a 32-bit word for the kernel however steep the Stribeck curve
+        ((|v| / V)^delta). The clamp is 1-Lipschitz, so its error is the operand's."""
+        if operand.interval.low >= EXP_FLOOR:
+            return operand
+        floor = math.floor(math.ldexp(EXP_FLOOR, operand.fmt.frac_bits))
+        interval = Interval(operand.fmt.to_float(floor), max(operand.interval.high,
+                                                              operand.fmt.to_float(floor)))
+        return self.emit("clamp", (operand.name, floor, operand.fmt.max_int), operand.fmt,
+                         interval, error=operand.error, own=operand.own)
+
+    def _bounded_frac(self, operand: Operand, most: int) -> Operand:
+        """The operand with at most `most` (and at least 0) fractional bits, for a kernel."""
+        frac = min(max(operand.fmt.frac_bits, 0), most)
+        return self.to_format(operand, QFormat(frac)) if frac != operand.fmt.frac_bits else operand
+
+    def finish(self, operand: Operand, fmt: QFormat, target: str | None,
+               interval: Interval) -> Operand:
+        """The operand in `fmt` (chosen for the expression's `interval`), under the name
+        `target` when one is asked for; unchecked until `_lower` has its final errors. An
+        operand coarser than fmt (a high-word product) stays as it is: shifting it left
+        would add no bits, only an operation."""
+        if operand.fmt is None or operand.fmt.frac_bits >= fmt.frac_bits:
+            operand = self.to_format(operand, fmt, interval)
+        else:
+            fmt = operand.fmt
+        if target is None or operand.name == target:
+            return operand
+        return self.emit("copy", (operand.name,), fmt, operand.interval, target, check=False)
+
+    def _sum(self, expr: sp.Add, fmt: QFormat, interval: Interval) -> Operand:
+        """The terms added in one working format that holds every term and every partial
+        sum (which can exceed the sum's own interval when terms cancel), then moved to fmt."""
+        lowered = [None if arg.is_Number else self.lower(arg) for arg in expr.args]
+        spans = [Interval(float(a), float(a)) if o is None else o.interval
+                 for a, o in zip(expr.args, lowered, strict=True)]
+        partials = list(itertools.accumulate(spans, lambda a, b: a + b))
+        work = interval
+        for span in [*spans, *partials[:-1]]:
+            work = work.hull(span)
+        work_fmt = format_for(work)
+        coarsest = min((o.fmt for o in lowered if o is not None), default=work_fmt)
+        if coarsest.frac_bits < work_fmt.frac_bits and keeps_precision(coarsest, work):
+            work_fmt = coarsest  # the terms come as high words: no left shift to add them
+        terms = [self.constant(float(arg), work_fmt) if operand is None
+                 else self.to_format(operand, work_fmt)
+                 for arg, operand in zip(expr.args, lowered, strict=True)]
+        result = terms[0]
+        for term, partial in zip(terms[1:], partials[1:], strict=True):
+            last = term is terms[-1]
+            result = self.emit("add", (result.name, term.name), work_fmt,
+                               intersect(partial, interval) if last else partial)
+        return result  # `finish` moves it to fmt, or keeps it where fmt is finer
+
+    def _product(self, coeff_factors: tuple, fmt: QFormat, interval: Interval) -> Operand:
+        coefficient, factors = coeff_factors
+        negate = coefficient == -1
+        operands = [self.lower(f) for f in factors]
+        if not negate and coefficient != 1:
+            operands.insert(0, self.constant(float(coefficient)))
+        result = operands[0]
+        for operand in operands[1:]:
+            partial = result.interval * operand.interval
+            part_fmt = format_for(partial)
+            both = result.fmt.frac_bits + operand.fmt.frac_bits
+            shift = both - part_fmt.frac_bits
+            if shift < 0:  # the exact product already fits: keep all its bits
+                part_fmt, shift = QFormat(both), 0
+            elif shift < HIGH_WORD_SHIFT and keeps_precision(QFormat(both - HIGH_WORD_SHIFT),
+                                                              partial):
+                part_fmt, shift = QFormat(both - HIGH_WORD_SHIFT), HIGH_WORD_SHIFT
+            result = self.emit("mul", (result.name, operand.name, shift), part_fmt, partial)
+        if negate:
+            result = self._negated(result, fmt, interval)
+        return result
+
+    def _negated(self, product: Operand, fmt: QFormat, interval: Interval) -> Operand:
+        """-product: a product by a constant takes the constant's negation (the same
+        product, no negation); otherwise a negation in the product's format where that is
+        coarser than fmt (no left shift first)."""
+        op = self.op_of.get(product.name)
+        if op is not None and op.kind == "mul":
+            constant = next((self.by_name[a] for a in op.args[:2] if self._is_constant(a)), None)
+            if constant is not None and constant.interval.low != constant.fmt.min_value:
+                other = op.args[1] if op.args[0] == constant.name else op.args[0]
+                negated = self.constant(-constant.interval.low, constant.fmt)
+                return self.emit("mul", (negated.name, other, op.args[2]), product.fmt,
+                                 interval)
+        if product.fmt.frac_bits > fmt.frac_bits:
+            product = self.to_format(product, fmt)
+        return self.emit("neg", (product.name,), product.fmt, interval)
+
+    def _sqrt(self, expr: Sqrt, fmt: QFormat, interval: Interval) -> Operand:
+        inner = self.lower(expr.args[0])
+        g = fmt.frac_bits
+        if 2 * g < inner.fmt.frac_bits:
+            inner = self.to_format(inner, QFormat(2 * g))
+        g = min(g, (33 + inner.fmt.frac_bits) // 2)  # the radicand has 64 bits at most
+        return self.emit("sqrt", (inner.name, 2 * g - inner.fmt.frac_bits), QFormat(g),
+                         interval)
+
+    def _select(self, expr: sp.Piecewise, fmt: QFormat, interval: Interval) -> Operand:
+        """Nested selects. Every branch is computed (straight-line code, as in the integer
+        model), each from its operands clamped to where its conditions hold, so that the
+        branches not taken stay inside their formats too (log q of a clamped q >= 1 LSB)."""
+        branches = []
+        outer_env, outer_memo, outer_pending = self.env, self.memo, self.pending
+        outer = self.intervals()
+        reached = outer
+        # Where the signals' computed values can be: a branch none of them takes is left out.
+        possible: dict | None = {s: o.reached for s, o in outer_env.items()}
+        for value, cond in expr.args:
+            if possible is None:
+                break  # an earlier condition holds for every value: nothing comes here
+            if cond is not sp.true and narrowed(cond, possible, True, self.lsbs()) is None:
+                continue  # this condition holds for no value: the branch is never taken
+            here = reached if cond is sp.true else narrow(cond, reached, True, self.lsbs())
+            self.env = {s: replace(o, interval=here.get(s, o.interval))
+                        for s, o in outer_env.items()}
+            self.pending = outer_pending | {s for s, o in outer_env.items()
+                                            if here.get(s, o.interval) != o.interval}
+            outer_names = {o.name: self.by_name[o.name] for o in outer_env.values()}
+            self.by_name.update({o.name: o for o in self.env.values()})
+            # Operands lowered under narrowed intervals must not serve outside the branch.
+            self.memo = outer_memo if here == outer else {}
+            operand = (self.constant(float(value), fmt) if value.is_Number
+                       else self.to_format(self.lower(value), fmt))
+            self.env, self.memo, self.pending = outer_env, outer_memo, outer_pending
+            self.by_name.update(outer_names)
+            if cond is sp.true:
+                branches.append((operand, None))
+                break
+            possible = narrowed(cond, possible, False, self.lsbs())
+            branches.append((operand, None if possible is None else self.lower(cond)))
+            reached = narrow(cond, reached, False, self.lsbs())
+        result = branches[-1][0]
+        for operand, cond in reversed(branches[:-1]):
+            result = self.emit("select", (cond.name, operand.name, result.name), fmt, interval)
+        return result
+
+    def _clamped(self, operand: Operand) -> Operand:
+        """A signal clamped to its interval as a branch narrowed it, where the branch first
+        uses it. Clamping never adds error: it is 1-Lipschitz and, when the branch is
+        taken, the exact value is inside."""
+        interval = operand.interval
+        low = math.ceil(math.ldexp(interval.low, operand.fmt.frac_bits))
+        high = math.floor(math.ldexp(interval.high, operand.fmt.frac_bits))
+        key = (operand.name, low, high)
+        if key not in self.clamps:
+            self.clamps[key] = self.emit("clamp", (operand.name, low, high), operand.fmt,
+                                         interval, error=operand.error, own=operand.own)
+        return self.clamps[key]
+
+    # --- booleans --------------------------------------------------------------------------
+    def _boolean(self, expr: sp.Basic, target: str | None) -> Operand:
+        flag = Interval(0.0, 1.0)
+        if isinstance(expr, sp.And | sp.Or):
+            args = tuple(self.lower(a).name for a in expr.args)
+            return self.emit("and" if isinstance(expr, sp.And) else "or", args, None, flag,
+                             target)
+        if isinstance(expr, sp.Not):
+            return self.emit("not", (self.lower(expr.args[0]).name,), None, flag, target)
+        if isinstance(expr, sp.core.relational.Relational):
+            return self._compare(expr, target)
+        raise NotImplementedError(f"the q31 lowering has no rule for {expr}")
+
+    def _compare(self, expr: sp.core.relational.Relational, target: str | None) -> Operand:
+        flag = Interval(0.0, 1.0)
+        lhs, rhs, op = expr.lhs, expr.rhs, expr.rel_op
+        if lhs.is_Number and not rhs.is_Number:
+            lhs, rhs = rhs, lhs
+            op = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}[op]
+        left = self.lower(lhs)
+        if rhs.is_Number:
+            # x op c on the integer k of x (value k 2^-f), exactly: compare k with c 2^f.
+            scaled = Fraction(float(rhs)) * Fraction(2) ** left.fmt.frac_bits
+            op, limit = _integer_comparison(op, scaled)
+            kind, args = "cmpc", (op, left.name, limit)
+        else:
+            right = self.lower(rhs)
+            kind, args = "cmp", (op, left.name, left.fmt.frac_bits, right.name,
+                                 right.fmt.frac_bits)
+        known = self.comparisons.get((kind, args))
+        if known is not None and target is None:
+            return known  # the same words compared the same way: one comparison (p_l < 0)
+        result = self.emit(kind, args, None, flag, target)
+        self.comparisons[(kind, args)] = result
+        self.decisions.append(Decision(result.name, expr))
+        return result
+
+
+
+def _integer_comparison(op: str, scaled: Fraction) -> tuple[str, int]:
+    """An integer comparison `k op' n` equivalent to `k op scaled` for every integer k."""
+    if scaled.denominator == 1:
+        return op, int(scaled)
+    floor = math.floor(scaled)
+    never, always = ("<", -(2**62)), (">", -(2**62))
+    return {"<": ("<=", floor), "<=": ("<=", floor), ">": (">", floor), ">=": (">", floor),
+            "==": never, "!=": always}[op]

@@ -1,0 +1,58 @@
+"""The lowered estimator: its interface's formats, and the op lists of init and step."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from codegen.fixed.formats import QFormat, Rounding
+from codegen.fixed.intervals import Interval
+from codegen.fixed.ops import Op
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A sign or comparison of the step: the operand that holds it and its expression."""
+
+    operand: str
+    expr: sp.Basic
+
+
+@dataclass
+class Signal:
+    """A signal of the fixed-point program: an input, state or output with its format."""
+
+    name: str
+    fmt: QFormat
+    interval: Interval
+    source: str
+
+
+@dataclass
+class FixedProgram:
+    """The lowered estimator: formats of its interface and the op lists of init and step."""
+
+    name: str
+    rounding: Rounding
+    inputs: list[Signal]
+    states: list[Signal]
+    outputs: list[Signal]
+    flags: list[tuple[str, int, str]]  # (name, bit, meaning)
+    init_ops: list[Op] = field(default_factory=list)
+    init_states: dict[str, str] = field(default_factory=dict)  # state -> operand name
+    step_ops: list[Op] = field(default_factory=list)
+    step_outputs: dict[str, str] = field(default_factory=dict)
+    step_states: dict[str, str] = field(default_factory=dict)
+    step_flags: dict[str, str] = field(default_factory=dict)  # flag name -> boolean operand
+    temporaries: list[Signal] = field(default_factory=list)
+    #: one-step error bounds of outputs and next states ("out.<name>", "state.<name>"),
+    #: valid when every decision comes out as in float64 arithmetic
+    step_errors: dict[str, float] = field(default_factory=dict)
+    decisions: list[Decision] = field(default_factory=list)
+
+    def op_count(self) -> dict[str, int]:
+        counts: dict[str, int] = {}
+        for op in self.step_ops:
+            counts[op.kind] = counts.get(op.kind, 0) + 1
+        return counts

@@ -1,0 +1,63 @@
+"""The refusal policy of the q31 target: the precision the estimate needs, and the
+message that says which keys to change when 32 bits cannot give it."""
+
+from __future__ import annotations
+
+import math
+
+import sympy as sp
+
+from codegen.fixed.program import FixedProgram
+from codegen.program import StepProgram
+
+#: The coarsest force output accepted: 1/16 N, sixteen times finer than the 1 N RMS that the
+#: q31 estimate is to keep from float64.
+FORCE_LSB_LIMIT = 2.0**-4
+#: A state that tracks an input (initialised from it, as x1_hat tracks x) must resolve the
+#: input's declared range to this many bits, or e = x - x1_hat loses its meaning.
+TRACKING_BITS = 20
+#: The top differentiator state must resolve its per-step change in the sliding mode
+#: (Ts k2 for STA, Ts k_N L for HOSM) to this many bits, or the injection loses its effect.
+STEP_CHANGE_BITS = 8
+
+
+class FormatError(ValueError):
+    """A signal cannot be held in 32 bits with the precision it needs: what and what to do."""
+
+
+def refuse_imprecise(program: StepProgram, fixed: FixedProgram) -> None:
+    """Raise FormatError where the formats the envelope gives leave the estimate without the
+    precision it needs: a tracking state, the top differentiator state, the force."""
+    for name, expr in program.init.results:
+        tracked = [s for s in fixed.inputs if sp.Symbol(s.name, real=True) in expr.free_symbols]
+        state = next(s for s in fixed.states if s.name == name)
+        for source in tracked:
+            needed = (source.interval.high - source.interval.low) * 2.0**-TRACKING_BITS
+            if state.fmt.lsb > needed:
+                raise FormatError(
+                    f"{program.name}: state {name} tracks input {source.name} but its range "
+                    f"[{state.interval.low:.4g}, {state.interval.high:.4g}] leaves it "
+                    f"{state.fmt} (LSB {state.fmt.lsb:.3g}), coarser than {TRACKING_BITS} bits "
+                    f"of {source.name}'s declared range (LSB {needed:.3g}); lower the "
+                    "differentiator's L or gains, narrow the declared range, or, for a range "
+                    "far from 0, measure the stroke from a reference inside it")
+    for state in program.states:
+        if state.step_change is None:
+            continue
+        signal = next(s for s in fixed.states if s.name == state.name)
+        needed = state.step_change * 2.0**-STEP_CHANGE_BITS
+        if signal.fmt.lsb > needed:
+            raise FormatError(
+                f"{program.name}: state {state.name} moves by {state.step_change:.3g} a step "
+                f"in the sliding mode and needs an LSB of {needed:.3g} ({STEP_CHANGE_BITS} "
+                f"bits of it), but its range [{signal.interval.low:.4g}, "
+                f"{signal.interval.high:.4g}] leaves it {signal.fmt} (LSB {signal.fmt.lsb:.3g})"
+                "; narrow the declared [ranges] (v, a, derivatives) or q31.margin")
+    force = next(s for s in fixed.outputs if s.name == "force")
+    if force.fmt.lsb > FORCE_LSB_LIMIT:
+        needed = math.ceil(math.log2(force.interval.magnitude / FORCE_LSB_LIMIT)) + 1
+        raise FormatError(
+            f"{program.name}: the force output spans [{force.interval.low:.4g}, "
+            f"{force.interval.high:.4g}] N, which needs {needed} bits at an LSB of "
+            f"{FORCE_LSB_LIMIT:g} N but gets {force.fmt} (LSB {force.fmt.lsb:g} N) in 32; "
+            "declare narrower pressure [ranges] (p_r, p_l), or a narrower ranges.F")
