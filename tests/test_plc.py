@@ -324,3 +324,11 @@ def test_readme_figures_are_the_generated_blocks():
         cells = [str(row["lines"]), *(str(row[s]) for s in SECTIONS)]
         line = f"| {row['target']} | `{row['block']}` | {' | '.join(cells)} |"
         assert line in readme, line
+
+
+def test_a_comment_cannot_close_itself():
+    """A meaning or preamble text with `*)` in it would end the ST comment early."""
+    from codegen.backends.st import StVariable, comment_text
+
+    assert comment_text("s*(x) (*note*)") == "s*(x) ( *note* )"
+    assert StVariable("v", "REAL", "a *) b").comment == "a * ) b"

@@ -37,6 +37,11 @@ RESET = "reset"
 INITIALISED = "initialised"
 
 
+def comment_text(text: str) -> str:
+    """Text that cannot end or nest an ST comment `(* ... *)`."""
+    return text.replace("(*", "( *").replace("*)", "* )")
+
+
 @dataclass(frozen=True)
 class StVariable:
     name: str
@@ -44,6 +49,9 @@ class StVariable:
     comment: str = ""
     initial: str | None = None  # ST text of the initial value
     elements: tuple[str, ...] | None = None  # the initial values of an ARRAY
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "comment", comment_text(self.comment))
 
 
 @dataclass(frozen=True)
@@ -301,13 +309,14 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
              "output, and the status word equal:",
              *(f"  {t.output}: relative {t.relative:g}, absolute {t.absolute:.6g}"
                for t in tolerance)]
+    head = [comment_text(line) for line in head]
     fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
                      notes=[f"Standard functions used: only SQRT, EXP, LN and ABS; "
                             "non-finite inputs are detected as ABS(v) > the largest "
                             f"{st_type.name} (IEEE 754 comparison)."])
     tb_text = render("estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
-                     blocks=tb_blocks, body=tb_body, notes=notes)
+                     blocks=tb_blocks, body=tb_body, notes=[comment_text(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,
              "body": "\n".join(fb_body), "documentation": program.description},
             {"name": tb_name, "type": "program", "blocks": tb_blocks,
