@@ -7,6 +7,7 @@ name are `smo-codegen bench` output (sections standstill, hosm_filter, variants_
 
 from __future__ import annotations
 
+import json
 import tempfile
 from dataclasses import replace
 from functools import cache
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 from scipy.signal import bilinear, butter, lfilter
 
+from codegen.cli.smo_codegen import main
 from codegen.config import UserError, config_from_dict, load_config
 from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs, generate
@@ -39,7 +41,7 @@ from firmware_sim.standstill_scenarios import (
     short_long_scenario,
 )
 from firmware_sim.variants_check import rms
-from tests.conftest import require_debian_tools
+from tests.conftest import assert_nontrivial_png, require_debian_tools
 
 HOLD = {"friction": {"standstill": "hold"}}
 INERTIA = {"hosm": {"filter": "inertia"}}
@@ -207,7 +209,7 @@ def test_hold_fixes_the_load_at_standstill():
 @cache
 def _generated(key: str) -> str:
     directory = tempfile.mkdtemp(prefix=f"smo-variant-{key.replace('+', '-')}-")
-    generate(_config(key), directory, ["float64", "q31"])
+    generate(_config(key), directory, ["float64", "float32", "q31"])
     return directory
 
 
@@ -225,6 +227,19 @@ def test_float64_c_computes_the_variant(key, estimator):
         np.testing.assert_allclose(out, expected, rtol=0, atol=1e-6)
     else:
         assert rms(out - expected) < 1e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
+                                                ("pressure", "hosm")])
+def test_float32_c_is_as_accurate_as_float64(key, estimator):
+    """float32 C of each variant: its error against the truth within 2 % (+1 N) of the
+    float64 reference's on the press."""
+    data = _scenario("press")
+    lib = build(f"{_generated(key)}/float32", getattr(_config(key), estimator).name)
+    float32 = rms(lib.run(data.inputs())["force"] - data.truth["F"])
+    float64 = rms(_force(key, estimator, "press") - data.truth["F"])
+    assert float32 <= 1.02 * float64 + 1.0, (float32, float64)
 
 
 @pytest.mark.slow
@@ -268,3 +283,23 @@ def test_q31_variant_is_bit_exact_on_every_core(key, estimator, core):
     expected = IntegerModel(fixed).run(words)
     for field, values in expected.items():
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
+
+
+def test_simulate_overlays_the_papers_semantics(tmp_path, capsys):
+    """simulate --paper: every runner twice, the variant and "(paper)", in the table and the
+    plots; refused (exit 2, one line) when the configuration switches no variant on."""
+    config = tmp_path / "hold.toml"
+    config.write_text('[friction]\nstandstill = "hold"\n')
+    out = tmp_path / "sim"
+    assert main(["simulate", "--config", str(config), "--paper", "--duration", "2",
+                 "--out", str(out), "--json"]) == 0
+    table = json.loads(capsys.readouterr().out)["metrics"]
+    assert set(table) == {"reference", "reference (paper)"}
+    assert (table["reference"]["force_error"]["rms"]
+            < 0.5 * table["reference (paper)"]["force_error"]["rms"])
+    for name in ("force.png", "force_error.png", "velocity.png"):
+        assert_nontrivial_png(out / name)
+    assert main(["simulate", "--paper", "--duration", "1", "--out", str(tmp_path / "no")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "switches none on" in err[0]
+    assert not (tmp_path / "no").exists()
