@@ -9,6 +9,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from codegen.config import load_config
+from codegen.generate import generate
 from firmware_sim.harness import STRICT_WARNINGS
 from firmware_sim.native import run_native
 from tests.conftest import ESTIMATOR_NAMES, GENERATED, compiled, paper_scenario
@@ -22,6 +24,25 @@ def test_strict_warnings(source, tmp_path):
     result = subprocess.run(["cc", *STRICT, "-c", str(source), "-o", str(tmp_path / "x.o")],
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
+
+
+#: Configurations whose ranges once gave comparisons that are always false (a stroke far
+#: from 0): every generated C target must still pass the strict set.
+STRICT_CONFIGURATIONS = {"stroke_0.3_to_0.6": "[ranges]\nx = [0.3, 0.6]\n",
+                         "stroke_100_to_100.25": "[ranges]\nx = [100, 100.25]\n"}
+
+
+@pytest.mark.parametrize("key", sorted(STRICT_CONFIGURATIONS))
+def test_strict_warnings_beyond_the_paper(key, tmp_path):
+    (tmp_path / "c.toml").write_text(STRICT_CONFIGURATIONS[key])
+    generate(load_config(tmp_path / "c.toml"), tmp_path / "out", ["float64", "float32", "q31"])
+    sources = sorted((tmp_path / "out").glob("*/*.c"))
+    assert len(sources) == 6
+    for source in sources:
+        result = subprocess.run(["cc", *STRICT, f"-I{source.parent}", "-c", str(source), "-o",
+                                 str(tmp_path / "x.o")], capture_output=True, text=True,
+                                check=False)
+        assert result.returncode == 0, f"{source}: {result.stderr}"
 
 
 def test_there_is_something_to_compile():
