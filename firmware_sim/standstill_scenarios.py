@@ -4,7 +4,8 @@ slow creeping motion at a given speed, each with exact ground truth (`simulate`)
 
 `segments` splits a run into the parts the standstill figures are about: holding (the true
 velocity is 0), moving (it is not) and reversing (the first `REVERSAL_WINDOW` seconds of a
-motion against the direction of the one before, where presliding friction is at work).
+motion against the direction of the one before, where presliding friction is at work), and
+the holds again by the time since the stop (`HOLD_START`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from firmware_sim.scenarios import MoveAndHold, Scenario, Sensors, simulate
 
 #: How long after a reversal a sample counts as "reversing", s.
 REVERSAL_WINDOW = 0.15
+#: The holds are also split at these times after the stop, s: the start of a hold, where the
+#: velocity estimate still lags the stop, and the rest.
+HOLD_START = (0.05, 0.2)
 
 
 @dataclass(frozen=True)
@@ -122,4 +126,11 @@ def segments(scenario: Scenario) -> dict[str, np.ndarray]:
             previous = d
         reversing[k] = moving[k] and since < REVERSAL_WINDOW
         since += dt
-    return {"holding": ~moving, "moving": moving, "reversing": reversing}
+    held = np.zeros(len(v))  # time since the hold began
+    for k in range(1, len(v)):
+        held[k] = held[k - 1] + dt if not moving[k] else 0.0
+    early, late = HOLD_START
+    return {"holding": ~moving, "moving": moving, "reversing": reversing,
+            f"holding_first_{early * 1e3:g}ms": ~moving & (held < early),
+            f"holding_{early * 1e3:g}_{late * 1e3:g}ms": ~moving & (held >= early) & (held < late),
+            f"holding_after_{late * 1e3:g}ms": ~moving & (held >= late)}
