@@ -55,7 +55,8 @@ def test_output_is_byte_identical_across_hash_seeds(tmp_path, seed):
 
 def test_unknown_target_is_refused(tmp_path):
     result = _generate(tmp_path, "--target", "int8")
-    assert result.returncode == 2 and "invalid choice: 'int8'" in result.stderr
+    assert result.returncode == 2 and result.stderr.splitlines() == [
+        "generate: error: --target int8: allowed float64, float32, q31, st-lreal, st-real, all"]
     assert not (tmp_path / "generated").exists()
 
 

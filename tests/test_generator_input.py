@@ -84,7 +84,8 @@ def test_valid_but_unusual_values_generate(tmp_path):
 def test_unknown_estimator_is_refused(tmp_path):
     result = subprocess.run(["generate", "--target", "all", "--estimator", "lqr"],
                             cwd=tmp_path, capture_output=True, text=True, check=False)
-    assert result.returncode == 2 and "invalid choice: 'lqr'" in result.stderr
+    assert result.returncode == 2 and result.stderr.splitlines() == [
+        "generate: error: --estimator lqr: allowed sta, hosm, all"]
     assert "Traceback" not in result.stderr and not (tmp_path / "generated").exists()
 
 

@@ -6,14 +6,42 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from tqdm import tqdm
 
 from codegen.errors import UserError
+
+_INVALID_CHOICE = re.compile(r"argument (\S+): invalid choice: '(.*)' \(choose from (.*)\)$",
+                             re.DOTALL)
+_INVALID_VALUE = re.compile(r"argument (\S+): invalid (\w+) value: '(.*)'$", re.DOTALL)
+
+
+class Parser(argparse.ArgumentParser):
+    """Every command's parser (subcommands inherit it): a bad option is one line on stderr
+    naming the option, what was given and what is allowed, and exit status 2, as for any
+    other bad input; argparse's own usage block would be several lines."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {option_error(message)}\n")
+
+
+def option_error(message: str) -> str:
+    """argparse's message as "--option given: allowed ..." on one line."""
+    choice = _INVALID_CHOICE.match(message)
+    value = _INVALID_VALUE.match(message)
+    if choice:
+        option, given, allowed = choice.groups()
+        allowed = allowed.replace("'", "")  # Python 3.11 quotes each choice
+        message = f"{option} {given}: allowed {allowed}"
+    elif value:
+        option, kind, given = value.groups()
+        message = f"{option} {given}: allowed {'an integer' if kind == 'int' else 'a number'}"
+    return " ".join(message.removeprefix("argument ").split())
 
 
 def report_errors(command: str, run: Callable[[argparse.Namespace], int],

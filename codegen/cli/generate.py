@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from codegen.cli.common import report_errors
+from codegen.cli.common import Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import force_envelope, simulated_hulls
@@ -111,7 +111,7 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="generate", description=DESCRIPTION)
+    parser = Parser(prog="generate", description=DESCRIPTION)
     add_arguments(parser)
     args = parser.parse_args(argv)
     return report_errors("generate", run, args)

@@ -13,14 +13,14 @@ import argparse
 import sys
 
 from codegen.cli import bench, generate, simulate, tune, verify
-from codegen.cli.common import report_errors
+from codegen.cli.common import Parser, report_errors
 
 COMMANDS = {"generate": generate, "tune": tune, "simulate": simulate, "bench": bench,
             "verify": verify}
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="smo-codegen",
         description="Sliding-mode load-force estimators for hydraulic cylinders (Ruderman, "
         "Fridman, Pasolli 2019): generate C, tune the parameters, simulate, benchmark.")
