@@ -28,16 +28,20 @@ def test_strict_warnings(source, tmp_path):
 
 #: Configurations whose ranges once gave comparisons that are always false (a stroke far
 #: from 0): every generated C target must still pass the strict set.
-STRICT_CONFIGURATIONS = {"stroke_0.3_to_0.6": "[ranges]\nx = [0.3, 0.6]\n",
-                         "stroke_100_to_100.25": "[ranges]\nx = [100, 100.25]\n"}
+#: (float32 refuses the second: it cannot resolve that stroke, `float_limits.py`.)
+STRICT_CONFIGURATIONS = {"stroke_0.3_to_0.6": ("[ranges]\nx = [0.3, 0.6]\n",
+                                               ["float64", "float32", "q31"]),
+                         "stroke_100_to_100.25": ("[ranges]\nx = [100, 100.25]\n",
+                                                  ["float64", "q31"])}
 
 
 @pytest.mark.parametrize("key", sorted(STRICT_CONFIGURATIONS))
 def test_strict_warnings_beyond_the_paper(key, tmp_path):
-    (tmp_path / "c.toml").write_text(STRICT_CONFIGURATIONS[key])
-    generate(load_config(tmp_path / "c.toml"), tmp_path / "out", ["float64", "float32", "q31"])
+    toml, targets = STRICT_CONFIGURATIONS[key]
+    (tmp_path / "c.toml").write_text(toml)
+    generate(load_config(tmp_path / "c.toml"), tmp_path / "out", targets)
     sources = sorted((tmp_path / "out").glob("*/*.c"))
-    assert len(sources) == 6
+    assert len(sources) == 2 * len(targets)
     for source in sources:
         result = subprocess.run(["cc", *STRICT, f"-I{source.parent}", "-c", str(source), "-o",
                                  str(tmp_path / "x.o")], capture_output=True, text=True,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import sympy as sp
 
 from codegen.backends.c_common import Field, header_context
+from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
 from codegen.model.lowpass import check_dc_gain
@@ -90,6 +91,7 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
     """{file name: text} for one estimator in one float target."""
     ftype: FloatType = FLOAT_TYPES[target]
     check_dc_gain(config.filter, config.Ts, target)
+    check_stroke_resolution(config, target)
     printer = FloatCPrinter(ftype, helper_prefix=f"{program.name}_")
     flags = [(f.name, f.bit, f.meaning) for f in program.flags]
     flags.append((NON_FINITE[0], non_finite_bit(program.flags), NON_FINITE[1]))

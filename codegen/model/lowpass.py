@@ -20,8 +20,10 @@ s = sp.Symbol("s")
 _SCIPY_METHOD = {"tustin": "bilinear", "zoh": "zoh"}
 
 #: How far from 1 the DC gain of the discretised coefficients, rounded to the target's type,
-#: may be. float32 loses about its epsilon over 1 + a1 + a2 (2.7e-6 for eq. 23 at 2 kHz).
-DC_GAIN_TOLERANCE = {"float64": 1e-6, "float32": 1e-4}
+#: may be. float32 loses about its epsilon over 1 + a1 + a2, which shrinks as fs grows (eq. 23:
+#: 2.7e-6 at 2 kHz, 2.3e-4 at 5 kHz, 3.5e-4 at 10 kHz, 2.3e-3 at 20 kHz, 8 % at 100 kHz);
+#: 1e-3 keeps a steady load's error a tenth of the 1 % the float targets are held to.
+DC_GAIN_TOLERANCE = {"float64": 1e-6, "float32": 1e-3}
 _NUMPY_TYPE = {"float64": np.float64, "float32": np.float32}
 
 
