@@ -9,14 +9,15 @@ from pathlib import Path
 from codegen.cli.common import Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
-from codegen.fixed.analysis import force_envelope, simulated_hulls
+from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_hulls
 from codegen.fixed.explain import explain
 from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all
 from codegen.model.estimators import build_models
 from codegen.output import write_files
 from codegen.program import build_program
-from codegen.verify.recordings import SCENARIOS, recording
+from codegen.verify.recordings import SCENARIOS, outside_ranges, recording
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, testbench_files
+from firmware_sim.scenarios import PAPER_SCENARIOS
 
 SUMMARY = "generate the C code of the estimators (the same as `generate`)"
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
@@ -73,10 +74,25 @@ def run(args: argparse.Namespace) -> int:
             models = build_models(config, args.estimator)
             programs = [build_program(m) for m in models]
             lowered = list(zip(models, programs, fixed_programs(config, programs), strict=True))
-        print("\n\n".join(explain(f, simulated_hulls(config, m), force_envelope(config, p))
+        paper_fits = _paper_scenarios_fit(config)
+        print("\n\n".join(explain(f, simulated_hulls(config, m) if paper_fits else None,
+                                    force_envelope(config, p))
                             for m, p, f in lowered))
     print(f"generate: {written_summary(len(written), total)} in {args.out}")
     return 0
+
+
+def _paper_scenarios_fit(config: Config) -> bool:
+    """Whether the paper scenarios that --explain's "simulated (paper)" column runs stay in
+    the declared input ranges; when not, the column would be the hull of clamped inputs and
+    says "-" instead, and one note on stderr says why."""
+    for name, make in PAPER_SCENARIOS.items():
+        problem = outside_ranges(config, make(config, duration=SIMULATED_SECONDS))
+        if problem is not None:
+            print(f"generate: note: --explain's simulated (paper) column is \"-\": the paper "
+                  f"scenario {name}: {problem}", file=sys.stderr)
+            return False
+    return True
 
 
 def written_summary(written: int, total: int) -> str:

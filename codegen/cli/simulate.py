@@ -21,6 +21,7 @@ from codegen.model.estimators import build_models
 from codegen.output import check_writable, write_files
 from codegen.printers.st import ST_TYPES
 from codegen.reference import run_reference
+from codegen.verify.recordings import built_in
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.recording import csv_text, declared_ranges, load_csv
@@ -75,7 +76,7 @@ def _data(args: argparse.Namespace, config: Config) -> Scenario:
         return load_csv(args.recording, fs=config.fs, ranges=declared_ranges(config))
     if not 0.01 <= args.duration <= 3600.0:
         raise UserError(f"--duration {args.duration:g}: allowed: 0.01 to 3600 s")
-    return PAPER_SCENARIOS[args.scenario](config, duration=args.duration)
+    return built_in(config, args.scenario, args.duration)
 
 
 def estimate(config: Config, estimator: str, runner: str, data: Scenario,

@@ -3,7 +3,11 @@ scenario (the paper's two at 20 s, or one of the envelope scenarios at its own l
 
 from __future__ import annotations
 
+import numpy as np
+
+from codegen.backends.c_common import INPUT_UNITS
 from codegen.config import Config
+from codegen.errors import UserError
 from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
 from firmware_sim.recording import load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
@@ -16,7 +20,33 @@ def recording(config: Config, csv: str | None, scenario: str) -> Scenario:
     """The CSV when given (its rate must be sampling.fs), else the named scenario."""
     if csv is not None:
         return load_csv(csv, fs=config.fs)
-    if scenario in PAPER_SCENARIOS:
-        return PAPER_SCENARIOS[scenario](config, duration=PAPER_DURATION)
-    case = ENVELOPE_SCENARIOS[scenario]
-    return case.make(config, case.duration)
+    return built_in(config, scenario)
+
+
+def built_in(config: Config, name: str, duration: float | None = None) -> Scenario:
+    """A built-in scenario (at its own length unless `duration` is given), refused when an
+    input leaves the declared ranges: the generated code clamps every such sample, so a
+    check on it would pass while testing nothing."""
+    if name in PAPER_SCENARIOS:
+        data = PAPER_SCENARIOS[name](config, duration=duration or PAPER_DURATION)
+    else:
+        case = ENVELOPE_SCENARIOS[name]
+        data = case.make(config, duration or case.duration)
+    problem = outside_ranges(config, data)
+    if problem is not None:
+        raise UserError(f"--scenario {name}: {problem}; declare ranges that hold it in the "
+                        "configuration's [ranges], or use --recording with your own data")
+    return data
+
+
+def outside_ranges(config: Config, data: Scenario) -> str | None:
+    """The first input of `data` (x, p_r, p_l) that leaves its declared range, said with its
+    span and the range; None when all stay inside."""
+    for name, values in data.inputs().items():
+        low, high = getattr(config.ranges, name)
+        span = (float(np.min(values)), float(np.max(values)))
+        if span[0] < low or span[1] > high:
+            unit = INPUT_UNITS[name][0]
+            return (f"its input {name} spans [{span[0]:.6g}, {span[1]:.6g}] {unit}, outside "
+                    f"the declared ranges.{name} = [{low:g}, {high:g}] {unit}")
+    return None
