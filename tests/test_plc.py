@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 from lxml import etree
 
-from codegen.backends.st import LREAL_FRACTIONS, REAL_FRACTIONS, TESTBENCH_SAMPLES
+from codegen.backends.st import LREAL_FRACTION, TESTBENCH_SAMPLES
 from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.reference import run_reference
@@ -116,17 +116,105 @@ def test_testbench_passes_in_the_executor(target, estimator):
     final = run_testbench(_source(target, f"{name}.st"), _source(target, f"{name}_testbench.st"))
     assert final["done"] and final["passed"] and final["first_failure"] == 0
     assert final["k"] == TESTBENCH_SAMPLES + 1
-    fractions = LREAL_FRACTIONS if target == "st-lreal" else REAL_FRACTIONS
     text = _source(target, f"{name}_testbench.st")
-    for field, fraction in fractions.items():
-        assert f"{field}: relative {fraction:g}, absolute" in text  # printed in the file
+    windows = re.findall(r"\* Samples (\d+)\.\.(\d+)", text)  # listed in the file's header
+    assert windows[0][0] == "1" and windows[-1][1] == str(TESTBENCH_SAMPLES)
+    assert len(windows) == (1 if target == "st-lreal" else 2)
 
 
-def _mutated(text: str) -> str:
-    """The piston area (the coefficient of p_r_in) 10 % larger: one constant changed."""
-    match = re.search(r"(L?REAL)#(0\.0013)\*p_r_in", text)
-    assert match, "the area constant is not where the mutation expects it"
-    return text.replace(match.group(0), f"{match.group(1)}#0.00143*p_r_in")
+def _bench_constants(text: str) -> dict[str, float]:
+    return {m[0]: float(m[1]) for m in re.findall(r"(\w+_TOL_\w+) : L?REAL := L?REAL#([^;]+);",
+                                                  text)}
+
+
+def test_absolute_tolerances_are_fractions_of_the_peak_without_a_floor():
+    """LREAL: ABS_TOL = 1e-6 of each output's peak over the bench, also below 1 (velocity's
+    peak is 0.21 m/s): no hidden max(peak, 1)."""
+    from codegen.backends.st import testbench_vectors
+    from codegen.printers.st import LREAL
+    from tests.conftest import default_config
+
+    _, expected, _ = testbench_vectors(model("sta"), default_config(), LREAL)
+    constants = _bench_constants(_source("st-lreal", "sta_observer_testbench.st"))
+    for field, values in expected.items():
+        peak = float(np.max(np.abs(values)))
+        assert constants[f"ABS_TOL_{field.upper()}"] == pytest.approx(LREAL_FRACTION * peak,
+                                                                      rel=1e-12), field
+    assert constants["ABS_TOL_VELOCITY"] < 1e-6
+
+
+def _bench_of(config_text: str, estimator: str, target: str) -> dict:
+    from codegen.config import config_from_dict, read_toml
+    from codegen.generate import render_all
+
+    config = config_from_dict(read_toml(config_text, "test"), "test")
+    files = {str(k): v for k, v in render_all(config, [target], estimator).items()}
+    name = ESTIMATOR_NAMES[estimator]
+    return run_testbench(files[f"{target}/{name}.st"], files[f"{target}/{name}_testbench.st"])
+
+
+@pytest.mark.parametrize(("config_text", "estimator"), [
+    ("[hosm]\norder = 3\n", "hosm"),  # failed at sample 1796 with the old fixed fractions
+    pytest.param("[hosm]\norder = 5\n", "hosm", marks=pytest.mark.slow),
+    pytest.param("[sampling]\nfs = 1000.0\n", "sta", marks=pytest.mark.slow),
+    pytest.param("[sampling]\nfs = 1000.0\n", "hosm", marks=pytest.mark.slow)])
+def test_the_real_bench_passes_its_correct_block_on_other_configurations(config_text, estimator):
+    final = _bench_of(config_text, estimator, "st-real")
+    assert final["done"] and final["passed"], (final["first_failure"], final["failures"])
+
+
+#: The constants a PLC engineer may get wrong in sta_observer, each as (a pattern whose
+#: group 1 is the literal's number, the factor it is changed by).
+MUTATIONS = {
+    "area": (r"L?REAL#(0\.0013)\*p_r_in", 1.1),
+    "k2 step": (r"#(0\.0017050*\d*)\*sg \+ x2_hat", 1.1),
+    "mass 1.87": (r"-L?REAL#(1\.7)\*chi_bar", 1.1),
+    "mass 3.4": (r"-L?REAL#(1\.7)\*chi_bar", 2.0),
+    "viscous": (r"#(35\.0)\*x2_hat", 2.0),
+    "3.41 sg": (r"#(3\.410*\d*)\*sg", 1.1),
+    "Stribeck 135": (r"#(135\.0) \+", 1.1),
+    "Stribeck 225": (r"#(225\.0)\*EXP", 1.1),
+}
+
+
+def _mutated(text: str, mutation: str = "area") -> str:
+    """One constant changed by its factor."""
+    pattern, factor = MUTATIONS[mutation]
+    matches = list(re.finditer(pattern, text))
+    assert len(matches) == 1, f"{mutation}: the constant is not where the mutation expects it"
+    start, end = matches[0].span(1)
+    return text[:start] + repr(float(matches[0].group(1)) * factor) + text[end:]
+
+
+#: Two run in the quick suite; all run in CI (each a new block for blark, 2-3 s).
+QUICK_MUTATIONS = {("st-real", "mass 1.87"), ("st-lreal", "viscous")}
+
+
+@pytest.mark.parametrize(("target", "mutation"), [
+    (t, m) if (t, m) in QUICK_MUTATIONS else pytest.param(t, m, marks=pytest.mark.slow)
+    for t in TARGETS for m in MUTATIONS if m != "area"])
+def test_a_wrong_constant_fails_the_test_bench(target, mutation):
+    bench = _source(target, "sta_observer_testbench.st")
+    final = run_testbench(_mutated(_source(target, "sta_observer.st"), mutation), bench)
+    assert final["done"] and not final["passed"] and final["first_failure"] >= 1
+
+
+_COMMENTS = re.compile(r"\(\*.*?\*\)", re.S)
+
+
+def test_every_real_literal_is_within_float32_range_as_a_decimal():
+    """A decimal above FLT_MAX (3.4028235E38 is, by 1.7e31) may be refused by a compiler that
+    checks the range before rounding; the finiteness limit is 3.4028234E38."""
+    from decimal import Decimal
+
+    largest = Decimal(float(np.finfo(np.float32).max))
+    for path in sorted((GENERATED / "st-real").glob("*.st")):
+        text = path.read_text()
+        numbers = re.findall(r"\b\d+\.\d+(?:E[+-]?\d+)?", _COMMENTS.sub("", text))
+        assert numbers, path
+        assert max(Decimal(n) for n in numbers) <= largest, path
+        assert "REAL#3.4028234E38" in text or "testbench" in path.name
+    assert np.float32(float("3.4028234E38")) == np.finfo(np.float32).max
 
 
 @pytest.mark.parametrize("target", ["st-real"])  # REAL's bench has the looser tolerances

@@ -17,6 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 import sympy as sp
+from scipy.signal import lfilter
 
 from codegen import __version__
 from codegen.backends.c_common import INPUT_UNITS, OUTPUT_UNITS
@@ -71,6 +72,16 @@ class Tolerance:
     output: str
     relative: float
     absolute: float
+
+
+@dataclass(frozen=True)
+class Window:
+    """Samples first..last of the test bench (1-based) and the tolerances they are held to."""
+
+    name: str  # the prefix of its constants: "" for a single window, TIGHT_ or LOOSE_
+    first: int
+    last: int
+    tolerances: tuple[Tolerance, ...]
 
 
 def status_constant(flag: str) -> str:
@@ -196,31 +207,116 @@ def testbench_vectors(model: StepModel, config: Config, st_type: StType
     return inputs, {n: v[:, 0] for n, v in ref.outputs.items()}, ref.status[:, 0]
 
 
-def tolerances(st_type: StType, expected: dict[str, np.ndarray]) -> list[Tolerance]:
-    """Per output: a relative tolerance, and an absolute one of the same fraction of the
-    output's peak over the vectors (a value that crosses 0 has no relative scale)."""
-    fractions = LREAL_FRACTIONS if st_type.numpy is np.float64 else REAL_FRACTIONS
-    return [Tolerance(n, fractions[n], fractions[n] * max(float(np.max(np.abs(v))), 1.0))
-            for n, v in expected.items()]
-
-
 #: LREAL: room for a PLC whose EXP and LN round differently from glibc's, which the HOSM
-#: loop amplifies (README, "Why HOSM is checked per step"): 1e-6, where the executor's LREAL
-#: stays within 1e-8 of the peak over the bench's second.
-LREAL_FRACTIONS = dict.fromkeys(("force", "velocity", "acceleration", "friction"), 1e-6)
-#: REAL: float32 decides sign(e) differently where the position estimate has converged
-#: below float32's resolution of x, and at standstill the friction state machine follows
-#: those switches (README, "The PLC targets"): over the bench's second the executor's REAL
-#: STA moves force and velocity by up to 1.6 % of their peaks, acceleration by 8 % and
-#: friction by 11 %.
-REAL_FRACTIONS = {"force": 0.05, "velocity": 0.05, "acceleration": 0.25, "friction": 0.25}
+#: loop amplifies (README, "Why HOSM is checked per step"): 1e-6 of each output's peak and
+#: 1e-6 relative on every sample, where the executor's LREAL stays within 1e-8 of the peak.
+LREAL_FRACTION = 1e-6
+#: REAL: how float32 moves the closed loop, measured in float64: PERTURBED_RUNS runs of the
+#: reference with x off by up to PERTURBATION float32 steps of x on every sample (seeded),
+#: about what float32 rounding does to e = x - x1_hat, where a sliding-mode observer is
+#: most sensitive (sign(e), and |e|^p of HOSM amplify it).
+PERTURBED_RUNS = 16
+PERTURBATION = 4.0
+#: REAL tolerance: MARGIN times the largest spread of the perturbed runs about the
+#: reference in the window, plus OUTPUT_STEPS float32 steps of the output's peak for the
+#: block's own rounding, which perturbing x does not model; an output that is a linear
+#: filter's output (STA's acceleration, HOSM's force) has its steps times the filter's
+#: noise gain sqrt(sum h^2) of 1/A(z), which its recursion amplifies each rounding by
+#: (HOSM of order 5 measured 54 steps on its force).
+MARGIN = 4.0
+OUTPUT_STEPS = 8
+
+
+def _noise_gain(a: tuple[float, ...]) -> float:
+    """sqrt(sum h^2) of the impulse response of 1/A(z), until it has decayed."""
+    impulse = np.zeros(1 << 16)
+    impulse[0] = 1.0
+    return float(np.sqrt(np.sum(lfilter([1.0], a, impulse) ** 2)))
+
+
+def _rounding_gain(model: StepModel, output: str) -> float:
+    gains = [_noise_gain(f.a) for f in model.filters if model.outputs[output] == f.output]
+    return max(gains, default=1.0)
+
+
+def _perturbed_spread(model: StepModel, inputs: dict[str, np.ndarray]
+                      ) -> tuple[dict[str, np.ndarray], int]:
+    """Per output and sample, the largest |perturbed - reference| over the perturbed runs,
+    and the first sample (1-based) where a perturbed run takes sign(e) differently from the
+    reference (len + 1 for none): from there on the closed loops part."""
+    x = inputs["x"]
+    position = model.states[0].symbol.name  # x1_hat: e = x - x1_hat
+    error = x - run_reference(model, inputs, record_states=True).states[position][:, 0]
+    # where the reference's e is exactly 0 (x held since the initialisation), float32's is
+    # too: x1_hat = x exactly; elsewhere float32 rounds x1_hat by up to a step of x
+    step = np.spacing(np.abs(x).astype(np.float32)).astype(np.float64) * (error != 0)
+    noise = np.random.default_rng(0).uniform(-1, 1, (len(x), PERTURBED_RUNS))
+    batch = {n: np.repeat(v[:, None], PERTURBED_RUNS + 1, axis=1) for n, v in inputs.items()}
+    batch["x"][:, 1:] += PERTURBATION * step[:, None] * noise
+    ref = run_reference(model, batch, record_states=True)
+    spread = {n: np.max(np.abs(v[:, 1:] - v[:, :1]), axis=1) for n, v in ref.outputs.items()}
+    sign = np.sign(batch["x"] - ref.states[position])
+    parted = np.flatnonzero(np.any(sign[:, 1:] != sign[:, :1], axis=1))
+    return spread, int(parted[0]) + 1 if parted.size else len(x) + 1
+
+
+def windows(model: StepModel, st_type: StType, inputs: dict[str, np.ndarray],
+            expected: dict[str, np.ndarray]) -> list[Window]:
+    """The bench's windows. LREAL: one, LREAL_FRACTION of each output's peak |expected| over
+    the bench (no floor) and relative. REAL: a tight one up to the first sample where the
+    perturbed runs part in sign(e), and one after it, each from the spread measured in it."""
+    peaks = {n: float(np.max(np.abs(v))) for n, v in expected.items()}
+    count = len(inputs["x"])
+    if st_type.numpy is np.float64:
+        return [Window("", 1, count, tuple(Tolerance(n, LREAL_FRACTION, LREAL_FRACTION * p)
+                                           for n, p in peaks.items()))]
+    spread, parted = _perturbed_spread(model, inputs)
+    resolution = float(np.finfo(np.float32).eps) / 2 * OUTPUT_STEPS
+
+    def window(name: str, first: int, last: int) -> Window:
+        return Window(name, first, last, tuple(
+            Tolerance(n, 0.0, MARGIN * float(np.max(spread[n][first - 1:last], initial=0.0))
+                      + resolution * _rounding_gain(model, n) * p) for n, p in peaks.items()))
+
+    return [window("TIGHT_", 1, parted - 1), window("LOOSE_", parted, count)]
+
+
+def _window_constants(window: Window, st_type: StType, final: bool) -> list[StVariable]:
+    constants = []
+    if not final:
+        constants.append(StVariable(f"{window.name}LAST", "DINT", f"the last sample of the "
+                                    f"{window.name[:-1].lower()} window",
+                                    str(window.last)))
+    for tol in window.tolerances:
+        upper, where = tol.output.upper(), f"{tol.output}, samples {window.first}.." \
+            f"{window.last}"
+        if tol.relative:
+            constants.append(StVariable(f"{window.name}REL_TOL_{upper}", st_type.name,
+                                        f"relative tolerance of {where}",
+                                        st_type.literal(tol.relative)))
+        constants.append(StVariable(f"{window.name}ABS_TOL_{upper}", st_type.name,
+                                    f"absolute tolerance of {where}",
+                                    st_type.literal(tol.absolute)))
+    return constants
+
+
+def _window_check(window: Window) -> str:
+    checks = []
+    for tol in window.tolerances:
+        upper = tol.output.upper()
+        bound = f"{window.name}ABS_TOL_{upper}"
+        if tol.relative:
+            bound += f" + {window.name}REL_TOL_{upper} * ABS(EXPECTED_{upper}[k])"
+        checks.append(f"(ABS(observer.{tol.output} - EXPECTED_{upper}[k]) <= {bound})")
+    checks.append("(observer.status = EXPECTED_STATUS[k])")
+    return " AND ".join(checks)
 
 
 def testbench(program: StepProgram, model: StepModel, config: Config, st_type: StType
-              ) -> tuple[list[VarBlock], list[str], list[Tolerance]]:
+              ) -> tuple[list[VarBlock], list[str], list[Window]]:
     """A PROGRAM that feeds one stored sample per call to the block and compares."""
     inputs, expected, status = testbench_vectors(model, config, st_type)
-    tolerance = tolerances(st_type, expected)
+    bench_windows = windows(model, st_type, inputs, expected)
     count = len(status)
     array = f"ARRAY[1..{count}] OF {st_type.name}"
 
@@ -235,12 +331,8 @@ def testbench(program: StepProgram, model: StepModel, config: Config, st_type: S
                               "float64 reference status",
                               elements=tuple(f"16#{int(s):X}" for s in status)))
     constants = [StVariable("N_SAMPLES", "DINT", "samples replayed, one per call", str(count))]
-    for tol in tolerance:
-        upper = tol.output.upper()
-        constants += [StVariable(f"REL_TOL_{upper}", st_type.name, f"relative tolerance of "
-                                 f"{tol.output}", st_type.literal(tol.relative)),
-                      StVariable(f"ABS_TOL_{upper}", st_type.name, f"absolute tolerance of "
-                                 f"{tol.output}", st_type.literal(tol.absolute))]
+    for window in bench_windows:
+        constants += _window_constants(window, st_type, window is bench_windows[-1])
     outputs = [StVariable("done", "BOOL", "TRUE once every sample has been replayed", "FALSE"),
                StVariable("passed", "BOOL", "TRUE when done and every sample was within "
                           "tolerance", "FALSE"),
@@ -250,14 +342,15 @@ def testbench(program: StepProgram, model: StepModel, config: Config, st_type: S
     local = [StVariable("observer", program.name, "the block under test"),
              StVariable("k", "DINT", "the next sample", "1"),
              StVariable("ok", "BOOL", "this sample within tolerance")]
-    checks = [f"(ABS(observer.{t.output} - EXPECTED_{t.output.upper()}[k]) <= "
-              f"ABS_TOL_{t.output.upper()} + REL_TOL_{t.output.upper()} * "
-              f"ABS(EXPECTED_{t.output.upper()}[k]))" for t in tolerance]
-    checks.append("(observer.status = EXPECTED_STATUS[k])")
     call = ", ".join(f"{n} := IN_{n.upper()}[k]" for n in inputs)
+    compare = [f"    ok := {_window_check(bench_windows[-1])};"]
+    for window in reversed(bench_windows[:-1]):
+        compare = [f"    IF k <= {window.name}LAST THEN",
+                   f"        ok := {_window_check(window)};", "    ELSE",
+                   *(f"    {line}" for line in compare), "    END_IF;"]
     body = ["IF NOT done THEN",
             f"    observer({call}, {RESET} := FALSE);",
-            f"    ok := {' AND '.join(checks)};",
+            *compare,
             "    IF NOT ok THEN",
             "        failures := failures + 1;",
             "        IF first_failure = 0 THEN",
@@ -273,7 +366,28 @@ def testbench(program: StepProgram, model: StepModel, config: Config, st_type: S
     blocks = [VarBlock("VAR_OUTPUT", "outputVars", False, tuple(outputs)),
               VarBlock("VAR", "localVars", False, tuple(local)),
               VarBlock("VAR CONSTANT", "localVars", True, tuple(constants + vectors))]
-    return blocks, body, tolerance
+    return blocks, body, bench_windows
+
+
+def window_notes(bench_windows: list[Window]) -> list[str]:
+    """The windows and their tolerances as the bench's header lists them."""
+    notes = []
+    for window in bench_windows:
+        label = f"{window.name[:-1].lower()} window, " if window.name else ""
+        names = [f"{window.name}{kind}_TOL_<output>" for kind in ("ABS", "REL")
+                 if kind == "ABS" or any(t.relative for t in window.tolerances)]
+        notes.append(f"Samples {window.first}..{window.last} ({label}constants "
+                     f"{' and '.join(names)}):")
+        notes += [f"  {t.output}: relative {t.relative:g}, absolute {t.absolute:.6g}"
+                  for t in window.tolerances]
+    if len(bench_windows) > 1:
+        notes.append(f"REAL: each window's absolute tolerance is {MARGIN:g} times the largest "
+                     f"spread in it of {PERTURBED_RUNS} float64 reference runs with x off by "
+                     f"up to {PERTURBATION:g} float32 steps, plus {OUTPUT_STEPS} float32 "
+                     "steps of the peak (times its filter's noise gain for a filtered "
+                     "output); the tight window ends before the first sample where "
+                     "those runs take sign(e) differently, after which the closed loops part.")
+    return notes
 
 
 def preamble(program: StepProgram, config: Config, target: str) -> list[str]:
@@ -301,14 +415,13 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
     st_type = ST_TYPES[target]
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
-    tb_blocks, tb_body, tolerance = testbench(program, model, config, st_type)
+    tb_blocks, tb_body, bench_windows = testbench(program, model, config, st_type)
     tb_name = f"{program.name}_testbench"
     notes = [f"Test bench of {program.name}: {TESTBENCH_SAMPLES} samples of the "
              f"{TESTBENCH_SCENARIO} scenario, one per call; expected values from the float64 "
              "reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each "
-             "output, and the status word equal:",
-             *(f"  {t.output}: relative {t.relative:g}, absolute {t.absolute:.6g}"
-               for t in tolerance)]
+             "output, and the status word equal; absolute tolerances are fractions of each "
+             "output's peak over the bench.", *window_notes(bench_windows)]
     head = [comment_text(line) for line in head]
     fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,

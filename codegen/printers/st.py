@@ -14,6 +14,7 @@ roots), and anything else is refused with a message naming the node.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from decimal import ROUND_FLOOR, Decimal
 
 import numpy as np
 import sympy as sp
@@ -59,8 +60,20 @@ class StType:
 
     @property
     def largest(self) -> str:
-        """The largest finite value, for the finiteness test ABS(v) <= largest."""
-        return self.literal(float(np.finfo(self.numpy).max))
+        """The largest finite value, for the finiteness test ABS(v) <= largest, as the
+        shortest decimal that reads back as it and is not above it: float32's shortest
+        form 3.4028235E38 is above FLT_MAX as a decimal, which a compiler that checks the
+        range before rounding may refuse; 3.4028234E38 rounds to FLT_MAX exactly."""
+        largest = self.numpy(np.finfo(self.numpy).max)
+        exact = Decimal(float(largest))
+        for digits in range(1, 18):
+            quantum = Decimal(1).scaleb(exact.adjusted() - digits + 1)
+            decimal = exact.quantize(quantum, rounding=ROUND_FLOOR)
+            if self.numpy(float(decimal)) == largest:
+                _, mantissa, _ = decimal.normalize().as_tuple()
+                text = "".join(map(str, mantissa))
+                return f"{self.name}#{text[0]}.{text[1:] or '0'}E{exact.adjusted()}"
+        raise AssertionError(f"no decimal reads back as the largest {self.name}")
 
 
 LREAL = StType("st-lreal", "LREAL", np.float64)

@@ -432,42 +432,42 @@ END_IF;</xhtml:p></ST>
             <variable name="REL_TOL_FORCE">
               <type><LREAL/></type>
               <initialValue><simpleValue value="LREAL#1.0E-6"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of force</xhtml:p></documentation>
+              <documentation><xhtml:p>relative tolerance of force, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="ABS_TOL_FORCE">
               <type><LREAL/></type>
               <initialValue><simpleValue value="LREAL#0.003070723526063079"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of force</xhtml:p></documentation>
+              <documentation><xhtml:p>absolute tolerance of force, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="REL_TOL_VELOCITY">
               <type><LREAL/></type>
               <initialValue><simpleValue value="LREAL#1.0E-6"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of velocity</xhtml:p></documentation>
+              <documentation><xhtml:p>relative tolerance of velocity, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="ABS_TOL_VELOCITY">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#1.0E-6"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of velocity</xhtml:p></documentation>
+              <initialValue><simpleValue value="LREAL#2.0844227222233306E-7"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of velocity, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="REL_TOL_ACCELERATION">
               <type><LREAL/></type>
               <initialValue><simpleValue value="LREAL#1.0E-6"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of acceleration</xhtml:p></documentation>
+              <documentation><xhtml:p>relative tolerance of acceleration, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="ABS_TOL_ACCELERATION">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#1.0E-6"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of acceleration</xhtml:p></documentation>
+              <initialValue><simpleValue value="LREAL#7.490695235283561E-7"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of acceleration, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="REL_TOL_FRICTION">
               <type><LREAL/></type>
               <initialValue><simpleValue value="LREAL#1.0E-6"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of friction</xhtml:p></documentation>
+              <documentation><xhtml:p>relative tolerance of friction, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="ABS_TOL_FRICTION">
               <type><LREAL/></type>
               <initialValue><simpleValue value="LREAL#0.0003594522366391688"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of friction</xhtml:p></documentation>
+              <documentation><xhtml:p>absolute tolerance of friction, samples 1..2000</xhtml:p></documentation>
             </variable>
             <variable name="IN_X">
               <type><array><dimension lower="1" upper="2000"/><baseType><LREAL/></baseType></array></type>
@@ -2536,7 +2536,7 @@ END_IF;</xhtml:p></ST>
     END_IF;
 END_IF;</xhtml:p></ST>
         </body>
-        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal:</xhtml:p></documentation>
+        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output&#39;s peak over the bench.</xhtml:p></documentation>
       </pou>
     </pous>
   </types>

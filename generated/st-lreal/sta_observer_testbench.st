@@ -4,10 +4,11 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest a7fd6e6ab52eed4d.
  * Regenerate with: generate --target st-lreal
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Test bench of sta_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal:
+ * Test bench of sta_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench.
+ * Samples 1..2000 (constants ABS_TOL_<output> and REL_TOL_<output>):
  *   force: relative 1e-06, absolute 0.00312269
- *   velocity: relative 1e-06, absolute 1e-06
- *   acceleration: relative 1e-06, absolute 1e-06
+ *   velocity: relative 1e-06, absolute 2.1142e-07
+ *   acceleration: relative 1e-06, absolute 7.406e-07
  *   friction: relative 1e-06, absolute 0.000339641
  *)
 PROGRAM sta_observer_testbench
@@ -24,14 +25,14 @@ VAR
 END_VAR
 VAR CONSTANT
     N_SAMPLES : DINT := 2000; (* samples replayed, one per call *)
-    REL_TOL_FORCE : LREAL := LREAL#1.0E-6; (* relative tolerance of force *)
-    ABS_TOL_FORCE : LREAL := LREAL#0.003122692614194654; (* absolute tolerance of force *)
-    REL_TOL_VELOCITY : LREAL := LREAL#1.0E-6; (* relative tolerance of velocity *)
-    ABS_TOL_VELOCITY : LREAL := LREAL#1.0E-6; (* absolute tolerance of velocity *)
-    REL_TOL_ACCELERATION : LREAL := LREAL#1.0E-6; (* relative tolerance of acceleration *)
-    ABS_TOL_ACCELERATION : LREAL := LREAL#1.0E-6; (* absolute tolerance of acceleration *)
-    REL_TOL_FRICTION : LREAL := LREAL#1.0E-6; (* relative tolerance of friction *)
-    ABS_TOL_FRICTION : LREAL := LREAL#0.0003396411699458629; (* absolute tolerance of friction *)
+    REL_TOL_FORCE : LREAL := LREAL#1.0E-6; (* relative tolerance of force, samples 1..2000 *)
+    ABS_TOL_FORCE : LREAL := LREAL#0.003122692614194654; (* absolute tolerance of force, samples 1..2000 *)
+    REL_TOL_VELOCITY : LREAL := LREAL#1.0E-6; (* relative tolerance of velocity, samples 1..2000 *)
+    ABS_TOL_VELOCITY : LREAL := LREAL#2.1142000000000053E-7; (* absolute tolerance of velocity, samples 1..2000 *)
+    REL_TOL_ACCELERATION : LREAL := LREAL#1.0E-6; (* relative tolerance of acceleration, samples 1..2000 *)
+    ABS_TOL_ACCELERATION : LREAL := LREAL#7.405997352249659E-7; (* absolute tolerance of acceleration, samples 1..2000 *)
+    REL_TOL_FRICTION : LREAL := LREAL#1.0E-6; (* relative tolerance of friction, samples 1..2000 *)
+    ABS_TOL_FRICTION : LREAL := LREAL#0.0003396411699458629; (* absolute tolerance of friction, samples 1..2000 *)
     IN_X : ARRAY[1..2000] OF LREAL := [ (* input x *)
         0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996,
         0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.049999999999999996, 0.050001,

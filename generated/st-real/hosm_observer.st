@@ -76,17 +76,17 @@ VAR CONSTANT
     STATUS_NON_FINITE_INPUT : DWORD := 16#4; (* an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
 END_VAR
 IF reset OR NOT initialised THEN
-    IF (ABS(x) <= REAL#3.4028235E38) THEN
+    IF (ABS(x) <= REAL#3.4028234E38) THEN
         init_x := x;
     ELSE
         init_x := REAL#0.0;
     END_IF;
-    IF (ABS(p_r) <= REAL#3.4028235E38) THEN
+    IF (ABS(p_r) <= REAL#3.4028234E38) THEN
         init_p_r := p_r;
     ELSE
         init_p_r := REAL#0.0;
     END_IF;
-    IF (ABS(p_l) <= REAL#3.4028235E38) THEN
+    IF (ABS(p_l) <= REAL#3.4028234E38) THEN
         init_p_l := p_l;
     ELSE
         init_p_l := REAL#0.0;
@@ -116,7 +116,7 @@ IF reset OR NOT initialised THEN
     friction := REAL#0.0;
     initialised := TRUE;
 END_IF;
-IF (ABS(x) <= REAL#3.4028235E38) AND (ABS(p_r) <= REAL#3.4028235E38) AND (ABS(p_l) <= REAL#3.4028235E38) THEN
+IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_l) <= REAL#3.4028234E38) THEN
     t0 := (x > REAL#0.25);
     IF (x < REAL#0.0) THEN
         x_in := REAL#0.0;

@@ -234,17 +234,17 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
         </interface>
         <body>
           <ST><xhtml:p>IF reset OR NOT initialised THEN
-    IF (ABS(x) &lt;= REAL#3.4028235E38) THEN
+    IF (ABS(x) &lt;= REAL#3.4028234E38) THEN
         init_x := x;
     ELSE
         init_x := REAL#0.0;
     END_IF;
-    IF (ABS(p_r) &lt;= REAL#3.4028235E38) THEN
+    IF (ABS(p_r) &lt;= REAL#3.4028234E38) THEN
         init_p_r := p_r;
     ELSE
         init_p_r := REAL#0.0;
     END_IF;
-    IF (ABS(p_l) &lt;= REAL#3.4028235E38) THEN
+    IF (ABS(p_l) &lt;= REAL#3.4028234E38) THEN
         init_p_l := p_l;
     ELSE
         init_p_l := REAL#0.0;
@@ -274,7 +274,7 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
     friction := REAL#0.0;
     initialised := TRUE;
 END_IF;
-IF (ABS(x) &lt;= REAL#3.4028235E38) AND (ABS(p_r) &lt;= REAL#3.4028235E38) AND (ABS(p_l) &lt;= REAL#3.4028235E38) THEN
+IF (ABS(x) &lt;= REAL#3.4028234E38) AND (ABS(p_r) &lt;= REAL#3.4028234E38) AND (ABS(p_l) &lt;= REAL#3.4028234E38) THEN
     t0 := (x &gt; REAL#0.25);
     IF (x &lt; REAL#0.0) THEN
         x_in := REAL#0.0;
@@ -429,45 +429,50 @@ END_IF;</xhtml:p></ST>
               <initialValue><simpleValue value="2000"/></initialValue>
               <documentation><xhtml:p>samples replayed, one per call</xhtml:p></documentation>
             </variable>
-            <variable name="REL_TOL_FORCE">
-              <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#0.05"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of force</xhtml:p></documentation>
+            <variable name="TIGHT_LAST">
+              <type><DINT/></type>
+              <initialValue><simpleValue value="38"/></initialValue>
+              <documentation><xhtml:p>the last sample of the tight window</xhtml:p></documentation>
             </variable>
-            <variable name="ABS_TOL_FORCE">
+            <variable name="TIGHT_ABS_TOL_FORCE">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#153.53616"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of force</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#0.09431093"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of force, samples 1..38</xhtml:p></documentation>
             </variable>
-            <variable name="REL_TOL_VELOCITY">
+            <variable name="TIGHT_ABS_TOL_VELOCITY">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#0.05"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of velocity</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#1.802904E-5"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of velocity, samples 1..38</xhtml:p></documentation>
             </variable>
-            <variable name="ABS_TOL_VELOCITY">
+            <variable name="TIGHT_ABS_TOL_ACCELERATION">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#0.05"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of velocity</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#0.0024853854"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of acceleration, samples 1..38</xhtml:p></documentation>
             </variable>
-            <variable name="REL_TOL_ACCELERATION">
+            <variable name="TIGHT_ABS_TOL_FRICTION">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#0.25"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of acceleration</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#0.05128539"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of friction, samples 1..38</xhtml:p></documentation>
             </variable>
-            <variable name="ABS_TOL_ACCELERATION">
+            <variable name="LOOSE_ABS_TOL_FORCE">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#0.25"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of acceleration</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#5.8221645"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of force, samples 39..2000</xhtml:p></documentation>
             </variable>
-            <variable name="REL_TOL_FRICTION">
+            <variable name="LOOSE_ABS_TOL_VELOCITY">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#0.25"/></initialValue>
-              <documentation><xhtml:p>relative tolerance of friction</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#0.0004357955"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of velocity, samples 39..2000</xhtml:p></documentation>
             </variable>
-            <variable name="ABS_TOL_FRICTION">
+            <variable name="LOOSE_ABS_TOL_ACCELERATION">
               <type><REAL/></type>
-              <initialValue><simpleValue value="REAL#89.86383"/></initialValue>
-              <documentation><xhtml:p>absolute tolerance of friction</xhtml:p></documentation>
+              <initialValue><simpleValue value="REAL#0.123767495"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of acceleration, samples 39..2000</xhtml:p></documentation>
+            </variable>
+            <variable name="LOOSE_ABS_TOL_FRICTION">
+              <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#9.583758"/></initialValue>
+              <documentation><xhtml:p>absolute tolerance of friction, samples 39..2000</xhtml:p></documentation>
             </variable>
             <variable name="IN_X">
               <type><array><dimension lower="1" upper="2000"/><baseType><REAL/></baseType></array></type>
@@ -2522,7 +2527,11 @@ END_IF;</xhtml:p></ST>
         <body>
           <ST><xhtml:p>IF NOT done THEN
     observer(x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
-    ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= ABS_TOL_FORCE + REL_TOL_FORCE * ABS(EXPECTED_FORCE[k])) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= ABS_TOL_VELOCITY + REL_TOL_VELOCITY * ABS(EXPECTED_VELOCITY[k])) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= ABS_TOL_ACCELERATION + REL_TOL_ACCELERATION * ABS(EXPECTED_ACCELERATION[k])) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= ABS_TOL_FRICTION + REL_TOL_FRICTION * ABS(EXPECTED_FRICTION[k])) AND (observer.status = EXPECTED_STATUS[k]);
+    IF k &lt;= TIGHT_LAST THEN
+        ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
+    ELSE
+        ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= LOOSE_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= LOOSE_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= LOOSE_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= LOOSE_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
+    END_IF;
     IF NOT ok THEN
         failures := failures + 1;
         IF first_failure = 0 THEN
@@ -2536,7 +2545,7 @@ END_IF;</xhtml:p></ST>
     END_IF;
 END_IF;</xhtml:p></ST>
         </body>
-        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal:</xhtml:p></documentation>
+        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output&#39;s peak over the bench.</xhtml:p></documentation>
       </pou>
     </pous>
   </types>

@@ -4,11 +4,18 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest a7fd6e6ab52eed4d.
  * Regenerate with: generate --target st-real
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal:
- *   force: relative 0.05, absolute 153.536
- *   velocity: relative 0.05, absolute 0.05
- *   acceleration: relative 0.25, absolute 0.25
- *   friction: relative 0.25, absolute 89.8638
+ * Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench.
+ * Samples 1..38 (tight window, constants TIGHT_ABS_TOL_<output>):
+ *   force: relative 0, absolute 0.0943109
+ *   velocity: relative 0, absolute 1.8029e-05
+ *   acceleration: relative 0, absolute 0.00248539
+ *   friction: relative 0, absolute 0.0512854
+ * Samples 39..2000 (loose window, constants LOOSE_ABS_TOL_<output>):
+ *   force: relative 0, absolute 5.82216
+ *   velocity: relative 0, absolute 0.000435795
+ *   acceleration: relative 0, absolute 0.123767
+ *   friction: relative 0, absolute 9.58376
+ * REAL: each window's absolute tolerance is 4 times the largest spread in it of 16 float64 reference runs with x off by up to 4 float32 steps, plus 8 float32 steps of the peak (times its filter's noise gain for a filtered output); the tight window ends before the first sample where those runs take sign(e) differently, after which the closed loops part.
  *)
 PROGRAM hosm_observer_testbench
 VAR_OUTPUT
@@ -24,14 +31,15 @@ VAR
 END_VAR
 VAR CONSTANT
     N_SAMPLES : DINT := 2000; (* samples replayed, one per call *)
-    REL_TOL_FORCE : REAL := REAL#0.05; (* relative tolerance of force *)
-    ABS_TOL_FORCE : REAL := REAL#153.53616; (* absolute tolerance of force *)
-    REL_TOL_VELOCITY : REAL := REAL#0.05; (* relative tolerance of velocity *)
-    ABS_TOL_VELOCITY : REAL := REAL#0.05; (* absolute tolerance of velocity *)
-    REL_TOL_ACCELERATION : REAL := REAL#0.25; (* relative tolerance of acceleration *)
-    ABS_TOL_ACCELERATION : REAL := REAL#0.25; (* absolute tolerance of acceleration *)
-    REL_TOL_FRICTION : REAL := REAL#0.25; (* relative tolerance of friction *)
-    ABS_TOL_FRICTION : REAL := REAL#89.86383; (* absolute tolerance of friction *)
+    TIGHT_LAST : DINT := 38; (* the last sample of the tight window *)
+    TIGHT_ABS_TOL_FORCE : REAL := REAL#0.09431093; (* absolute tolerance of force, samples 1..38 *)
+    TIGHT_ABS_TOL_VELOCITY : REAL := REAL#1.802904E-5; (* absolute tolerance of velocity, samples 1..38 *)
+    TIGHT_ABS_TOL_ACCELERATION : REAL := REAL#0.0024853854; (* absolute tolerance of acceleration, samples 1..38 *)
+    TIGHT_ABS_TOL_FRICTION : REAL := REAL#0.05128539; (* absolute tolerance of friction, samples 1..38 *)
+    LOOSE_ABS_TOL_FORCE : REAL := REAL#5.8221645; (* absolute tolerance of force, samples 39..2000 *)
+    LOOSE_ABS_TOL_VELOCITY : REAL := REAL#0.0004357955; (* absolute tolerance of velocity, samples 39..2000 *)
+    LOOSE_ABS_TOL_ACCELERATION : REAL := REAL#0.123767495; (* absolute tolerance of acceleration, samples 39..2000 *)
+    LOOSE_ABS_TOL_FRICTION : REAL := REAL#9.583758; (* absolute tolerance of friction, samples 39..2000 *)
     IN_X : ARRAY[1..2000] OF REAL := [ (* input x *)
         0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05,
         0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.050001,
@@ -2051,7 +2059,11 @@ VAR CONSTANT
 END_VAR
 IF NOT done THEN
     observer(x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
-    ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= ABS_TOL_FORCE + REL_TOL_FORCE * ABS(EXPECTED_FORCE[k])) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= ABS_TOL_VELOCITY + REL_TOL_VELOCITY * ABS(EXPECTED_VELOCITY[k])) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= ABS_TOL_ACCELERATION + REL_TOL_ACCELERATION * ABS(EXPECTED_ACCELERATION[k])) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= ABS_TOL_FRICTION + REL_TOL_FRICTION * ABS(EXPECTED_FRICTION[k])) AND (observer.status = EXPECTED_STATUS[k]);
+    IF k <= TIGHT_LAST THEN
+        ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
+    ELSE
+        ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= LOOSE_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= LOOSE_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= LOOSE_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= LOOSE_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
+    END_IF;
     IF NOT ok THEN
         failures := failures + 1;
         IF first_failure = 0 THEN
