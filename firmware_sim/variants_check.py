@@ -33,6 +33,7 @@ from codegen.reference import run_reference
 from firmware_sim.harness import quantize
 from firmware_sim.scenarios import Scenario, Sensors, saw_scenario, trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
+    HOLD_START,
     creep_scenario,
     long_holds_scenario,
     press_scenario,
@@ -92,7 +93,8 @@ def scenarios(config: Config, estimator: str) -> dict[str, Scenario]:
 
 def standstill(config: Config) -> dict[str, Any]:
     """Per estimator (HOSM with eq. 29 and with "inertia"), rule (and the paper's machine)
-    and scenario: RMS by segment, and the goal's ratio holding / moving."""
+    and scenario: RMS by segment, the goal's ratio holding / moving, and the largest |v_hat|
+    from HOLD_START[1] into the holds on (the chattering at rest the band must hold)."""
     table: dict[str, Any] = {}
     estimators = {"sta": (sta_estimator, config),
                   "hosm": (hosm_estimator, config),
@@ -107,10 +109,13 @@ def standstill(config: Config) -> dict[str, Any]:
         for rule, choice in rules.items():
             model = builder(base, PaperFriction(base.friction, standstill=choice))
             for name, scenario in runs.items():
-                figures = segment_rms(run_reference(model, scenario.inputs()).outputs["force"]
-                                      [:, 0], scenario)
+                outputs = run_reference(model, scenario.inputs()).outputs
+                figures = segment_rms(outputs["force"][:, 0], scenario)
                 if not name.startswith("creep"):
                     figures["holding_over_moving"] = figures["holding"] / figures["moving"]
+                    settled = segments(scenario)[f"holding_after_{HOLD_START[1] * 1e3:g}ms"]
+                    at_rest = np.abs(outputs["velocity"][settled, 0])
+                    figures["settled_speed_max_m_per_s"] = float(np.max(at_rest))
                 table[f"{label}/{rule}/{name}"] = figures
     return table
 

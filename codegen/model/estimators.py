@@ -59,7 +59,8 @@ def _motion(differentiator: Block) -> MotionBounds:
 
 #: The derived standstill band in velocity steps of the estimator at rest: STA's estimate
 #: stays on its lattice within 2 steps, so 2.5 is half way to the next point; HOSM's
-#: chatters by up to 3.4 of its steps on the project's scenarios, and 5 leaves room.
+#: chatters by up to 3.5 of its steps on the project's scenarios (bench, standstill), and 5
+#: leaves room.
 BAND_STEPS = {"sta": 2.5, "hosm": 5.0}
 #: The stroke sensor the HOSM band assumes: this many bits over the declared stroke (the
 #: project's simulated sensor has 1 um steps over 0.25 m, 18 bits).
