@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from codegen.backends.c_float import FLOAT_TYPES, render_float_target
@@ -41,6 +42,7 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
     """{relative path: text} of every file of the selection (`<target>/<name>.h`, `.c`,
     `.st`, ...), nothing written. With q31 among the targets, `lowered` (if given) receives
     each estimator's model, program and q31 lowering, so that `--explain` lowers once."""
+    config = selecting(config, estimator)
     models = build_models(config, estimator, friction)
     programs = [build_program(m) for m in models]
     files: dict[Path, str] = {}
@@ -60,6 +62,12 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
             for name, text in texts.items():
                 files[Path(target) / name] = text
     return files
+
+
+def selecting(config: Config, estimator: str) -> Config:
+    """The configuration with the run's estimator selection in its provenance, for the
+    preamble's regenerate command."""
+    return replace(config, provenance=replace(config.provenance, estimator=estimator))
 
 
 def generate(config: Config, out_dir: str | Path, targets: list[str], estimator: str = "all",

@@ -6,12 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from codegen.backends.c_common import regenerate_command
 from codegen.cli.common import Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_hulls
 from codegen.fixed.explain import explain
-from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all
+from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all, selecting
 from codegen.model.estimators import build_models
 from codegen.output import write_files
 from codegen.program import build_program
@@ -114,8 +115,8 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
     data = recording(config, args.recording, args.scenario or "trapezoid")
     source = (f"--recording {args.recording}" if args.recording
               else f"--scenario {args.scenario or 'trapezoid'}")
-    regenerate = (f"generate --target {args.target} --testbench {source} "
-                  f"--samples {args.samples}")
+    regenerate = regenerate_command(selecting(config, args.estimator), args.target,
+                                    "--testbench", source, f"--samples {args.samples}")
     models = build_models(config, args.estimator)
     programs = [build_program(m) for m in models]
     rendered = render_all(config, targets, args.estimator)

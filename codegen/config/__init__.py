@@ -13,7 +13,7 @@ import math
 import re
 import sys
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -135,6 +135,18 @@ class Ranges:
 
 
 @dataclass(frozen=True)
+class Provenance:
+    """How the generated files were asked for: what the preamble's regenerate command repeats
+    (`codegen.backends.c_common.regenerate_command`). Not a value the code depends on, so not
+    in the digest."""
+
+    #: the configuration file as the user named it (no absolute path added); None: built in
+    path: str | None = None
+    #: the estimator selection of the run (--estimator)
+    estimator: str = "all"
+
+
+@dataclass(frozen=True)
 class Config:
     """A validated configuration; `source` says where it came from (for the C preamble)."""
 
@@ -150,6 +162,7 @@ class Config:
     tune: TuneConfig
     source: str
     standstill: StandstillConfig = StandstillConfig("paper", None)
+    provenance: Provenance = Provenance()
 
     @property
     def Ts(self) -> float:
@@ -159,7 +172,7 @@ class Config:
         """A short hash of the values the generated code depends on (not the design data of
         [actuator] and [tune]): the same values give the same generated files."""
         values = {k: v for k, v in asdict(self).items()
-                  if k not in ("source", "actuator", "tune")}
+                  if k not in ("source", "actuator", "tune", "provenance")}
         # The variants enter only when switched on: the paper's configuration keeps the
         # digest, and so the generated files, that it had before they existed.
         if self.standstill.mode == "paper":
@@ -175,14 +188,15 @@ def load_config(path: str | Path | None = None) -> Config:
     """Read and validate a TOML configuration file; None gives the built-in default."""
     if path is None:
         return config_from_dict({}, source="built-in default (paper Table 1, docs/semantics.md)")
-    path = Path(path)
+    given, path = str(path), Path(path)
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise UserError(f"cannot read configuration file {path}: {err.strerror}") from None
     except UnicodeDecodeError:
         raise UserError(f"{path}: not UTF-8 text; a TOML file is needed") from None
-    return config_from_dict(read_toml(text, str(path)), source=path.name)
+    config = config_from_dict(read_toml(text, str(path)), source=path.name)
+    return replace(config, provenance=Provenance(path=given))
 
 
 def read_toml(text: str, source: str) -> dict[str, Any]:

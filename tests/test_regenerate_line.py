@@ -1,0 +1,78 @@
+"""The preamble's "Regenerate with:" line is the command that regenerates these very files:
+it once said `generate --target q31` for files made from `--config heavy.toml`, and so
+regenerated the default configuration. Through the command line: the line names the
+configuration file as given and the estimator selection when not all, and running it
+gives the same bytes; the default configuration's line stays as committed."""
+
+from __future__ import annotations
+
+import shlex
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+HEAVY = "[ranges]\nx = [0, 0.3]\n"
+
+
+def run(cwd: Path, argv: list[str]) -> subprocess.CompletedProcess:
+    command = shutil.which(argv[0])
+    assert command, f"the console script `{argv[0]}` is not installed"
+    return subprocess.run([command, *argv[1:]], cwd=cwd, capture_output=True, text=True,
+                          check=False)
+
+
+def regenerate_lines(directory: Path) -> set[str]:
+    return {line.split("Regenerate with: ", 1)[1].strip()
+            for path in sorted(directory.rglob("*")) if path.is_file()
+            for line in path.read_text().splitlines() if "Regenerate with: " in line}
+
+
+def tree(directory: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(directory)): p.read_bytes()
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+ST_PENDING = pytest.mark.xfail(strict=True, reason="codegen/backends/st.py builds its own "
+                               "preamble until it calls codegen.backends.c_common.preamble")
+
+
+@pytest.mark.parametrize("target", ["float64", "q31", pytest.param("st-real",
+                                                                   marks=ST_PENDING)])
+def test_the_line_regenerates_the_files_of_a_configuration_file(tmp_path, target):
+    (tmp_path / "conf").mkdir()
+    (tmp_path / "conf" / "heavy.toml").write_text(HEAVY)
+    made = run(tmp_path, ["generate", "--target", target, "--config", "conf/heavy.toml",
+                          "--estimator", "sta", "--out", "o"])
+    assert made.returncode == 0, made.stderr
+    command = f"generate --target {target} --config conf/heavy.toml --estimator sta"
+    assert regenerate_lines(tmp_path / "o") == {command}
+    again = run(tmp_path, shlex.split(command))  # into the default ./generated
+    assert again.returncode == 0, again.stderr
+    assert tree(tmp_path / "generated") == tree(tmp_path / "o")
+
+
+def test_the_default_configuration_keeps_its_line_and_the_test_bench_names_its_data(tmp_path):
+    assert run(tmp_path, ["generate", "--target", "q31", "--out", "d"]).returncode == 0
+    assert regenerate_lines(tmp_path / "d") == {"generate --target q31"}
+    (tmp_path / "heavy.toml").write_text(HEAVY)
+    made = run(tmp_path, ["generate", "--target", "q31", "--testbench", "--config",
+                          "heavy.toml", "--samples", "100", "--out", "t"])
+    assert made.returncode == 0, made.stderr
+    assert regenerate_lines(tmp_path / "t") == {
+        "generate --target q31 --config heavy.toml",
+        "generate --target q31 --config heavy.toml --testbench --scenario trapezoid "
+        "--samples 100"}
+
+
+def test_a_path_that_would_close_the_comment_is_refused(tmp_path):
+    (tmp_path / "a*").mkdir()
+    (tmp_path / "heavy.toml").write_text(HEAVY)
+    result = run(tmp_path, ["generate", "--target", "float64", "--config", "a*/../heavy.toml",
+                            "--out", "o"])
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [
+        "generate: error: --config 'a*/../heavy.toml': the path goes into the generated "
+        "files' comments; allowed: printable ASCII without */, (* or *)"]
+    assert not (tmp_path / "o").exists()
