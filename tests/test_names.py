@@ -19,12 +19,23 @@ CASES = {
     "double underscore": ({"sta": "sta__x"}, "'__'"),
     "trailing underscore": ({"hosm": "hosm_"}, "'__'"),
     "C keyword": ({"sta": "double"}, "C (or Python) keyword"),
-    "ST keyword, any case": ({"sta": "Function_Block"}, "IEC 61131-3 keyword FUNCTION_BLOCK"),
-    "ST keyword of a test bench": ({"hosm": "var"}, "IEC 61131-3 keyword VAR"),
+    "ST keyword, any case": ({"sta": "Function_Block"}, "keyword FUNCTION_BLOCK of IEC 61131-3"),
+    "ST keyword of a test bench": ({"hosm": "var"}, "keyword VAR of IEC 61131-3"),
     "C99 future library: str...": ({"sta": "strobe"}, "C99 7.26.10-11"),
     "C99 errno macros: E...": ({"hosm": "engine"}, "C99 7.26.3"),
     "C99 stdint types": ({"sta": "uint_obs"}, "C99 7.26.8"),
     "the block's own variable": ({"sta": "Force"}, "variable of the ST block"),
+    "IEC 61131-3 third edition": ({"sta": "ltime"}, "keyword LTIME"),
+    "Instruction List operator": ({"hosm": "ld"}, "keyword LD"),
+    "CODESYS section": ({"sta": "var_stat"}, "keyword VAR_STAT"),
+    "CODESYS operator": ({"hosm": "Adr"}, "keyword ADR"),
+    "TwinCAT type": ({"sta": "xint"}, "keyword XINT"),
+    "type conversion": ({"sta": "real_to_int"}, "type conversion REAL_TO_INT"),
+    "third edition conversion": ({"hosm": "To_Lreal"}, "type conversion TO_LREAL"),
+    "an internal variable of the block": ({"sta": "chi_bar"},
+                                          "one of its or its test bench's variables"),
+    "a variable of the test bench": ({"hosm": "Passed"},
+                                     "one of its or its test bench's variables"),
     "a file q31 writes": ({"sta": "smo_fixed"}, "writes smo_fixed.h"),
     "same after upper-casing": ({"sta": "Obs", "hosm": "obs"}, "macros are upper-cased"),
     "a test bench's name": ({"sta": "obs", "hosm": "obs_testbench"}, "case is ignored"),
@@ -41,7 +52,7 @@ def _toml(names: dict) -> str:
 #: One class of each kind runs in the quick suite; every class runs in CI (slow): each run
 #: is a fresh `generate` process (2-3 s of imports).
 QUICK = {"leading underscore (C99 7.1.3)", "ST keyword, any case", "a file q31 writes",
-         "same after upper-casing"}
+         "same after upper-casing", "CODESYS section", "an internal variable of the block"}
 
 
 @pytest.mark.parametrize("case", [c if c in QUICK else pytest.param(c, marks=pytest.mark.slow)
@@ -75,3 +86,24 @@ def test_the_derived_names_cover_every_generated_identifier():
                 folded = identifier if path.suffix in (".c", ".h") else identifier.upper()
                 assert folded in derived, (path, identifier)
         assert {p.name for p in GENERATED.glob(f"*/{name}*")} == set(file_names(name))
+
+
+#: Names close to a refused one that the check accepts: each must make a block and a test
+#: bench blark parses (TwinCAT's grammar).
+ACCEPTED_CORNERS = ("ldx", "stx", "ltimer", "var_stats", "persistent_obs", "adr_obs",
+                    "real_to", "to_realx", "params_obs", "chi_bar_obs", "passed_obs")
+
+
+@pytest.mark.parametrize("name", ACCEPTED_CORNERS)
+def test_an_accepted_corner_case_parses_in_blark(name):
+    from blark import parse_source_code
+
+    from codegen.config.names import check_name
+    from firmware_sim.st_executor import _parser
+
+    assert check_name("sta.name", name, "test") == name
+    source = (f"FUNCTION_BLOCK {name}\nVAR_INPUT x : REAL; END_VAR\nVAR_OUTPUT y : REAL; "
+              f"END_VAR\ny := x;\nEND_FUNCTION_BLOCK\nPROGRAM {name}_testbench\nVAR "
+              f"observer : {name}; END_VAR\nobserver(x := REAL#1.0);\nEND_PROGRAM\n")
+    result = parse_source_code(source, parser=_parser())
+    assert result.exception is None, result.exception

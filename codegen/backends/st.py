@@ -23,6 +23,7 @@ from codegen import __version__
 from codegen.backends.c_common import INPUT_UNITS, OUTPUT_UNITS
 from codegen.backends.c_float import NON_FINITE
 from codegen.config import Config
+from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram
@@ -409,6 +410,19 @@ def _xml_type(type_text: str) -> dict:
     return {"array": False, "elementary": elementary, "name": type_text}
 
 
+def _check_pou_names(config: Config, name: str, blocks: list[VarBlock]) -> None:
+    """Refuse an estimator name that is also a variable the block or its test bench
+    declares (ST ignores case): the set is what was just printed, so it cannot drift."""
+    declared = sorted({v.name.lower() for block in blocks for v in block.variables})
+    for pou in (name, f"{name}_testbench"):
+        if pou.lower() in declared:
+            key = "sta.name" if name == config.sta.name else "hosm.name"
+            raise UserError(
+                f"{config.source}: {key} = {name!r} names the ST block {pou}, which is also "
+                f"one of its or its test bench's variables ({', '.join(declared[:12])}, ...; "
+                "ST ignores case); choose another name")
+
+
 def render_st_target(program: StepProgram, model: StepModel, config: Config, target: str
                      ) -> dict[str, str]:
     """{file name: text} for one estimator in one PLC target."""
@@ -417,6 +431,7 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
     fb_blocks, fb_body = function_block(program, config, st_type)
     tb_blocks, tb_body, bench_windows = testbench(program, model, config, st_type)
     tb_name = f"{program.name}_testbench"
+    _check_pou_names(config, program.name, fb_blocks + tb_blocks)
     notes = [f"Test bench of {program.name}: {TESTBENCH_SAMPLES} samples of the "
              f"{TESTBENCH_SCENARIO} scenario, one per call; expected values from the float64 "
              "reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each "

@@ -41,7 +41,24 @@ ST_KEYWORDS = frozenset((
     "TRANSITION TRUE TRUNC TYPE UDINT UINT ULINT UNTIL USINT USING VAR VAR_ACCESS VAR_CONFIG "
     "VAR_EXTERNAL VAR_GLOBAL VAR_IN_OUT VAR_INPUT VAR_OUTPUT VAR_TEMP WCHAR WHILE WITH WORD "
     "WSTRING XOR"
+).split()) | frozenset((
+    # IEC 61131-3 third edition (2013): the long time and date types, ABSTRACT
+    "ABSTRACT LTIME LDATE LDT LTOD LTIME_OF_DAY LDATE_AND_TIME CHAR WCHAR "
+    # Instruction List operators (IEC 61131-3 2nd edition, table 52; IL is still in CODESYS)
+    "LD LDN ST STN S R ANDN ORN XORN JMP JMPC JMPCN CAL CALC CALCN RET RETC RETCN "
+    # CODESYS V3 and TwinCAT 3 (built on it) reserve these: their operators, extended types
+    # and VAR_ sections (CODESYS online help, "Reserved keywords"; Beckhoff Infosys, "Reserved
+    # keywords"); blark, on TwinCAT's grammar, does not parse FUNCTION_BLOCK var_stat
+    "ADR ADRINST BITADR INDEXOF SIZEOF XSIZEOF POINTER REFERENCE PERSISTENT VAR_STAT "
+    "VAR_INST PARAMS PROPERTY END_PROPERTY UNION END_UNION ANY INI "
+    "XINT UXINT XWORD PVOID TRUNC_INT TEST_AND_SET "
 ).split())
+#: The standard type conversions (IEC 61131-3 2nd edition 2.5.1.5.1, 3rd edition's TO_ form):
+#: REAL_TO_INT, TO_REAL and so on, over the elementary types.
+ELEMENTARY = ("BOOL SINT INT DINT LINT USINT UINT UDINT ULINT REAL LREAL TIME LTIME DATE LDATE "
+              "TOD LTOD TIME_OF_DAY DT LDT DATE_AND_TIME STRING WSTRING BYTE WORD DWORD LWORD "
+              "CHAR WCHAR BCD").split()
+CONVERSION = re.compile(rf"((?:{'|'.join(ELEMENTARY)})_)?TO_(?:{'|'.join(ELEMENTARY)})\Z")
 
 NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,40}")
 #: What follows NAME_ in C functions and types, and NAME_ (upper-cased) in macros.
@@ -103,8 +120,13 @@ def check_name(label: str, value: object, where: str) -> str:
                         "another name")
     for identifier in st_identifiers(value):
         if identifier in ST_KEYWORDS:
-            raise UserError(f"{where}: {label} = {value!r} is the IEC 61131-3 keyword "
-                            f"{identifier} (ST ignores case); choose another name")
+            raise UserError(f"{where}: {label} = {value!r} is the keyword {identifier} of "
+                            "IEC 61131-3, its Instruction List, CODESYS or TwinCAT (ST ignores "
+                            "case); choose another name")
+        if CONVERSION.match(identifier):
+            raise UserError(f"{where}: {label} = {value!r} is the standard type conversion "
+                            f"{identifier} (IEC 61131-3, ST ignores case); choose another "
+                            "name")
     if value.lower() in ST_INTERFACE:
         raise UserError(f"{where}: {label} = {value!r} is also a variable of the ST block "
                         f"({', '.join(ST_INTERFACE)}, ST ignores case); choose another name")
