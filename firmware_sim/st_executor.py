@@ -536,3 +536,46 @@ def run_testbench(block_source: str, testbench_source: str) -> dict:
             break
         bench.run(instance)
     return instance
+
+
+# --- the REAL test bench's margins, measured ----------------------------------------------
+#: The configurations the REAL bench's tolerances were measured on (README, "The PLC targets").
+MARGIN_CASES = (("default", "", "sta"), ("default", "", "hosm"),
+                ("HOSM N = 3", "[hosm]\norder = 3\n", "hosm"),
+                ("HOSM N = 5", "[hosm]\norder = 5\n", "hosm"),
+                ("fs = 1 kHz", "[sampling]\nfs = 1000.0\n", "sta"))
+
+
+def bench_margins(config_text: str, estimator: str) -> list[tuple[str, int, int, str, float,
+                                                                  float]]:
+    """Per window and output of the REAL test bench: (window, first, last, output, the
+    largest |executor REAL - float64 reference| in it, its tolerance)."""
+    from codegen.backends.st import testbench_vectors, windows
+    from codegen.config import config_from_dict, read_toml
+    from codegen.generate import render_all
+    from codegen.model.estimators import hosm_estimator, sta_estimator
+    from codegen.printers.st import REAL
+
+    config = config_from_dict(read_toml(config_text, "margins"), "margins")
+    model = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator](config)
+    name = config.sta.name if estimator == "sta" else config.hosm.name
+    files = {str(k): v for k, v in render_all(config, ["st-real"], estimator).items()}
+    inputs, expected, _ = testbench_vectors(model, config, REAL)
+    out = EstimatorBlock(Library().load(files[f"st-real/{name}.st"])[0], "REAL").run(inputs)
+    rows = []
+    for window in windows(model, REAL, inputs, expected):
+        for tol in window.tolerances:
+            part = slice(window.first - 1, window.last)
+            error = float(np.max(np.abs(out[tol.output][part] - expected[tol.output][part]),
+                                 initial=0.0))
+            rows.append((window.name[:-1].lower(), window.first, window.last, tol.output,
+                         error, tol.absolute))
+    return rows
+
+
+if __name__ == "__main__":
+    print("case | estimator | window | output | max |REAL - float64| | tolerance | ratio")
+    for label, text, estimator in MARGIN_CASES:
+        for window, first, last, output, error, tolerance in bench_margins(text, estimator):
+            print(f"{label} | {estimator} | {window} {first}..{last} | {output} | "
+                  f"{error:.3g} | {tolerance:.3g} | {error / tolerance:.2f}")
