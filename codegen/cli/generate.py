@@ -17,7 +17,7 @@ from codegen.model.estimators import build_models
 from codegen.output import write_files
 from codegen.program import build_program
 from codegen.verify.recordings import SCENARIOS, outside_ranges, recording
-from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, testbench_files
+from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 from firmware_sim.scenarios import PAPER_SCENARIOS
 
 SUMMARY = "generate the C code of the estimators (the same as `generate`)"
@@ -51,8 +51,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         help="the test bench's samples come from this recording")
     source.add_argument("--scenario", choices=list(SCENARIOS), default=None,
                         help="... or from this simulated scenario (default: trapezoid)")
-    bench.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
-                       help=f"the first N samples (default: {DEFAULT_SAMPLES})")
+    bench.add_argument("--samples", type=int, metavar="N",
+                       help=f"the first N samples (default: {DEFAULT_SAMPLES}, or all the "
+                       "data hold when fewer; more than they hold is refused)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if args.testbench:
         written, total = _generate_with_testbench(args, config, targets)
     else:
-        if args.recording or args.scenario or args.samples != DEFAULT_SAMPLES:
+        if args.recording or args.scenario or args.samples is not None:
             raise UserError("--recording, --scenario and --samples choose the test bench's "
                             "samples: use them with --testbench")
         files = render_all(config, targets, args.estimator, lowered=lowered)
@@ -115,12 +116,13 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
     data = recording(config, args.recording, args.scenario or "trapezoid")
     source = (f"--recording {args.recording}" if args.recording
               else f"--scenario {args.scenario or 'trapezoid'}")
+    samples = sample_count(data, c_targets, args.samples, source)
     regenerate = regenerate_command(selecting(config, args.estimator), args.target,
-                                    "--testbench", source, f"--samples {args.samples}")
+                                    "--testbench", source, f"--samples {samples}")
     models = build_models(config, args.estimator)
     programs = [build_program(m) for m in models]
     rendered = render_all(config, targets, args.estimator)
-    benches = testbench_files(config, rendered, targets, models, programs, data, args.samples,
+    benches = testbench_files(config, rendered, targets, models, programs, data, samples,
                               regenerate)
     out = Path(args.out)
     files = {out / rel: text for rel, text in {**rendered, **benches}.items()}

@@ -36,6 +36,28 @@ C_TARGETS = ("float64", "float32", "q31")
 OUTPUTS = ("force", "velocity", "acceleration", "friction")
 
 
+def sample_count(data: Scenario, targets: list[str], requested: int | None,
+                 label: str) -> int:
+    """How many samples the test benches hold: `requested`, or DEFAULT_SAMPLES (at most what
+    the data hold) when not given. More than the data hold is refused rather than quietly
+    cut, so that a CI job gets the check it asked for. A float test bench also needs the
+    state after its last sample, so one sample fewer is available to it."""
+    floats = any(t in C_TARGETS and t != "q31" for t in targets)
+    available = len(data.t) - (1 if floats else 0)
+    if available < 2:
+        raise UserError(f"{label}: {len(data.t)} sample(s); the test bench needs "
+                        f"{2 + int(floats)}")
+    if requested is None:
+        return min(DEFAULT_SAMPLES, available)
+    if requested < 2:
+        raise UserError(f"--samples {requested}: allowed: 2 or more")
+    if requested > available:
+        extra = " (a float test bench also needs the sample after its last)" if floats else ""
+        raise UserError(f"--samples {requested}: {label} holds {len(data.t)} samples; "
+                        f"allowed: 2 to {available}{extra}")
+    return requested
+
+
 def _double(value: float) -> str:
     """The exact hex literal, without the mantissa's trailing zeros (0x1.8p-3)."""
     return re.sub(r"\.?0+p", "p", float(value).hex())
@@ -143,11 +165,9 @@ def testbench_files(config: Config, rendered: dict[Path, str], targets: list[str
                     models: list[StepModel], programs: list[StepProgram], data: Scenario,
                     samples: int, regenerate: str) -> dict[Path, str]:
     """{relative path: text} of the test benches and CMakeLists.txt of each C target in
-    `targets`, beside the `rendered` estimators (nothing written)."""
-    if samples < 2:
-        raise UserError(f"--samples {samples}: allowed: 2 or more")
-    if len(data.t) < 2:
-        raise UserError(f"{data.name}: {len(data.t)} sample(s); the test bench needs 2")
+    `targets`, beside the `rendered` estimators (nothing written); `samples` as
+    sample_count allows it."""
+    sample_count(data, targets, samples, data.name)
     files: dict[Path, str] = {}
     for target in targets:
         if target not in C_TARGETS:
