@@ -192,7 +192,7 @@ QUICK_MUTATIONS = {("st-real", "mass 1.87"), ("st-lreal", "viscous")}
 
 @pytest.mark.parametrize(("target", "mutation"), [
     (t, m) if (t, m) in QUICK_MUTATIONS else pytest.param(t, m, marks=pytest.mark.slow)
-    for t in TARGETS for m in MUTATIONS if m != "area"])
+    for t in TARGETS for m in MUTATIONS])
 def test_a_wrong_constant_fails_the_test_bench(target, mutation):
     bench = _source(target, "sta_observer_testbench.st")
     final = run_testbench(_mutated(_source(target, "sta_observer.st"), mutation), bench)
