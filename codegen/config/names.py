@@ -47,8 +47,10 @@ ST_KEYWORDS = frozenset((
     # Instruction List operators (IEC 61131-3 2nd edition, table 52; IL is still in CODESYS)
     "LD LDN ST STN S R ANDN ORN XORN JMP JMPC JMPCN CAL CALC CALCN RET RETC RETCN "
     # CODESYS V3 and TwinCAT 3 (built on it) reserve these: their operators, extended types
-    # and VAR_ sections (CODESYS online help, "Reserved keywords"; Beckhoff Infosys, "Reserved
-    # keywords"); blark, on TwinCAT's grammar, does not parse FUNCTION_BLOCK var_stat
+    # and VAR_ sections (CODESYS online help, "Keywords" and "Compiler Error C0543";
+    # Beckhoff Infosys, TC3 PLC, "Keywords"); blark, on TwinCAT's grammar, does not parse
+    # FUNCTION_BLOCK var_stat or FUNCTION_BLOCK persistent
+    "ANY_SIGNED ANY_UNSIGNED ANY_DURATION ANY_CHAR ANY_CHARS CHAR_TO WCHAR_TO ATAN2 "
     "ADR ADRINST BITADR INDEXOF SIZEOF XSIZEOF POINTER REFERENCE PERSISTENT VAR_STAT "
     "VAR_INST PARAMS PROPERTY END_PROPERTY UNION END_UNION ANY INI "
     "XINT UXINT XWORD PVOID TRUNC_INT TEST_AND_SET "
