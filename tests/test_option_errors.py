@@ -1,8 +1,7 @@
 """A bad option is bad input like any other (README, "Faults, bad input and long runs"):
 through the command lines' entry points, every command and subcommand prints exactly one
-line on stderr that names
-the option, what was given and what is allowed, and exits with status 2 (argparse's own
-usage block was five to eight lines)."""
+line on stderr that names the option, what was given and what is allowed, and exits with
+status 2 (argparse's own usage block was five to eight lines)."""
 
 from __future__ import annotations
 
