@@ -20,6 +20,10 @@ CASES = {
     "5 kHz, float32": ("[sampling]\nfs = 5000\n", "float32", False, []),
     "10 kHz, float32": ("[sampling]\nfs = 10000\n", "float32", False, []),
     "20 kHz, float32": ("[sampling]\nfs = 20000\n", "float32", True, ["DC gain 1.0022", "0.001"]),
+    # the PLC's REAL is float32 and LREAL float64: the same limits
+    "stroke at 6 m, st-real": ("[ranges]\nx = [6.0, 6.25]\n", "st-real", True, ["float32"]),
+    "stroke at 6 m, st-lreal": ("[ranges]\nx = [6.0, 6.25]\n", "st-lreal", False, []),
+    "20 kHz, st-real": ("[sampling]\nfs = 20000\n", "st-real", True, ["DC gain 1.0022"]),
 }
 
 
@@ -37,4 +41,5 @@ def test_float_targets_refuse_what_their_type_cannot_resolve(case, tmp_path):
             assert fragment in done.stderr, done.stderr
     else:
         assert done.returncode == 0, done.stderr
-        assert len(list((tmp_path / "o" / target).glob("*.c"))) == 2
+        suffix = "*.st" if target.startswith("st-") else "*.c"
+        assert len(list((tmp_path / "o" / target).glob(suffix))) >= 2

@@ -22,9 +22,11 @@ from scipy.signal import lfilter
 from codegen import __version__
 from codegen.backends.c_common import INPUT_UNITS, OUTPUT_UNITS
 from codegen.backends.c_float import NON_FINITE
+from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
+from codegen.model.lowpass import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram
 from codegen.reference import run_reference
@@ -427,6 +429,9 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
                      ) -> dict[str, str]:
     """{file name: text} for one estimator in one PLC target."""
     st_type = ST_TYPES[target]
+    number_type = np.dtype(st_type.numpy).name  # "float32" for REAL, "float64" for LREAL
+    check_dc_gain(config.filter, config.Ts, number_type)  # the same limits as the C targets
+    check_stroke_resolution(config, number_type)
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
     tb_blocks, tb_body, bench_windows = testbench(program, model, config, st_type)
