@@ -34,12 +34,7 @@ def tree(directory: Path) -> dict[str, bytes]:
             for p in sorted(directory.rglob("*")) if p.is_file()}
 
 
-ST_PENDING = pytest.mark.xfail(strict=True, reason="codegen/backends/st.py builds its own "
-                               "preamble until it calls codegen.backends.c_common.preamble")
-
-
-@pytest.mark.parametrize("target", ["float64", "q31", pytest.param("st-real",
-                                                                   marks=ST_PENDING)])
+@pytest.mark.parametrize("target", ["float64", "q31", "st-real"])
 def test_the_line_regenerates_the_files_of_a_configuration_file(tmp_path, target):
     (tmp_path / "conf").mkdir()
     (tmp_path / "conf" / "heavy.toml").write_text(HEAVY)
