@@ -121,10 +121,14 @@ static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, int32_t bias)
 {
     const int32_t ah = smo_floor_shr32(a, 16u);
     const int32_t bh = smo_floor_shr32(b, 16u);
-    const int32_t al = (int32_t)((uint32_t)a & 0xFFFFu);
-    const int32_t bl = (int32_t)((uint32_t)b & 0xFFFFu);
-    const int32_t t = (ah * bl) + (int32_t)(((uint32_t)al * (uint32_t)bl) >> 16) + bias;
-    const int32_t middle = (al * bh) + (int32_t)((uint32_t)t & 0xFFFFu);
+    const uint32_t al_bits = (uint32_t)a & 0xFFFFu;
+    const uint32_t bl_bits = (uint32_t)b & 0xFFFFu;
+    const uint32_t low = (al_bits * bl_bits) >> 16;
+    const int32_t al = (int32_t)al_bits;
+    const int32_t bl = (int32_t)bl_bits;
+    const int32_t t = (ah * bl) + (int32_t)low + bias;
+    const uint32_t t_bits = (uint32_t)t & 0xFFFFu;
+    const int32_t middle = (al * bh) + (int32_t)t_bits;
     return (ah * bh) + smo_floor_shr32(t, 16u) + smo_floor_shr32(middle, 16u);
 }
 
@@ -155,8 +159,8 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 static inline int32_t smo_shr32_round(int32_t a, uint32_t s, smo_rounding_t r)
 {
     const int32_t floor = smo_floor_shr32(a, s);
-    return (r == SMO_ROUND_NEAREST) ? floor + (int32_t)((uint32_t)smo_floor_shr32(a, s - 1u) & 1u)
-                                    : floor;
+    const uint32_t first_out = (uint32_t)smo_floor_shr32(a, s - 1u) & 1u;
+    return (r == SMO_ROUND_NEAREST) ? (floor + (int32_t)first_out) : floor;
 }
 
 /* a from frac f to frac g, shift = f - g in [-32, 62], as a 64-bit value: right shifts round
@@ -193,9 +197,9 @@ static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r
 static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 {
     int32_t moved;
-    if (shift > 0 && shift < 32) {
+    if ((shift > 0) && (shift < 32)) {
         moved = smo_shr32_round(a, (uint32_t)shift, r);
-    } else if (shift <= 0 && shift >= -30) {
+    } else if ((shift <= 0) && (shift >= -30)) {
         moved = a * ((int32_t)1 << (uint32_t)(-shift));
     } else {
         moved = (int32_t)smo_shift_wide(a, shift, r);
@@ -297,7 +301,7 @@ static inline uint64_t smo_isqrt64_rest(uint64_t n, uint64_t *rest)
     y = rsqrt_seed[(top >> 28) - 4u] >> 16;            /* 1/sqrt(u) in (1, 2], s.14 */
     for (step = 0; step < 2; ++step) {
         const uint32_t uy2 = (u16 * ((y * y) >> 14)) >> 16;  /* u y^2, s.14 */
-        y = (y * (3u * 16384u - uy2)) >> 15;                 /* y (3 - u y^2) / 2, s.14 */
+        y = (y * ((3u * 16384u) - uy2)) >> 15;               /* y (3 - u y^2) / 2, s.14 */
     }
     y <<= 16; /* s.30 */
     for (step = 0; step < 2; ++step) {
@@ -309,13 +313,21 @@ static inline uint64_t smo_isqrt64_rest(uint64_t n, uint64_t *rest)
     if (r > 0xFFFFFFFFu) {
         r = 0xFFFFFFFFu;
     }
-    remainder = (int64_t)(n - smo_umul32((uint32_t)r, (uint32_t)r)); /* a few units of r */
+    {
+        const uint64_t square = smo_umul32((uint32_t)r, (uint32_t)r);
+        const uint64_t difference = n - square; /* a few units of r, as two's complement */
+        remainder = (int64_t)difference;
+    }
     while (remainder < 0) {
         r -= 1u;
-        remainder += (int64_t)(2u * r + 1u);
+        {
+            const uint64_t odd = (2u * r) + 1u;
+            remainder += (int64_t)odd;
+        }
     }
-    while ((uint64_t)remainder > 2u * r) {
-        remainder -= (int64_t)(2u * r + 1u);
+    while ((uint64_t)remainder > (2u * r)) {
+        const uint64_t odd = (2u * r) + 1u;
+        remainder -= (int64_t)odd;
         r += 1u;
     }
     *rest = (uint64_t)remainder;
@@ -335,7 +347,7 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
     const uint64_t n = (uint64_t)((a > 0) ? a : 0) << shift;
     uint64_t rest;
     uint64_t root = smo_isqrt64_rest(n, &rest);
-    if (r == SMO_ROUND_NEAREST && rest > root) {
+    if ((r == SMO_ROUND_NEAREST) && (rest > root)) {
         root += 1u;
     }
     return smo_sat32((int64_t)root);
