@@ -9,7 +9,7 @@ from codegen.backends.c_common import INPUT_UNITS
 from codegen.config import Config
 from codegen.errors import UserError
 from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
-from firmware_sim.recording import load_csv
+from firmware_sim.recording import declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
 
 SCENARIOS = (*PAPER_SCENARIOS, *ENVELOPE_SCENARIOS)
@@ -19,7 +19,7 @@ PAPER_DURATION = 20.0  # s
 def recording(config: Config, csv: str | None, scenario: str) -> Scenario:
     """The CSV when given (its rate must be sampling.fs), else the named scenario."""
     if csv is not None:
-        return load_csv(csv, fs=config.fs)
+        return load_csv(csv, fs=config.fs, ranges=declared_ranges(config))
     return built_in(config, scenario)
 
 
