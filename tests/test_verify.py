@@ -354,7 +354,7 @@ def test_bad_testbench_options_are_refused_and_nothing_is_written(args, message,
 # --- README's CI job ------------------------------------------------------------------------
 
 @pytest.mark.slow
-def test_the_readme_ci_job_runs_as_written(tmp_path):
+def test_the_readme_ci_job_runs_as_written(tmp_path, monkeypatch):
     """The script of "A complete CI job", in a directory with a configuration of the user's
     own, a recording of it and the committed generated/; then again with one bit changed in
     the committed C, where it must fail."""
@@ -366,8 +366,11 @@ def test_the_readme_ci_job_runs_as_written(tmp_path):
     (tmp_path / "smo.toml").write_text("[sta]\nL = 2.5\n[sampling]\nfs = 1000.0\n")
     config = config_from_dict({"sta": {"L": 2.5}, "sampling": {"fs": 1000.0}})
     save_csv(PAPER_SCENARIOS["trapezoid"](config, duration=2.0), tmp_path / "rig.csv")
-    assert main(["generate", "--target", "q31", "--config", str(tmp_path / "smo.toml"),
-                 "--out", str(tmp_path / "generated")]) == 0
+    # committed as the user's repository generates it: from its root, the path as written
+    # (the preamble's regenerate line carries it)
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "--target", "q31", "--config", "smo.toml", "--out",
+                 "generated"]) == 0
     done = subprocess.run(["sh", str(script)], cwd=tmp_path, capture_output=True, text=True,
                           check=False)
     assert done.returncode == 0, done.stdout + done.stderr
