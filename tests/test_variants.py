@@ -30,6 +30,7 @@ from codegen.model.estimators import (
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
+from firmware_sim import avr, riscv
 from firmware_sim.bare_metal import run_report
 from firmware_sim.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
 from firmware_sim.harness import build
@@ -280,6 +281,35 @@ def test_q31_variant_is_bit_exact_on_every_core(key, estimator, core):
     words = {k: v[:3000] for k, v in lib.quantize(_scenario("press").inputs()).items()}
     firmware = build_firmware(directory, lib, core, words, len(words["x"]), report=True)
     on_core = run_report(firmware, lib).outputs
+    expected = IntegerModel(fixed).run(words)
+    for field, values in expected.items():
+        np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
+
+
+#: The cores beyond ARM that the embedded tests run (tests/test_portability.py): each
+#: module's toolchain check, its packages, how it builds and how its report is run.
+BEYOND_ARM = {"rv32imc": (riscv, run_report), "avr": (avr, avr.run_report)}
+#: Press samples for them: the start (initialisation, the first motion) and the first stop
+#: with 200 samples of the hold after it (the standstill rule at work), 450 in all.
+PRESS_ROWS = np.r_[0:150, 700:1000]
+
+
+@pytest.mark.parametrize("core", list(BEYOND_ARM))
+@pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
+                                                ("pressure", "hosm")])
+def test_q31_variant_is_bit_exact_beyond_arm(key, estimator, core):
+    """On RV32IMC (QEMU) and on the AVR's 16-bit int (simavr): every output of the press
+    rows equals the variant's integer model's."""
+    module, run = BEYOND_ARM[core]
+    require_debian_tools(module.missing_tools, module.PACKAGES)
+    config = _config(key)
+    model = build_models(config, estimator)[0]
+    fixed = fixed_programs(config, [build_program(model)])[0]
+    directory = Path(_generated(key)) / "q31"
+    lib = build(directory, model.name)
+    words = {k: v[PRESS_ROWS] for k, v in lib.quantize(_scenario("press").inputs()).items()}
+    firmware = module.build_firmware(directory, lib, words, len(PRESS_ROWS), report=True)
+    on_core = run(firmware, lib).outputs
     expected = IntegerModel(fixed).run(words)
     for field, values in expected.items():
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
