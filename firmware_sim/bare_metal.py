@@ -17,7 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.harness import STRICT_WARNINGS, CompiledEstimator, cache_dir
+from firmware_sim.harness import (
+    STRICT_WARNINGS,
+    CompiledEstimator,
+    cache_dir,
+    publish_directory,
+)
 
 SOURCES = Path(__file__).with_name("bare_metal")  # main.c, the stack's paint, semihosting.h
 EMULATOR_TIMEOUT = 120.0  # seconds
@@ -112,9 +117,7 @@ def build_program(generated: Path, lib: CompiledEstimator, inputs: dict[str, np.
                   *(f.replace("{work}", str(work)) for f in link_flags),
                   f"-Wl,-Map={work / 'firmware.map'}", "-o", str(work / "firmware.elf")],
                  f"linking for {tag}")
-        build_dir.parent.mkdir(parents=True, exist_ok=True)
-        shutil.rmtree(build_dir, ignore_errors=True)
-        shutil.copytree(work, build_dir)
+        publish_directory(work, build_dir)
     return build_dir, objects
 
 

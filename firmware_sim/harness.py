@@ -12,7 +12,9 @@ import hashlib
 import importlib.util
 import os
 import re
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -183,18 +185,48 @@ def compile_cached(prefix: str, cdef: str, source: str, sources: list[Path],
         ffi.set_source(module_name, source, sources=[str(p.resolve()) for p in sources],
                        include_dirs=[str(d.resolve()) for d in include_dirs],
                        extra_compile_args=list(HARNESS_FLAGS), libraries=["m"])
+        # Built in a directory of its own and renamed into the cache when complete, so that
+        # processes building at once (pytest -n) never share a .c, .o or half-written .so.
+        try:
+            work = Path(tempfile.mkdtemp(prefix=f".{module_name}-", dir=cache))
+        except OSError as err:
+            raise UserError(f"cannot write to the build cache {cache} ({err.strerror}); set "
+                            "SMO_CFFI_CACHE to a writable directory") from None
         try:
             with _quiet_stderr():
-                ffi.compile(tmpdir=str(cache), verbose=False)
+                built = Path(ffi.compile(tmpdir=str(work), verbose=False))
+            os.replace(built, cache / built.name)
         except (cffi.VerificationError, OSError) as err:
             compiler = os.environ.get("CC", "the default C compiler (cc)")
             raise UserError(f"{compiler} failed to compile {prefix}.c "
                             f"({str(err).splitlines()[-1] if str(err) else type(err).__name__}); "
                             "choose a working C99 compiler with CC=gcc or CC=clang") from None
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
         module = _load(module_name, cache)
         if module is None:
             raise RuntimeError(f"cffi built {module_name} but it cannot be found in {cache}")
     return module
+
+
+def publish_directory(work: Path, target: Path, complete: str = "firmware.elf") -> None:
+    """Put a copy of the finished build `work` at `target` in one rename, so that a process
+    that finds `target/complete` finds the whole build, and one that another process published
+    meanwhile (of the same content: `target` is named by a content hash) stays, maybe in use."""
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
+    shutil.copytree(work, staging, dirs_exist_ok=True)
+    while True:
+        try:
+            os.rename(staging, target)
+            return
+        except OSError:
+            if (target / complete).exists():
+                shutil.rmtree(staging, ignore_errors=True)
+                return
+            # an incomplete copy left by an interrupted run: moved aside, then replaced
+            aside = Path(tempfile.mkdtemp(prefix=f".{target.name}-stale-", dir=target.parent))
+            os.rename(target, aside / target.name)
+            shutil.rmtree(aside, ignore_errors=True)
 
 
 @contextlib.contextmanager

@@ -7,7 +7,6 @@ emulator's semihosting output (pil/newlib_stubs.c)."""
 from __future__ import annotations
 
 import hashlib
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from firmware_sim.bare_metal import OPTIMISE, OWN_WARNINGS, Firmware, emulate, r
 from firmware_sim.bare_metal import SOURCES as BARE_METAL
 from firmware_sim.cortex_m import CORES, LINK_FLAGS, emulator, linker_script
 from firmware_sim.cortex_m import SOURCES as CORTEX_M
-from firmware_sim.harness import STRICT_WARNINGS, cache_dir
+from firmware_sim.harness import STRICT_WARNINGS, cache_dir, publish_directory
 
 PIL = Path(__file__).with_name("pil")
 COMPILER = "arm-none-eabi-gcc"
@@ -51,8 +50,7 @@ def build(core: str, tag: str, generated: list[Path], own: list[Path],
             run_tool([COMPILER, *spec.flags, *link, *(str(work / o.name) for o in objects),
                       *(f.replace("{work}", str(work)) for f in LINK_FLAGS),
                       "-o", str(work / "firmware.elf")], f"linking {tag} for {core}")
-            shutil.rmtree(build_dir, ignore_errors=True)
-            shutil.copytree(work, build_dir)
+            publish_directory(work, build_dir)
     return Firmware(build_dir / "firmware.elf", spec.name, emulator(core), "arm-none-eabi-",
                     build_dir, 0, False, objects)
 
