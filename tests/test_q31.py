@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tempfile
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,8 @@ from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import build_models
 from codegen.program import build_program
+from codegen.verify.directory import Found
+from codegen.verify.host import HostRunner
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.native import run_native
@@ -29,6 +32,14 @@ ORDERS = {"sta": {}, "sta_floor": {"q31": {"rounding": "floor"}}, "hosm4": {},
 
 
 @cache
+def _models(key: str):
+    """The models of one configuration's estimator (STA or HOSM)."""
+    raw = ORDERS[key]
+    config = config_from_dict(raw) if raw else default_config()
+    return build_models(config, "sta" if key.startswith("sta") else "hosm")
+
+
+@cache
 def _lowered(key: str, fresh: bool = False):
     """(directory, estimator name, FixedProgram) of one configuration, q31 generated. The
     default configuration's is generated/q31 unless `fresh`: then, like the others, it is
@@ -36,7 +47,7 @@ def _lowered(key: str, fresh: bool = False):
     raw = ORDERS[key]
     config = config_from_dict(raw) if raw else default_config()
     which = "sta" if key.startswith("sta") else "hosm"
-    models = build_models(config, which)
+    models = _models(key)
     fixed = fixed_programs(config, [build_program(m) for m in models])[0]
     if raw or fresh:
         directory = tempfile.mkdtemp(prefix=f"smo-{key}-")
@@ -63,17 +74,38 @@ def _stress(count: int, lib) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("key", list(ORDERS))
 def test_c_and_integer_model_agree_bit_for_bit(key):
+    """Both paper scenarios and the stress inputs through the C in closed loop, which reports
+    its state after init and after every step. The integer model must give that state at init
+    and, from each state the C reached, the same outputs, status and next state: equal at init
+    and on every transition, the model's own closed loop is the C's, every output, status bit
+    and state word of every sample (by induction over the samples). That is one vectorised
+    step of the model per run instead of a Python loop over its 40000 samples (as `verify`
+    checks q31). NAME_run gives what the reporting loop gives."""
     directory, name, fixed = _lowered(key)
     lib = build(directory, name)
+    runner = HostRunner(Found(_models(key)[0], Path(directory) / f"{name}.h",
+                              Path(directory) / f"{name}.c"), [])
+    model = IntegerModel(fixed)
     runs = [lib.quantize(paper_scenario(s).inputs()) for s in ("trapezoid", "saw")]
     runs.append(_stress(len(runs[0]["x"]), lib))
-    batch = {field: np.stack([r[field] for r in runs], axis=1) for field in runs[0]}
-    model = IntegerModel(fixed).run(batch)
     for column, run in enumerate(runs):
-        out = lib.run(run)
-        for field, values in out.items():
-            np.testing.assert_array_equal(model[field][:, column], values,
+        outputs, states = runner.trace(run)
+        for field, values in lib.run(run).items():
+            np.testing.assert_array_equal(outputs[field], values,
+                                          err_msg=f"{key} run {column} {field}: NAME_run")
+        first = model.init({n: v[:1] for n, v in run.items()})
+        expected, after, status = model.step(
+            {n: states[n][:-1].astype(np.int64) for n in model.states}, run)
+        for field in model.outputs:
+            np.testing.assert_array_equal(outputs[field], expected[field],
                                           err_msg=f"{key} run {column} {field}")
+        np.testing.assert_array_equal(outputs["status"], status,
+                                      err_msg=f"{key} run {column} status")
+        for field in model.states:
+            np.testing.assert_array_equal(states[field][:1], first[field],
+                                          err_msg=f"{key} run {column} {field} after init")
+            np.testing.assert_array_equal(states[field][1:], after[field],
+                                          err_msg=f"{key} run {column} state {field}")
 
 
 def test_stress_sets_the_status_bits_and_keeps_running():
