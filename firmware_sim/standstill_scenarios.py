@@ -1,6 +1,7 @@
 """Scenarios of our own for the load at standstill (issue 14): a press-like duty cycle, long
-holds with the load changing during the hold, holds after short and after long strokes, and
-slow creeping motion at a given speed, each with exact ground truth (`simulate`).
+holds with the load changing during the hold, holds after short and after long strokes, hard
+stops from 0.8 m/s, and slow creeping motion at a given speed, each with exact ground truth
+(`simulate`).
 
 `segments` splits a run into the parts the standstill figures are about: holding (the true
 velocity is 0), moving (it is not) and reversing (the first `REVERSAL_WINDOW` seconds of a
@@ -10,6 +11,7 @@ the holds again by the time since the stop (`HOLD_START`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -59,7 +61,63 @@ class Creep:
         return x, v, a
 
 
-def _hold_load(motion: MoveAndHold, low: float, high: float) -> Callable[[np.ndarray], np.ndarray]:
+@dataclass(frozen=True)
+class HardStops:
+    """Moves between `positions` at constant acceleration `accel` up to `speed`, a coast, and
+    a constant deceleration to rest (the acceleration jumps at every corner, so the
+    differentiator meets a jerk impulse where the piston stops), each followed by a hold of
+    `hold_time`, repeated. Position, velocity and acceleration are exact."""
+
+    positions: tuple[float, ...]
+    speed: float
+    accel: float
+    hold_time: float
+
+    def _move(self, distance: float) -> tuple[float, float, float]:
+        """Peak speed, ramp time and coast time of a move over |distance|."""
+        peak = min(self.speed, math.sqrt(abs(distance) * self.accel))
+        ramp = peak / self.accel
+        return peak, ramp, abs(distance) / peak - ramp
+
+    @property
+    def move_time(self) -> float:
+        """The longest move's duration (what a caller's segments are sized by)."""
+        steps = np.diff(np.r_[self.positions, self.positions[0]])
+        return max(2 * ramp + coast for ramp, coast in
+                   (self._move(float(d))[1:] for d in steps))
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x, v, a = np.empty(t.shape), np.zeros(t.shape), np.zeros(t.shape)
+        start, here = 0.0, self.positions[0]
+        x.fill(here)
+        index = 0
+        while start <= float(t[-1]):
+            there = self.positions[(index + 1) % len(self.positions)]
+            sign = 1.0 if there >= here else -1.0
+            peak, ramp, coast = self._move(there - here)
+            tau = t - start
+            up = (tau >= 0) & (tau < ramp)
+            cruise = (tau >= ramp) & (tau < ramp + coast)
+            down = (tau >= ramp + coast) & (tau < 2 * ramp + coast)
+            after = tau >= 2 * ramp + coast
+            late = tau - ramp - coast
+            a[up], a[down] = sign * self.accel, -sign * self.accel
+            v[up] = sign * self.accel * tau[up]
+            v[cruise] = sign * peak
+            v[down] = sign * (peak - self.accel * late[down])
+            x[up] = here + sign * 0.5 * self.accel * tau[up] ** 2
+            x[cruise] = here + sign * (0.5 * peak * ramp + peak * (tau[cruise] - ramp))
+            x[down] = here + sign * (0.5 * peak * ramp + peak * coast + peak * late[down]
+                                     - 0.5 * self.accel * late[down] ** 2)
+            x[after] = there
+            v[after], a[after] = 0.0, 0.0
+            start += 2 * ramp + coast + self.hold_time
+            here, index = there, index + 1
+        return x, v, a
+
+
+def _hold_load(motion: MoveAndHold | HardStops, low: float, high: float
+               ) -> Callable[[np.ndarray], np.ndarray]:
     """A load at `low` while moving that rises to `high` and back during each hold (a press
     pressing a part): a raised cosine over the hold, plus a slow ripple of 5 % of the range."""
     period = motion.move_time + motion.hold_time
@@ -97,6 +155,14 @@ def short_long_scenario(config: Config, duration: float = 16.0, seed: int = 33) 
     motion = MoveAndHold(positions=(0.05, 0.052, 0.152, 0.150), move_time=0.4, hold_time=1.2)
     return simulate(config, "short_long_strokes", motion, _hold_load(motion, 800.0, 2500.0),
                     duration, seed)
+
+
+def hard_stop_scenario(config: Config, duration: float = 12.0, seed: int = 35) -> Scenario:
+    """Hard stops from 0.8 m/s: 150 mm strokes up and down at 10 m/s^2 (the declared
+    acceleration's bound), then 1.1 s holds with the load rising from 0.6 to 3 kN."""
+    motion = HardStops(positions=(0.05, 0.20), speed=0.8, accel=10.0, hold_time=1.1)
+    return simulate(config, "hard_stops", motion, _hold_load(motion, 600.0, 3000.0), duration,
+                    seed)
 
 
 def creep_scenario(config: Config, speed: float, duration: float = 8.0, seed: int = 34

@@ -1,9 +1,10 @@
 """The variants of issue 14 measured against the paper's semantics (`smo-codegen bench`,
 sections `standstill`, `hosm_filter` and `variants_q31`; README, "Beyond the paper").
 
-- Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` against the paper's
-  friction machine, RMS of F_hat - F over the holding, moving and reversing samples
-  (`firmware_sim.standstill_scenarios.segments`) of each scenario.
+- Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` ("hold" with and
+  without its rest detector) against the paper's friction machine, RMS of F_hat - F over the
+  holding, moving and reversing samples (`firmware_sim.standstill_scenarios.segments`) of
+  each scenario; and on runs no rule was tuned on (`standstill_unseen`).
 - HOSM filter: eq. (29)'s G on the whole estimate against G on m z3 alone ("inertia"), beside
   STA, on scenarios of varied motion and load, with the project's sensors and with noisier
   pressure sensors (with and without the pressure low-pass).
@@ -17,17 +18,24 @@ from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from scipy.signal import lfilter
 
-from codegen.config import Config, StandstillConfig
+from codegen.config import Config
 from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs
-from codegen.model.estimators import hosm_estimator, sta_estimator, standstill_band
+from codegen.model.estimators import (
+    hosm_estimator,
+    rest_detector,
+    sta_estimator,
+    standstill_band,
+)
 from codegen.model.friction import (
     STANDSTILL_RULES,
     PaperFriction,
     Standstill,
 )
+from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
 from firmware_sim.harness import quantize
@@ -35,6 +43,7 @@ from firmware_sim.scenarios import Scenario, Sensors, saw_scenario, trapezoid_sc
 from firmware_sim.standstill_scenarios import (
     HOLD_START,
     creep_scenario,
+    hard_stop_scenario,
     long_holds_scenario,
     press_scenario,
     segments,
@@ -76,9 +85,9 @@ def segment_rms(estimate: np.ndarray, scenario: Scenario) -> dict[str, float]:
 
 
 def varied(config: Config, standstill: str = "paper", **hosm: Any) -> Config:
-    """`config` with friction.standstill (its band as configured or derived) and [hosm]
-    keys changed."""
-    return replace(config, standstill=StandstillConfig(standstill, config.standstill.band),
+    """`config` with friction.standstill (its band and travel as configured or derived) and
+    [hosm] keys changed."""
+    return replace(config, standstill=replace(config.standstill, mode=standstill),
                    hosm=replace(config.hosm, **hosm))
 
 
@@ -91,32 +100,101 @@ def scenarios(config: Config, estimator: str) -> dict[str, Scenario]:
     return made
 
 
+def _estimators(config: Config) -> dict[str, tuple[Callable[..., Any], Config]]:
+    """STA, HOSM with eq. (29) and HOSM with "inertia": builder and configuration."""
+    return {"sta": (sta_estimator, config), "hosm": (hosm_estimator, config),
+            "hosm_inertia": (hosm_estimator, varied(config, filter="inertia"))}
+
+
+def standstill_rules(config: Config, estimator: str) -> dict[str, Standstill | None]:
+    """The paper's machine (None) and each rule with the estimator's band: "hold" as
+    friction.standstill = "hold" computes it (band and rest detector), "hold_band_only"
+    without the detector, and the other candidates."""
+    band = standstill_band(config, estimator)
+    rules: dict[str, Standstill | None] = {
+        "paper": None, "hold": Standstill("hold", band, rest_detector(config)),
+        "hold_band_only": Standstill("hold", band)}
+    return rules | {rule: Standstill(rule, band) for rule in STANDSTILL_RULES if rule != "hold"}
+
+
+def _rule_figures(model: Any, name: str, scenario: Scenario) -> dict[str, float]:
+    """RMS by segment; for runs with holds the goal's ratio holding / moving and the largest
+    |v_hat| from HOLD_START[1] into the holds on."""
+    outputs = run_reference(model, scenario.inputs()).outputs
+    figures = segment_rms(outputs["force"][:, 0], scenario)
+    if not name.startswith("creep"):
+        figures["holding_over_moving"] = figures["holding"] / figures["moving"]
+        settled = segments(scenario)[f"holding_after_{HOLD_START[1] * 1e3:g}ms"]
+        figures["settled_speed_max_m_per_s"] = float(np.max(np.abs(outputs["velocity"]
+                                                                   [settled, 0])))
+    return figures
+
+
 def standstill(config: Config) -> dict[str, Any]:
     """Per estimator (HOSM with eq. 29 and with "inertia"), rule (and the paper's machine)
     and scenario: RMS by segment, the goal's ratio holding / moving, and the largest |v_hat|
-    from HOLD_START[1] into the holds on (the chattering at rest the band must hold)."""
+    from HOLD_START[1] into the holds on (the chattering at rest the band must hold). For
+    eq. (29) also its floor: the estimate with the true friction (`true_friction_floor`)."""
     table: dict[str, Any] = {}
-    estimators = {"sta": (sta_estimator, config),
-                  "hosm": (hosm_estimator, config),
-                  "hosm_inertia": (hosm_estimator, varied(config, filter="inertia"))}
-    for label, (builder, base) in estimators.items():
+    for label, (builder, base) in _estimators(config).items():
         kind = "sta" if label == "sta" else "hosm"
-        band = standstill_band(base, kind)
-        table[f"{label}/band_m_per_s"] = band
-        rules: dict[str, Standstill | None] = {"paper": None}
-        rules |= {rule: Standstill(rule, band) for rule in STANDSTILL_RULES}
+        table[f"{label}/band_m_per_s"] = standstill_band(base, kind)
         runs = scenarios(base, kind)
-        for rule, choice in rules.items():
+        for rule, choice in standstill_rules(base, kind).items():
             model = builder(base, PaperFriction(base.friction, standstill=choice))
             for name, scenario in runs.items():
-                outputs = run_reference(model, scenario.inputs()).outputs
-                figures = segment_rms(outputs["force"][:, 0], scenario)
-                if not name.startswith("creep"):
-                    figures["holding_over_moving"] = figures["holding"] / figures["moving"]
-                    settled = segments(scenario)[f"holding_after_{HOLD_START[1] * 1e3:g}ms"]
-                    at_rest = np.abs(outputs["velocity"][settled, 0])
-                    figures["settled_speed_max_m_per_s"] = float(np.max(at_rest))
-                table[f"{label}/{rule}/{name}"] = figures
+                table[f"{label}/{rule}/{name}"] = _rule_figures(model, name, scenario)
+    detector = rest_detector(config)
+    table["rest_detector"] = {"travel_m": detector.travel, "window_samples": detector.window}
+    for name, scenario in scenarios(config, "hosm").items():
+        if not name.startswith("creep"):
+            table[f"hosm/true_friction/{name}"] = true_friction_floor(config, scenario)
+    return table
+
+
+def true_friction_floor(config: Config, scenario: Scenario) -> dict[str, float]:
+    """Eq. (29) with the true friction, G[u - f - m z3] (z3 of the reference, f of the
+    truth, G by scipy): what no friction rule can beat, RMS by segment and holding / moving."""
+    outputs = run_reference(hosm_estimator(config), scenario.inputs()).outputs
+    plant = config.plant
+    u = plant.A * (scenario.p_r - plant.n * scenario.p_l)
+    b, a = discretise(config.filter, config.Ts)
+    estimate = lfilter(b, a, u - scenario.truth["f"] - plant.m * outputs["acceleration"][:, 0])
+    figures = segment_rms(estimate, scenario)
+    figures["holding_over_moving"] = figures["holding"] / figures["moving"]
+    return figures
+
+
+#: Runs that no rule or band was tuned on: a hard stop from 0.8 m/s, other sampling rates
+#: (with the creep at twice the band there) and a heavier moving mass. Each is
+#: (configuration change, scenario maker taking the changed configuration and the estimator).
+UNSEEN: dict[str, tuple[Callable[[Config], Config], Callable[[Config, str], Scenario]]] = {
+    "hard_stops": (lambda c: c, lambda c, e: hard_stop_scenario(c)),
+    "short_long_500Hz": (lambda c: replace(c, fs=500.0), lambda c, e: short_long_scenario(c)),
+    "creep_2x_band_500Hz": (lambda c: replace(c, fs=500.0),
+                            lambda c, e: creep_scenario(c, 2.0 * standstill_band(c, e))),
+    "short_long_5kHz": (lambda c: replace(c, fs=5000.0),
+                        lambda c, e: short_long_scenario(c, duration=7.0)),
+    "creep_2x_band_5kHz": (lambda c: replace(c, fs=5000.0),
+                           lambda c, e: creep_scenario(c, 2.0 * standstill_band(c, e))),
+    "press_m_40kg": (lambda c: replace(c, plant=replace(c.plant, m=40.0)),
+                     lambda c, e: press_scenario(c)),
+}
+
+
+def standstill_unseen(config: Config) -> dict[str, Any]:
+    """The paper's machine, "hold" and "hold" without its rest detector on the UNSEEN runs,
+    per estimator: RMS by segment and holding / moving."""
+    table: dict[str, Any] = {}
+    for run, (change, make) in UNSEEN.items():
+        changed = change(config)
+        for label, (builder, base) in _estimators(changed).items():
+            kind = "sta" if label == "sta" else "hosm"
+            scenario = make(base, kind)
+            rules = standstill_rules(base, kind)
+            for rule in ("paper", "hold", "hold_band_only"):
+                model = builder(base, PaperFriction(base.friction, standstill=rules[rule]))
+                table[f"{label}/{rule}/{run}"] = _rule_figures(model, run, scenario)
     return table
 
 

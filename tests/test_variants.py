@@ -24,9 +24,11 @@ from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import (
     build_models,
     hosm_estimator,
+    rest_detector,
     sta_estimator,
     standstill_band,
 )
+from codegen.model.friction import PaperFriction, Standstill
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
@@ -37,6 +39,7 @@ from firmware_sim.harness import build
 from firmware_sim.scenarios import trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
     creep_scenario,
+    hard_stop_scenario,
     press_scenario,
     segments,
     short_long_scenario,
@@ -61,7 +64,8 @@ def _scenario(name: str):
     config = _config("paper")
     makers = {"press": lambda: press_scenario(config, duration=8.0),
               "short_long": lambda: short_long_scenario(config, duration=7.0),
-              "trapezoid": lambda: trapezoid_scenario(config, duration=4.0)}
+              "trapezoid": lambda: trapezoid_scenario(config, duration=4.0),
+              "hard_stops": lambda: hard_stop_scenario(config, duration=4.0)}
     for estimator in ("sta", "hosm"):
         speed = 2.0 * standstill_band(_config("hold"), estimator)
         makers[f"creep_2x_{estimator}"] = lambda v=speed: creep_scenario(config, v, 6.0)
@@ -103,6 +107,7 @@ def test_the_band_is_derived_per_estimator_and_overridable():
 @pytest.mark.parametrize(("raw", "message"), [
     ({"friction": {"standstill": "freeze"}}, "friction.standstill = 'freeze'"),
     ({"friction": {"standstill_band": -0.001}}, "friction.standstill_band = -0.001 must be > 0"),
+    ({"friction": {"standstill_travel": 0.0}}, "friction.standstill_travel = 0.0 must be > 0"),
     ({"hosm": {"filter": "pressure"}}, "hosm.filter = 'pressure'"),
     ({"hosm": {"pressure_filter_order": 3, "filter": "inertia",
                "pressure_cutoff": 100.0}}, "allowed: 0 (no pressure low-pass), 1 or 2"),
@@ -114,6 +119,21 @@ def test_the_band_is_derived_per_estimator_and_overridable():
 def test_bad_values_are_refused_by_name(raw, message):
     with pytest.raises(UserError, match=message.replace("(", r"\(").replace(")", r"\)")):
         config_from_dict(raw)
+
+
+def test_the_rest_window_covers_the_travel_at_the_finer_band():
+    """travel = 4 steps of an 18-bit sensor over the stroke, window = ceil(travel / (b Ts))
+    samples (at least 2) with b HOSM's band, the finer: 16 at 2 kHz, 97 at 5 kHz, 2 at
+    500 Hz; friction.standstill_travel overrides the travel."""
+    travel = 4 * 0.25 / 2**18
+    for fs, window in ((2000.0, 16), (5000.0, 97), (500.0, 2)):
+        config = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": fs}})
+        detector = rest_detector(config)
+        assert detector.travel == pytest.approx(travel)
+        assert detector.window == window
+        assert travel / (detector.window / fs) <= standstill_band(config, "hosm")
+    given = config_from_dict({"friction": {"standstill": "hold", "standstill_travel": 1e-5}})
+    assert rest_detector(given).travel == 1e-5 and rest_detector(given).window == 41
 
 
 # --- the wiring, checked without the model's filters ---------------------------------------
@@ -191,6 +211,65 @@ def test_the_creep_check_catches_a_band_too_wide(estimator):
     """The check above can fail: with the band at the creep speed itself, a good part of
     the creep's samples are taken for standstill."""
     assert _wrongly_held(estimator, widen=2.0) > 0.2
+
+
+def _band_only(key: str, estimator: str, scenario: str) -> np.ndarray:
+    """The force of `key`'s "hold" without its rest detector (the rule before it had one)."""
+    config = _config(key)
+    rule = Standstill("hold", standstill_band(config, estimator))
+    builder = sta_estimator if estimator == "sta" else hosm_estimator
+    model = builder(config, PaperFriction(config.friction, standstill=rule))
+    return run_reference(model, _scenario(scenario).inputs()).outputs["force"][:, 0]
+
+
+@pytest.mark.parametrize("scenario", ["short_long", "hard_stops"])
+def test_hosm_holds_no_worse_than_it_moves_after_hard_stops(scenario):
+    """The goal "HOSM: holding RMS no larger than moving RMS", with hosm.filter = "inertia"
+    and "hold", after the 100 mm strokes (0.47 m/s) and after hard stops from 0.8 m/s (a run
+    no rule was tuned on). Without the rest detector the velocity estimate's ringing after
+    the stop misses it (4x and more): the check can fail."""
+    data = _scenario(scenario)
+    parts = segments(data)
+    for force, goal in ((_force("hold+inertia", "hosm", scenario), True),
+                        (_band_only("hold+inertia", "hosm", scenario), False)):
+        error = force - data.truth["F"]
+        ratio = rms(error, parts["holding"]) / rms(error, parts["moving"])
+        assert (ratio <= 1.0) == goal, ratio
+
+
+def test_sta_holds_within_twice_its_moving_error_after_hard_stops():
+    """STA's goal (holding RMS at most 2x moving) on the hard stops from 0.8 m/s."""
+    data = _scenario("hard_stops")
+    parts = segments(data)
+    error = _force("hold", "sta", "hard_stops") - data.truth["F"]
+    assert rms(error, parts["holding"]) <= 2.0 * rms(error, parts["moving"])
+
+
+def _taken_for_rest(estimator: str, widen: float = 1.0) -> float:
+    """The share of the steady samples of the creep at twice the estimator's band on which
+    the rest detector, its travel times `widen`, says the piston rests."""
+    data = _scenario(f"creep_2x_{estimator}")
+    config = _config("hold")
+    detector = rest_detector(config)
+    config = replace(config, standstill=replace(config.standstill,
+                                                travel=widen * detector.travel))
+    builder = sta_estimator if estimator == "sta" else hosm_estimator
+    states = run_reference(builder(config), data.inputs(), record_states=True).states
+    speed = float(np.max(np.abs(data.truth["v"])))
+    steady = np.abs(data.truth["v"]) >= 0.999 * speed
+    return float(np.mean(states["fr_rest_count"][steady, 0] >= detector.window - 1))
+
+
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_creep_at_twice_the_band_is_never_taken_for_rest(estimator):
+    """Item 3 for the rest detector: creeping at twice the band, the measured stroke never
+    stays within the travel for the window. The check can fail: with the travel so wide
+    that the creep covers it in twice the window, most steady samples are taken for rest."""
+    assert _taken_for_rest(estimator) == 0.0
+    creep = 2.0 * standstill_band(_config("hold"), estimator)
+    detector = rest_detector(_config("hold"))
+    widen = 2.0 * creep * detector.window / _config("hold").fs / detector.travel
+    assert _taken_for_rest(estimator, widen) > 0.5
 
 
 def test_hold_fixes_the_load_at_standstill():
@@ -294,6 +373,7 @@ BEYOND_ARM = {"rv32imc": (riscv, run_report), "avr": (avr, avr.run_report)}
 PRESS_ROWS = np.r_[0:150, 700:1000]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("core", list(BEYOND_ARM))
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])

@@ -23,7 +23,9 @@ F_hat - F for the float64 reference and the q31 integer model, their ratio, the 
 STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's.
 Variants (issue 14; alone with --variants): `standstill`, every standstill rule against the
 paper's friction machine, RMS by holding, moving and reversing samples of the scenarios of
-firmware_sim/standstill_scenarios.py and the paper's; `hosm_filter`, HOSM with eq. (29)
+firmware_sim/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
+no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass); `hosm_filter`,
+HOSM with eq. (29)
 against "inertia" and STA, and the pressure low-pass on noisier pressure sensors;
 `variants_q31`, each variant's q31 integer model against its float64 (firmware_sim/
 variants_check.py).
@@ -62,7 +64,12 @@ from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.scenarios import PAPER_SCENARIOS
-from firmware_sim.variants_check import hosm_filter, standstill, variants_q31
+from firmware_sim.variants_check import (
+    hosm_filter,
+    standstill,
+    standstill_unseen,
+    variants_q31,
+)
 
 SUMMARY = "measure speed, accuracy and equivalence figures"
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
@@ -399,7 +406,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "Cortex-M or envelope)")
     p.add_argument("--variants", action="store_true",
                    help="only the figures of the standstill and HOSM filter variants "
-                   "(sections standstill, hosm_filter, variants_q31)")
+                   "(sections standstill, standstill_unseen, hosm_filter, "
+                   "variants_q31)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
@@ -477,8 +485,8 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
 
 def variants(config: Config) -> dict:
     """The sections of the variants of issue 14 (firmware_sim/variants_check.py)."""
-    return {"standstill": standstill(config), "hosm_filter": hosm_filter(config),
-            "variants_q31": variants_q31(config)}
+    return {"standstill": standstill(config), "standstill_unseen": standstill_unseen(config),
+            "hosm_filter": hosm_filter(config), "variants_q31": variants_q31(config)}
 
 
 def _lines(prefix: str, value: object) -> list[str]:

@@ -72,11 +72,12 @@ HOSM_PAPER_VARIANT = {"filter": "estimate", "pressure_filter_order": 0, "pressur
 
 @dataclass(frozen=True)
 class StandstillConfig:
-    """friction.standstill and its band, m/s (None: derived per estimator,
-    `codegen.model.estimators.standstill_band`)."""
+    """friction.standstill, its band, m/s, and the rest detector's travel, m (None: derived,
+    `codegen.model.estimators.standstill_band` and `rest_detector`)."""
 
     mode: str
     band: float | None
+    travel: float | None = None
 
 
 @dataclass(frozen=True)
@@ -216,7 +217,8 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     where = f"config error in {source}"
     values = _check_against_schema(raw, where)
     plant = PlantParams(**values["plant"])
-    standstill_keys = {k: values["friction"].pop(k) for k in ("standstill", "standstill_band")}
+    standstill_keys = {k: values["friction"].pop(k)
+                       for k in ("standstill", "standstill_band", "standstill_travel")}
     friction = FrictionParams(**values["friction"])
     fs = values["sampling"]["fs"]
     sta = _resolve_sta(values["sta"])
@@ -226,7 +228,7 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     actuator = _resolve_actuator(values["actuator"], plant, friction, where)
     ranges = _resolve_ranges(values["ranges"], hosm.order, actuator, where)
     tune = _resolve_tune(values["tune"], where)
-    standstill = StandstillConfig(standstill_keys["standstill"], standstill_keys["standstill_band"])
+    standstill = StandstillConfig(*standstill_keys.values())
     config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, actuator, tune, source,
                     standstill)
     _check_cross_rules(config, where)

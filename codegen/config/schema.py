@@ -49,13 +49,20 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "tau": Key("number", 0.005, "s", "frictional lag", positive=True, limits=(1e-6, 100.0)),
         "standstill": Key("choice", "paper", "-", "the friction machine at rest: the paper's "
                           "semantics, or hold the direction and the stiction level "
-                          "while the velocity estimate stays inside the band",
+                          "while the velocity estimate stays inside the band or the "
+                          "measured stroke rests",
                           choices=("paper", "hold")),
         "standstill_band": Key("optional_number", None, "m/s", "velocity band of standstill = "
                                "\"hold\", for both estimators; default per estimator: STA "
                                "2.5 k2 Ts, HOSM 5 Ts k2 L^(2/N) eps^((N-2)/N) with eps the "
                                "stroke range / 2^18",
                                positive=True, limits=(1e-9, 10.0)),
+        "standstill_travel": Key("optional_number", None, "m", "standstill = \"hold\": the "
+                                 "piston rests once the measured x stays within this travel "
+                                 "for travel / (b Ts) samples (at least 2), b the finer band "
+                                 "of the two estimators; default 4 eps, eps the stroke range / "
+                                 "2^18; keep it above the stroke sensor's noise",
+                                 positive=True, limits=(1e-9, 1e3)),
     },
     "sampling": {
         "fs": Key("number", 2000.0, "Hz", "sampling rate, Ts = 1/fs", positive=True,

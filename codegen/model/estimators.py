@@ -4,10 +4,13 @@ STA (eqs. 8-10, 15-17, 23): F = u - f(x2) - m G[k2 sign(e)].
 HOSM (eqs. 24-29):          F = G[u - f(z2) - m z3], or with hosm.filter = "inertia"
                             F = u - f(z2) - m G[z3] (u optionally through its own low-pass).
 Both start by clamping the inputs to their declared ranges (a status bit says so). With
-friction.standstill = "hold", the friction law is driven through the standstill rule.
+friction.standstill = "hold", the friction law is driven through the standstill rule (the
+velocity band and the rest detector on the measured stroke).
 """
 
 from __future__ import annotations
+
+import math
 
 import sympy as sp
 
@@ -20,7 +23,13 @@ from codegen.model.differentiators import (
     sta_velocity_step,
     super_twisting,
 )
-from codegen.model.friction import FrictionLaw, MotionBounds, PaperFriction, Standstill
+from codegen.model.friction import (
+    FrictionLaw,
+    MotionBounds,
+    PaperFriction,
+    RestDetector,
+    Standstill,
+)
 from codegen.model.lowpass import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
@@ -50,11 +59,13 @@ def _envelope(config: Config, states: int) -> list[tuple[float, float]]:
     return [config.ranges.derivative(k) for k in range(states)]
 
 
-def _motion(differentiator: Block) -> MotionBounds:
+def _motion(differentiator: Block, config: Config) -> MotionBounds:
     """What the differentiator's bounds say about the velocity estimate that drives the
-    friction: its range, and the travel of its integral, the position estimate's range."""
+    friction: its range, and the travel of its integral, the position estimate's range;
+    and the declared stroke, the range of the measured x."""
     position, velocity = (s.bound for s in differentiator.states[:2])
-    return MotionBounds(velocity=velocity, travel=position[1] - position[0])
+    return MotionBounds(velocity=velocity, travel=position[1] - position[0],
+                        stroke=config.ranges.x)
 
 
 #: The derived standstill band in velocity steps of the estimator at rest: STA's estimate
@@ -82,11 +93,31 @@ def standstill_band(config: Config, estimator: str) -> float:
     return BAND_STEPS[estimator] * step
 
 
+#: The rest detector's derived travel in steps of that stroke sensor: at rest the project's
+#: (0.3 um noise on 1 um steps) spans at most 2 steps within a hold of its scenarios.
+REST_TRAVEL_STEPS = 4.0
+#: The shortest rest window, samples: one quiet sample is no rest (at 500 Hz the band's
+#: window is 1 sample, and 2 measured better on creep and after the strokes; bench, unseen).
+REST_WINDOW_MIN = 2
+
+
+def rest_detector(config: Config) -> RestDetector:
+    """The rest detector of standstill = "hold" (README, "The load at standstill"): the travel
+    friction.standstill_travel, else REST_TRAVEL_STEPS sensor steps; the window the samples
+    in which a speed of the finer band of the two estimators covers the travel, so that
+    motion faster than either band is never taken for rest."""
+    low, high = config.ranges.x
+    travel = config.standstill.travel or REST_TRAVEL_STEPS * (high - low) / 2.0**STROKE_SENSOR_BITS
+    band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
+    return RestDetector(travel, max(REST_WINDOW_MIN, math.ceil(travel / (band * config.Ts))))
+
+
 def _default_friction(config: Config, estimator: str) -> PaperFriction:
     """The paper's friction law, through the standstill rule the configuration selects."""
     if config.standstill.mode == "paper":
         return PaperFriction(config.friction)
-    rule = Standstill(config.standstill.mode, standstill_band(config, estimator))
+    rule = Standstill(config.standstill.mode, standstill_band(config, estimator),
+                      rest_detector(config))
     return PaperFriction(config.friction, standstill=rule)
 
 
@@ -108,7 +139,7 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
     model.include(sta)
     u = model.define("u", hydraulic_force(A, n, p_r, p_l))
     velocity = model.define("v_hat", sta.outputs["velocity"])
-    fr = friction.block(velocity, config.Ts, _motion(sta), sta.outputs["position"])
+    fr = friction.block(velocity, config.Ts, _motion(sta, config), sta.outputs["position"], x)
     model.include(fr)
     f = model.define("f_hat", fr.outputs["friction"])
     chi = lowpass(config.filter, config.Ts, "chi_bar", sta.outputs["injection"])
@@ -137,7 +168,8 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
     u = model.define("u", hydraulic_force(A, n, p_r, p_l))
     velocity = model.define("v_hat", diff.outputs["velocity"])
     acceleration = model.define("a_hat", diff.outputs["acceleration"])
-    fr = friction.block(velocity, config.Ts, _motion(diff), diff.outputs["position"])
+    fr = friction.block(velocity, config.Ts, _motion(diff, config), diff.outputs["position"],
+                        x)
     model.include(fr)
     f = model.define("f_hat", fr.outputs["friction"])
     if hc.filter == "estimate":

@@ -66,16 +66,18 @@ class MotionBounds:
 
     velocity: tuple[float, float]
     travel: float
+    #: the declared range of the measured stroke (for a law that watches it)
+    stroke: tuple[float, float] | None = None
 
 
 class FrictionLaw(Protocol):
     """What an estimator needs from a friction law."""
 
     def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None,
-              position: sp.Expr | None = None) -> Block:
+              position: sp.Expr | None = None, stroke: sp.Expr | None = None) -> Block:
         """The friction block for one step of length dt, driven by `velocity` (and, for a
-        law that wants it, the position estimate); with `motion`, its states carry the
-        bounds that follow from it."""
+        law that wants them, the position estimate and the measured stroke); with `motion`,
+        its states carry the bounds that follow from it."""
         ...
 
 
@@ -91,17 +93,44 @@ class Standstill:
 
     "hold": only |v| > band reverses the direction, and inside |v| <= band the Stribeck level
     is S(0) = Fs; the presliding coordinate still integrates v, so slow motion just above the
-    band loses nothing. "hysteresis": only the direction rule. "deadband": inside the band the
+    band loses nothing; with a `detector`, rest seen on the measured stroke too
+    (`RestDetector`). "hysteresis": only the direction rule. "deadband": inside the band the
     whole machine sees v = 0 (direction, p and z hold). "position": the paper's direction
     rule, but p = s (x_hat - x_hat at the last reversal), the position estimate's
     displacement instead of the integral of the chattering velocity."""
 
     rule: str
     band: float
+    #: "hold" only: rest seen on the measured stroke as well (None: the band alone)
+    detector: RestDetector | None = None
 
     def __post_init__(self) -> None:
         if self.rule not in STANDSTILL_RULES:
             raise ValueError(f"standstill rule {self.rule!r}; allowed: {STANDSTILL_RULES}")
+        if self.detector is not None and self.rule != "hold":
+            raise ValueError(f"a rest detector is part of the hold rule, not of {self.rule!r}")
+
+
+@dataclass(frozen=True)
+class RestDetector:
+    """Rest seen on the measured stroke: the piston rests once the measured x has stayed
+    within `travel` (m) of where it last moved for `window` samples, so that its speed over
+    the window is at most travel / (window dt).
+
+    Why: after a hard stop a differentiator's velocity estimate rings for tens of
+    milliseconds (HOSM's by up to 6 mm/s after a stop from 0.47 m/s), far outside any band,
+    while the measured stroke is still within a few sensor steps from the moment it stops.
+    At rest the friction machine sees v = 0 (direction, presliding and z hold, the Stribeck
+    level is Fs), and out of it a reversal needs the measured stroke to have moved in the
+    new direction too (the ringing crosses zero before the stroke does)."""
+
+    travel: float
+    window: int
+
+    def __post_init__(self) -> None:
+        if not (self.travel > 0 and self.window >= 1):
+            raise ValueError(f"rest detector travel {self.travel} m, window {self.window}: "
+                             "both must be positive")
 
 
 def _inside(speed: sp.Expr, band: sp.Expr, value: sp.Expr) -> sp.Expr:
@@ -150,7 +179,7 @@ class PaperFriction:
         }
 
     def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None,
-              position: sp.Expr | None = None) -> Block:
+              position: sp.Expr | None = None, stroke: sp.Expr | None = None) -> Block:
         fp, pre, rule = self.params, self.prefix, self.standstill
         bounds = self.state_bounds(motion, dt) if motion is not None else {}
         blk = Block()
@@ -171,9 +200,16 @@ class PaperFriction:
 
         kind = rule.rule if rule is not None else "paper"
         band = blk.parameter(f"{pre}band", rule.band) if rule is not None else None
+        rest = None
+        if rule is not None and rule.detector is not None:
+            rest, moved_up, moved_down = self._rest(blk, rule.detector, stroke, motion)
+            velocity = sp.Piecewise((0, rest), (velocity, True))
         vel = blk.define(f"{pre}v", _inside(velocity, band, 0) if kind == "deadband"
                          else velocity)
-        if kind in ("hold", "hysteresis"):
+        if rest is not None:
+            direction = sp.Piecewise((1, sp.And(vel > band, moved_up)),
+                                     (-1, sp.And(vel < -band, moved_down)), (d, True))
+        elif kind in ("hold", "hysteresis"):
             direction = sp.Piecewise((1, vel > band), (-1, vel < -band), (d, True))
         else:
             direction = sp.Piecewise((sp.sign(vel), sp.Ne(vel, 0)), (d, True))
@@ -207,6 +243,31 @@ class PaperFriction:
         blk.outputs = {"friction": f}
         return blk
 
+    def _rest(self, blk: Block, detector: RestDetector, stroke: sp.Expr | None,
+              motion: MotionBounds | None) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+        """The rest detector's states and signals: whether the piston rests, and whether the
+        measured stroke last moved up or down (by more than the travel)."""
+        if stroke is None or motion is None or motion.stroke is None:
+            raise ValueError("the rest detector needs the measured stroke and its range")
+        pre, low = self.prefix, motion.stroke[0]
+        travel = blk.parameter(f"{pre}rest_travel", detector.travel)
+        window = blk.parameter(f"{pre}rest_window", float(detector.window))
+        anchor = blk.state(f"{pre}x_anchor", low, "measured stroke where it last moved, m",
+                           motion.stroke, "the declared stroke")
+        count = blk.state(f"{pre}rest_count", 0, "samples since the measured stroke moved",
+                          (0.0, float(detector.window)), "counts up to the window")
+        heading = blk.state(f"{pre}x_heading", 0, "the measured stroke's last move: -1, 0, +1",
+                            (-1.0, 1.0), "a sign")
+        offset = blk.define(f"{pre}x_moved", stroke - anchor)
+        moved = sp.Abs(offset) > travel
+        count_new = blk.define(f"{pre}rest_count_new", sp.Piecewise(
+            (0, moved), (window, count >= window - 1), (count + 1, True)))
+        heading_new = blk.define(f"{pre}x_heading_new",
+                                 sp.Piecewise((sp.sign(offset), moved), (heading, True)))
+        blk.updates |= {anchor: sp.Piecewise((stroke, moved), (anchor, True)),
+                        count: count_new, heading: heading_new}
+        return count_new >= window, heading_new > 0, heading_new < 0
+
 
 @dataclass(frozen=True)
 class StaticFriction:
@@ -229,7 +290,7 @@ class StaticFriction:
             )
 
     def block(self, velocity: sp.Expr, dt: float, motion: MotionBounds | None = None,
-              position: sp.Expr | None = None) -> Block:
+              position: sp.Expr | None = None, stroke: sp.Expr | None = None) -> Block:
         blk = Block()  # no states, so nothing to bound
         blk.parameters.update(self.parameters)
         vel = blk.define(f"{self.prefix}v", velocity)
