@@ -17,8 +17,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import FixedProgram
 from firmware_sim.bare_metal import run_report
 from firmware_sim.cortex_m import (
     CORES,
@@ -30,9 +28,9 @@ from firmware_sim.cortex_m import (
     linked_library_routines,
     missing_tools,
 )
-from firmware_sim.harness import CompiledEstimator, build
+from firmware_sim.harness import build
 from tests.conftest import GENERATED, compiled, paper_scenario, require_debian_tools
-from tests.test_q31 import _lowered, _stress
+from tests.test_q31 import _lowered, _stress, assert_closed_loop_is_the_integer_models
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -60,24 +58,28 @@ def _q31_case(key: str):
     return directory, lib, fixed, words
 
 
-def assert_q31_bit_exact(on_core: dict[str, np.ndarray], lib: CompiledEstimator,
-                         fixed: FixedProgram, words: dict[str, np.ndarray]) -> None:
-    """Every output of every sample that a core reported for `words` equals the host build's
-    and the Python integer model's."""
+def assert_q31_bit_exact(on_core: dict[str, np.ndarray], key: str,
+                         rows: np.ndarray | None = None) -> None:
+    """Every output of every sample that a core reported for case `key` (its `rows` of the
+    case's words, when given) equals the host build's, and the host build's closed loop is
+    the Python integer model's (every output, status bit and state word: tests/test_q31.py,
+    assert_closed_loop_is_the_integer_models)."""
+    directory, lib, fixed, words = _q31_case(key)
+    if rows is not None:
+        words = {k: v[rows] for k, v in words.items()}
     host = lib.run(words)
-    model = IntegerModel(fixed).run(words)
     for field, values in host.items():
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} vs host")
-        np.testing.assert_array_equal(on_core[field], model[field], err_msg=f"{field} vs model")
+    assert_closed_loop_is_the_integer_models(key, directory, fixed, words, f"{key} host")
     assert np.any(host["status"])  # the stress part reached the status bits
 
 
 @pytest.mark.parametrize("core", list(CORES))
 @pytest.mark.parametrize("key", Q31_KEYS)
 def test_q31_is_bit_exact_on_every_core(key, core):
-    directory, lib, fixed, words = _q31_case(key)
+    directory, lib, _, words = _q31_case(key)
     firmware = build_firmware(Path(directory), lib, core, words, len(words["x"]), report=True)
-    assert_q31_bit_exact(run_report(firmware, lib).outputs, lib, fixed, words)
+    assert_q31_bit_exact(run_report(firmware, lib).outputs, key)
 
 
 @pytest.mark.parametrize("core", list(CORES))

@@ -24,9 +24,9 @@ from tests.test_cortex_m import Q31_KEYS, _q31_case, assert_q31_bit_exact
 @pytest.mark.parametrize("key", Q31_KEYS)
 def test_q31_is_bit_exact_on_rv32imc(key):
     require_debian_tools(riscv.missing_tools, riscv.PACKAGES)
-    directory, lib, fixed, words = _q31_case(key)
+    directory, lib, _, words = _q31_case(key)
     firmware = riscv.build_firmware(Path(directory), lib, words, len(words["x"]), report=True)
-    assert_q31_bit_exact(run_report(firmware, lib).outputs, lib, fixed, words)
+    assert_q31_bit_exact(run_report(firmware, lib).outputs, key)
 
 
 @pytest.mark.parametrize("key", Q31_KEYS)
@@ -35,8 +35,8 @@ def test_q31_is_bit_exact_on_avr(key):
     strict warning set and -Werror on the way: 800 samples of each paper scenario and the 400
     stress samples (an AVR object holds at most 32 KiB, 2700 rows)."""
     require_debian_tools(avr.missing_tools, avr.PACKAGES)
-    directory, lib, fixed, words = _q31_case(key)
+    directory, lib, _, words = _q31_case(key)
     rows = np.r_[0:800, 1500:2300, 3000:3400]
     words = {k: v[rows] for k, v in words.items()}
     firmware = avr.build_firmware(Path(directory), lib, words, len(rows), report=True)
-    assert_q31_bit_exact(avr.run_report(firmware, lib).outputs, lib, fixed, words)
+    assert_q31_bit_exact(avr.run_report(firmware, lib).outputs, key, rows)

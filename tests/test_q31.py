@@ -72,40 +72,46 @@ def _stress(count: int, lib) -> dict[str, np.ndarray]:
     return words
 
 
-@pytest.mark.parametrize("key", list(ORDERS))
-def test_c_and_integer_model_agree_bit_for_bit(key):
-    """Both paper scenarios and the stress inputs through the C in closed loop, which reports
+def assert_closed_loop_is_the_integer_models(key: str, directory: str | Path, fixed,
+                                             words: dict[str, np.ndarray], label: str) -> None:
+    """The C of configuration `key` in `directory` runs `words` in closed loop and reports
     its state after init and after every step. The integer model must give that state at init
     and, from each state the C reached, the same outputs, status and next state: equal at init
     and on every transition, the model's own closed loop is the C's, every output, status bit
     and state word of every sample (by induction over the samples). That is one vectorised
-    step of the model per run instead of a Python loop over its 40000 samples (as `verify`
-    checks q31). NAME_run gives what the reporting loop gives."""
-    directory, name, fixed = _lowered(key)
-    lib = build(directory, name)
+    step of the model instead of a Python loop over the samples (as `verify` checks q31).
+    NAME_run, which the other tests use, gives what the reporting loop gives."""
+    name = _models(key)[0].name
     runner = HostRunner(Found(_models(key)[0], Path(directory) / f"{name}.h",
                               Path(directory) / f"{name}.c"), [])
     model = IntegerModel(fixed)
+    outputs, states = runner.trace(words)
+    for field, values in runner.lib.run(words).items():
+        np.testing.assert_array_equal(outputs[field], values, err_msg=f"{label} {field}: NAME_run")
+    first = model.init({n: v[:1] for n, v in words.items()})
+    expected, after, status = model.step(
+        {n: states[n][:-1].astype(np.int64) for n in model.states}, words)
+    for field in model.outputs:
+        np.testing.assert_array_equal(outputs[field], expected[field], err_msg=f"{label} {field}")
+    np.testing.assert_array_equal(outputs["status"], status, err_msg=f"{label} status")
+    for field in model.states:
+        np.testing.assert_array_equal(states[field][:1], first[field],
+                                      err_msg=f"{label} {field} after init")
+        np.testing.assert_array_equal(states[field][1:], after[field],
+                                      err_msg=f"{label} state {field}")
+
+
+@pytest.mark.parametrize("key", list(ORDERS))
+def test_c_and_integer_model_agree_bit_for_bit(key):
+    """Both paper scenarios and the stress inputs, each compared as
+    `assert_closed_loop_is_the_integer_models` says."""
+    directory, name, fixed = _lowered(key)
+    lib = build(directory, name)
     runs = [lib.quantize(paper_scenario(s).inputs()) for s in ("trapezoid", "saw")]
     runs.append(_stress(len(runs[0]["x"]), lib))
     for column, run in enumerate(runs):
-        outputs, states = runner.trace(run)
-        for field, values in lib.run(run).items():
-            np.testing.assert_array_equal(outputs[field], values,
-                                          err_msg=f"{key} run {column} {field}: NAME_run")
-        first = model.init({n: v[:1] for n, v in run.items()})
-        expected, after, status = model.step(
-            {n: states[n][:-1].astype(np.int64) for n in model.states}, run)
-        for field in model.outputs:
-            np.testing.assert_array_equal(outputs[field], expected[field],
-                                          err_msg=f"{key} run {column} {field}")
-        np.testing.assert_array_equal(outputs["status"], status,
-                                      err_msg=f"{key} run {column} status")
-        for field in model.states:
-            np.testing.assert_array_equal(states[field][:1], first[field],
-                                          err_msg=f"{key} run {column} {field} after init")
-            np.testing.assert_array_equal(states[field][1:], after[field],
-                                          err_msg=f"{key} run {column} state {field}")
+        assert_closed_loop_is_the_integer_models(key, directory, fixed, run,
+                                                 f"{key} run {column}")
 
 
 def test_stress_sets_the_status_bits_and_keeps_running():
