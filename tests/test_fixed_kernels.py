@@ -59,8 +59,9 @@ def c(tmp_path_factory):
         cdefs.append(signature + ";")
         bodies.append(signature + " { size_t i; for (i = 0; i < n; ++i) out[i] = (int64_t)"
                       f"({expr}); }}")
-    cdefs.append("uint64_t isqrt64(uint64_t n);")
-    bodies.append("uint64_t isqrt64(uint64_t n) { return smo_isqrt64(n); }")
+    cdefs.append("void isqrt_top(const uint32_t *u, uint32_t *out, size_t n);")
+    bodies.append("void isqrt_top(const uint32_t *u, uint32_t *out, size_t n) "
+                  "{ size_t i; for (i = 0; i < n; ++i) out[i] = smo_isqrt_top(u[i]); }")
     store = ("int32_t store(int32_t a, int32_t shift, int32_t lo, int32_t hi, int r, "
              "uint32_t *status)")
     cdefs.append(store + ";")
@@ -221,16 +222,30 @@ def test_simple_kernels_edges(c):
 
 
 @pytest.mark.parametrize("rounding", ROUNDINGS)
-@pytest.mark.parametrize(("low", "high"), [(-(2**31), 2**31 - 1), (-1000, 7), (-3, -3)])
+@pytest.mark.parametrize(("low", "high"), [(-(2**31), 2**31 - 1), (-1000, 7), (-3, -3),
+                                           (-1001, 1003), (-1614018117, 1361444355)])
 def test_store_holds_the_range_and_says_so(c, rounding, low, high):
-    for shift in (-32, -3, -1, 0, 1, 5, 62):
+    for shift in (-32, -31, -30, -3, -1, 0, 1, 5, 31, 32, 62):
         value, hit = py.store(EDGES, shift, low, high, rounding)
         for a, v, h in zip(EDGES.tolist(), value.tolist(), hit.tolist(), strict=True):
             status = c.ffi.new("uint32_t *", 1)
             r = 0 if rounding is Rounding.NEAREST else 1
             assert c.lib.store(a, shift, low, high, r, status) == v
             assert status[0] == (1 | (4 if h else 0))  # other bits are kept
-    # Independent of the twins: exact arithmetic on Python integers.
+    # Independent of the twins: exact arithmetic on Python integers, at the words whose
+    # stored value is next to a bound.
+    r = 0 if rounding is Rounding.NEAREST else 1
+    for shift in (-30, -7, -3, -1, 0, 1, 3, 31):
+        scale = 2.0**-shift
+        near = {int(bound / scale) + d for bound in (low, high) for d in range(-3, 4)}
+        for a in sorted(v for v in near if -(2**31) <= v < 2**31):
+            if shift <= 0:
+                wide = a << -shift
+            else:
+                wide = (a + (2 ** (shift - 1) if rounding is Rounding.NEAREST else 0)) >> shift
+            status = c.ffi.new("uint32_t *", 0)
+            assert c.lib.store(a, shift, low, high, r, status) == min(max(wide, low), high)
+            assert status[0] == (4 if not low <= wide <= high else 0), (a, shift)
     for a in (2**31 - 1, 5, -5, 1000, -2000):
         wide = a * 2
         held = min(max(wide, low), high)
@@ -238,21 +253,31 @@ def test_store_holds_the_range_and_says_so(c, rounding, low, high):
         assert int(value) == held and bool(hit) == (held != wide)
 
 
-def test_isqrt_is_exact(c):
-    values = [0, 1, 2, 3, 4, 15, 16, 17, 2**32 - 1, 2**32, 2**62, 2**63, 2**64 - 1,
-              (2**32 - 1) ** 2, (2**32 - 1) ** 2 - 1, 12345678901234567890]
+def test_isqrt_top_is_exact(c):
+    """floor(sqrt(u 2^32)) over every 4099th u of [2^30, 2^32) and at both sides of the roots'
+    steps: where the high digit steps (u = s^2 - 1, s^2) and where the whole root does (the
+    first and last u of each root R), for roots spread over the range."""
     rng = np.random.default_rng(0)
-    values += [int(v) for v in rng.integers(0, 2**63, 2000, dtype=np.uint64)]
-    twin = py.isqrt64(np.array(values, dtype=np.uint64))
-    for value, root in zip(values, twin.tolist(), strict=True):
-        assert root == math.isqrt(value) == c.lib.isqrt64(value)
+    high = rng.integers(2**15, 2**16, 3000)
+    roots = rng.integers(2**31, 2**32 - 1, 3000).astype(object)
+    values = [*range(2**30, 2**32, 4099), 2**30, 2**30 + 1, 2**31, 2**32 - 2, 2**32 - 1]
+    values += [int(s) * int(s) + d for s in high for d in (-1, 0)]
+    values += [-(-(r * r) // 2**32) for r in roots] + [((r + 1) ** 2 - 1) // 2**32 for r in roots]
+    values = [v for v in values if 2**30 <= v < 2**32]
+    u = np.array(values, dtype=np.uint32)
+    out = np.empty_like(u)
+    c.lib.isqrt_top(c.ffi.cast("const uint32_t *", u.ctypes.data),
+                    c.ffi.cast("uint32_t *", out.ctypes.data), len(u))
+    expected = [math.isqrt(v << 32) for v in values]
+    assert out.tolist() == expected
 
 
 @pytest.mark.parametrize("rounding", ROUNDINGS)
 def test_sqrt_is_correctly_rounded(c, rounding):
     rng = np.random.default_rng(1)
-    a = np.concatenate([EDGES, rng.integers(0, 2**31, 5000)])
-    for shift in (0, 1, 31, 32, 33):
+    a = np.concatenate([EDGES, rng.integers(0, 2**31, 1000), 2 ** rng.integers(0, 31, 500),
+                        rng.integers(0, 2**12, 500)])
+    for shift in range(34):
         out = run_c(c, "sqrt", a=a, p=shift, rounding=rounding)
         np.testing.assert_array_equal(out, py.sqrt(a, shift, rounding))
         for value, root in zip(a.tolist(), out.tolist(), strict=True):

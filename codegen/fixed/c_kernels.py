@@ -16,7 +16,7 @@ def kernel_header() -> str:
         log2_inv=[f"{v}u" for v in k.LOG2_INV_Q32],
         log2_table=list(k.LOG2_TABLE_Q30),
         log2_poly=list(k.LOG2_POLY),
-        rsqrt_seed=[f"{v}u" for v in k.RSQRT_SEED_Q30],
+        rsqrt_seed=[f"{v}u" for v in k.RSQRT_SEED_Q14],
         exp2_table=list(k.EXP2_TABLE_Q31),
         exp2_poly=list(k.EXP2_POLY),
         log2e_q30=k.LOG2E_Q30,

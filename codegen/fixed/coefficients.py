@@ -9,6 +9,7 @@ d bits, so coefficient k is stored in s32.(f0 - d k) and keeps the bits its term
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -49,12 +50,9 @@ LN2_Q31 = 1488522236
 #: e ln 2 is exact to 2^-48 with 32-bit products (|e| <= 31).
 LN2_HI_Q26 = 46516320
 LN2_LO_Q52 = -8577800
-#: 1/sqrt(u) in s32.30 at the midpoints u = (i + 1/2)/16, i = 4..15: the seeds of the integer
-#: square root's three Newton steps, after which a few unit corrections make it exact.
-RSQRT_SEED_Q30 = (
-    2024667000, 1831380208, 1684624773, 1568300315, 1473161629, 1393471397,
-    1325455684, 1266516759, 1214800200, 1168942037, 1127913670, 1090922784,
-)
+#: 1/sqrt(u) in s.14 (16-bit words) at the midpoints u = (i + 1/2)/16, i = 4..15: the seeds
+#: of the integer square root's two Newton steps (templates/smo_fixed.h.jinja, smo_isqrt_top).
+RSQRT_SEED_Q14 = tuple(round(2**14 / math.sqrt((i + 0.5) / 16)) for i in range(4, 16))
 #: Fractional bits of the log2 and ln results: s32.26 holds [-32, 32).
 LOG_FRAC = 26
 

@@ -103,7 +103,7 @@ def clamp(a: object, low: int, high: int) -> Array:
 
 
 def isqrt64(n: object) -> Array:
-    """floor(sqrt(n)) of unsigned 64-bit n, exactly, as the C's digit-by-digit loop gives it.
+    """floor(sqrt(n)) of unsigned 64-bit n, exactly, as the C's SqrtRem gives it.
 
     A float64 estimate is within one of the root (it has 53 bits, the root at most 32);
     integer corrections make it exact. The twin needs the same result, not the same steps.

@@ -12,6 +12,7 @@
 #ifndef SMO_FIXED_H
 #define SMO_FIXED_H
 
+#include <limits.h>
 #include <stdint.h>
 
 /* How a right shift drops bits, chosen per operation by the generator. */
@@ -209,20 +210,42 @@ static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 
 /* a (frac f) stored in frac f - shift, shift in [-32, 62], rounded as r, and held inside
  * [lo, hi] (a state's range derived from the declared envelope); sets `bit` in *status when
- * it had to be held (the machine left its envelope). */
+ * it had to be held (the machine left its envelope). For shift in [-30, 31] in 32-bit words:
+ * a right shift cannot overflow, and a left shift by n is compared through the bounds moved
+ * the other way (a 2^n > hi iff a > floor(hi / 2^n), a 2^n < lo iff a < ceil(lo / 2^n)), so
+ * a value that is stored fits. */
 static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi,
                                 smo_rounding_t r, uint32_t *status, uint32_t bit)
 {
-    const int64_t wide = smo_shift_wide(a, shift, r);
     int32_t held;
-    if (wide > (int64_t)hi) {
-        *status |= bit;
-        held = hi;
-    } else if (wide < (int64_t)lo) {
-        *status |= bit;
-        held = lo;
+    if ((shift <= 0) && (shift >= -30)) {
+        const uint32_t left = (uint32_t)(-shift);
+        const int32_t scale = (int32_t)1 << left;
+        const int32_t hi_before = smo_floor_shr32(hi, left);
+        const int32_t lo_floor = smo_floor_shr32(lo, left);
+        const int32_t lo_before = lo_floor + (((lo_floor * scale) != lo) ? 1 : 0);
+        if (a > hi_before) {
+            *status |= bit;
+            held = hi;
+        } else if (a < lo_before) {
+            *status |= bit;
+            held = lo;
+        } else {
+            held = a * scale;
+        }
     } else {
-        held = (int32_t)wide;
+        const int64_t wide = ((shift > 0) && (shift < 32))
+                                 ? (int64_t)smo_shr32_round(a, (uint32_t)shift, r)
+                                 : smo_shift_wide(a, shift, r);
+        if (wide > (int64_t)hi) {
+            *status |= bit;
+            held = hi;
+        } else if (wide < (int64_t)lo) {
+            *status |= bit;
+            held = lo;
+        } else {
+            held = (int32_t)wide;
+        }
     }
     return held;
 }
@@ -274,83 +297,118 @@ static inline uint32_t smo_clz64(uint64_t a)
 #endif
 }
 
-/* floor(sqrt(n)), exact, and n - floor(sqrt(n))^2 in *rest. n is normalised to m = n 4^k in
- * [2^62, 2^64), and 1/sqrt of its top word u in [1/4, 1) is refined from a table seed by
- * Newton's y (3 - u y^2) / 2: twice in 16-bit words (single 32-bit products, which the
- * Cortex-M0 has), twice in 32-bit words. That gives sqrt(m) to a few units; the remainder
- * n - r^2, formed once, then steps r until r^2 <= n < (r + 1)^2 with additions only, so the
- * result is exact whatever the estimate. */
-static inline uint64_t smo_isqrt64_rest(uint64_t n, uint64_t *rest)
+/* Leading zero bits of a != 0: CLZ where the core has it (the library's __clzsi2 on ARMv6-M),
+ * through the builtin whose argument has 32 bits (unsigned long where int has 16, as on AVR). */
+static inline uint32_t smo_clz32(uint32_t a)
 {
-    /* 1/sqrt(u) in s32.30 at the midpoints u = (i + 1/2)/16, i = 4..15: the seeds */
-    static const uint32_t rsqrt_seed[12] = { 2024667000u, 1831380208u, 1684624773u, 1568300315u, 1473161629u, 1393471397u, 1325455684u, 1266516759u, 1214800200u, 1168942037u, 1127913670u, 1090922784u };
-    uint32_t half_shift;
-    uint32_t top;
-    uint32_t u16;
-    uint32_t y;
-    uint64_t r;
-    int64_t remainder;
-    int step;
-    if (n == 0u) {
-        *rest = 0u;
-        return 0u;
-    }
-    half_shift = smo_clz64(n) >> 1;
-    top = (uint32_t)((n << (2u * half_shift)) >> 32); /* u = top / 2^32 in [1/4, 1) */
-    u16 = top >> 16;                                   /* u, s.16 */
-    y = rsqrt_seed[(top >> 28) - 4u] >> 16;            /* 1/sqrt(u) in (1, 2], s.14 */
-    for (step = 0; step < 2; ++step) {
-        const uint32_t uy2 = (u16 * ((y * y) >> 14)) >> 16;  /* u y^2, s.14 */
-        y = (y * ((3u * 16384u) - uy2)) >> 15;               /* y (3 - u y^2) / 2, s.14 */
-    }
-    y <<= 16; /* s.30 */
-    for (step = 0; step < 2; ++step) {
-        const uint32_t y2 = (uint32_t)(smo_umul32(y, y) >> 30);       /* y^2, s.30 */
-        const uint32_t uy2 = (uint32_t)(smo_umul32(top, y2) >> 32);   /* u y^2, s.30 */
-        y = (uint32_t)(smo_umul32(y, 0xC0000000u - uy2) >> 31);      /* y (3 - u y^2) / 2 */
-    }
-    r = (smo_umul32(top, y) >> 30) >> half_shift; /* sqrt(u) 2^32 / 2^half_shift */
-    if (r > 0xFFFFFFFFu) {
-        r = 0xFFFFFFFFu;
-    }
-    {
-        const uint64_t square = smo_umul32((uint32_t)r, (uint32_t)r);
-        const uint64_t difference = n - square; /* a few units of r, as two's complement */
-        remainder = (int64_t)difference;
-    }
-    while (remainder < 0) {
-        r -= 1u;
-        {
-            const uint64_t odd = (2u * r) + 1u;
-            remainder += (int64_t)odd;
+#if defined(__GNUC__) && (UINT_MAX == 0xFFFFFFFFu)
+    return (uint32_t)__builtin_clz(a);
+#elif defined(__GNUC__) && (ULONG_MAX == 0xFFFFFFFFu)
+    return (uint32_t)__builtin_clzl(a);
+#else
+    uint32_t rest = a;
+    uint32_t zeros = 0u;
+    uint32_t step;
+    for (step = 16u; step != 0u; step >>= 1) {
+        if ((rest >> (32u - step)) == 0u) {
+            zeros += step;
+            rest <<= step;
         }
     }
-    while ((uint64_t)remainder > (2u * r)) {
-        const uint64_t odd = (2u * r) + 1u;
-        remainder -= (int64_t)odd;
-        r += 1u;
-    }
-    *rest = (uint64_t)remainder;
-    return r;
+    return zeros;
+#endif
 }
 
-static inline uint64_t smo_isqrt64(uint64_t n)
+/* The word x, |x| < 2^31 as a two's complement difference, read as signed (no
+ * implementation-defined conversion; compilers emit nothing for it). */
+static inline int32_t smo_signed_difference(uint32_t x)
 {
-    uint64_t rest;
-    return smo_isqrt64_rest(n, &rest);
+    const uint32_t complement = ~x;
+    return (x <= (uint32_t)INT32_MAX) ? (int32_t)x : (-(int32_t)complement - 1);
+}
+
+/* floor(sqrt(u 2^32)) for u in [2^30, 2^32), exactly, in 32-bit words and single 32 x 32 -> 32
+ * products (the Cortex-M0 has those): Zimmermann's SqrtRem with two base-2^16 digits.
+ * 1. y ~ 2^30 / sqrt(u) from a table seed and two Newton steps y (3 - u y^2) / 2 in 16-bit
+ *    words (s.14, y <= 2^15).
+ * 2. The high digit: root = floor(sqrt(u)) and rest = u - root^2 in [0, 2 root], from the
+ *    estimate u y / 2^30 and unit steps.
+ * 3. The low digit: digit = floor(rest 2^16 / (2 root)) and its remainder part, from the
+ *    estimate rest y / 2^15 and unit steps.
+ * 4. (root 2^16 + digit)^2 exceeds u 2^32 by at most one step: then digit - 1.
+ * Each loop below runs at most 5 times and 0.8 and 0.5 times on average over every u (the
+ * estimates are that close; tests/test_fixed_kernels.py checks the result exactly). */
+static inline uint32_t smo_isqrt_top(uint32_t u)
+{
+    static const uint16_t rsqrt_seed[12] = { 30894u, 27945u, 25705u, 23930u, 22479u, 21263u, 20225u, 19326u, 18536u, 17837u, 17211u, 16646u };
+    const uint32_t u16 = u >> 16;            /* u / 2^32 in s.16 */
+    uint32_t y = rsqrt_seed[(u >> 28) - 4u]; /* 1/sqrt(u / 2^32) in (1, 2], s.14 */
+    uint32_t root;
+    int32_t rest;
+    uint32_t digit;
+    int32_t part;
+    int step;
+    for (step = 0; step < 2; ++step) {
+        const uint32_t uy2 = (u16 * ((y * y) >> 14)) >> 16; /* u y^2, s.14 */
+        y = (y * ((3u * 16384u) - uy2)) >> 15;              /* y (3 - u y^2) / 2, s.14 */
+    }
+    root = (u16 * y) >> 14;
+    rest = smo_signed_difference(u - (root * root));
+    while (rest < 0) {
+        const uint32_t odd = (2u * root) - 1u; /* root^2 - (root - 1)^2 */
+        rest += (int32_t)odd;
+        root -= 1u;
+    }
+    for (;;) {
+        const uint32_t odd = (2u * root) + 1u; /* (root + 1)^2 - root^2 */
+        if (rest < (int32_t)odd) {
+            break;
+        }
+        rest -= (int32_t)odd;
+        root += 1u;
+    }
+    digit = ((uint32_t)rest * y) >> 15;
+    if (digit > 65536u) {
+        digit = 65536u; /* the largest the quotient can be (rest = 2 root) */
+    }
+    part = smo_signed_difference(((uint32_t)rest << 15) - (root * digit));
+    while (part < 0) {
+        digit -= 1u;
+        part += (int32_t)root;
+    }
+    while (part >= (int32_t)root) {
+        digit += 1u;
+        part -= (int32_t)root;
+    }
+    /* u 2^32 - (root 2^16 + digit)^2 = 2^17 part - digit^2: negative for digit = 2^16, and
+     * else exactly when 2^17 part < digit^2 (never for part >= 2^15) */
+    if ((digit > 65535u) || ((part < 32768) && (((uint32_t)part << 17) < (digit * digit)))) {
+        digit -= 1u;
+    }
+    return (root << 16) + digit;
 }
 
 /* sqrt(a) for a >= 0 in frac f, result in frac g with shift = 2g - f in [0, 33]; a < 0 gives
- * 0. NEAREST is exactly rounded (error <= 1/2 LSB), FLOOR exactly truncated (< 1 LSB). */
+ * 0. NEAREST is exactly rounded (error <= 1/2 LSB), FLOOR exactly truncated (< 1 LSB).
+ * a 2^shift 4^halving = u 2^32 with u = a 2^normalise in [2^30, 2^32), so the result is
+ * floor(sqrt(u 2^32)) / 2^halving, rounded as r. */
 static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
 {
-    const uint64_t n = (uint64_t)((a > 0) ? a : 0) << shift;
-    uint64_t rest;
-    uint64_t root = smo_isqrt64_rest(n, &rest);
-    if ((r == SMO_ROUND_NEAREST) && (rest > root)) {
-        root += 1u;
+    uint32_t result = 0u;
+    if (a > 0) {
+        const uint32_t zeros = smo_clz32((uint32_t)a);                 /* >= 1 */
+        const uint32_t normalise = zeros - ((zeros ^ shift) & 1u);     /* shift's parity */
+        const uint32_t halving = ((normalise + 32u) - shift) >> 1;     /* in [0, 31] */
+        const uint32_t root = smo_isqrt_top((uint32_t)a << normalise);
+        if (halving == 0u) {
+            result = root; /* >= 2^31: held at INT32_MAX below */
+        } else {
+            const uint32_t twice = root >> (halving - 1u);
+            /* floor, or nearest as floor + the first bit shifted out (sqrt is never a tie) */
+            result = (twice >> 1) + ((r == SMO_ROUND_NEAREST) ? (twice & 1u) : 0u);
+        }
     }
-    return smo_sat32((int64_t)root);
+    return (result > (uint32_t)INT32_MAX) ? INT32_MAX : (int32_t)result;
 }
 
 
