@@ -187,6 +187,24 @@ def test_mulhi_round_is_the_rounded_high_word(c):
                                       words)
 
 
+@pytest.mark.parametrize("rounding", ROUNDINGS)
+def test_products_beyond_the_high_word_are_exact(c, rounding):
+    """Shifts 33 to 62 take the floored high word and a 32-bit shift: exactly the rounded
+    a b / 2^s, on random factors and on products whose dropped bits are an exact half."""
+    rng = np.random.default_rng(7)
+    for s in range(33, 63):
+        a = rng.integers(-(2**31), 2**31, 400)
+        b = rng.integers(-(2**31), 2**31, 400)
+        # a (-2^31) = -/+ 1/2 and 3/2 of 2^s: the ties
+        ties = [m * (1 << (s - 32)) for m in (1, -1, 3, -3) if abs(m) << (s - 32) < 2**31]
+        a = np.concatenate([a, ties, EDGES])
+        b = np.concatenate([b, np.full(len(ties), -(2**31)), EDGES[::-1]])
+        exact = [_shr(x * y, s, rounding) for x, y in zip(a.tolist(), b.tolist(), strict=True)]
+        out = run_c(c, "mul", a=a, b=b, p=s, rounding=rounding)
+        assert out.tolist() == exact, s
+        np.testing.assert_array_equal(out, py.mul(a, b, s, rounding))
+
+
 def test_armv6m_high_words_at_the_extremes(c_armv6m):
     """The ARMv6-M high word's partial sums are proven inside int32 at the extremes of both
     factors' halves: check exactly there (and around), in both roundings."""

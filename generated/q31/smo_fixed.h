@@ -12,7 +12,6 @@
 #ifndef SMO_FIXED_H
 #define SMO_FIXED_H
 
-#include <limits.h>
 #include <stdint.h>
 
 /* How a right shift drops bits, chosen per operation by the generator. */
@@ -187,10 +186,20 @@ static inline int32_t smo_mulhi(int32_t a, int32_t b, smo_rounding_t r)
 }
 
 /* a * b / 2^s: formats fa + fb - s out, rounded as r (error <= 1/2 LSB for NEAREST, < 1 LSB
- * for FLOOR); the result fits int32 (proven). s in [0, 62]; s = 32 is the high word. */
+ * for FLOOR); the result fits int32 (proven). s in [0, 62]; s = 32 is the high word. Beyond
+ * 32 the floored high word shifted on in 32 bits gives the same bits as the 64-bit product:
+ * floor((floor(a b / 2^32) + k) / 2^n) = floor((a b / 2^32 + k) / 2^n) for integers k, n. */
 static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r)
 {
-    return (s == 32u) ? smo_mulhi(a, b, r) : (int32_t)smo_shr_round(smo_smul32(a, b), s, r);
+    int32_t product;
+    if (s == 32u) {
+        product = smo_mulhi(a, b, r);
+    } else if (s > 32u) {
+        product = smo_shr32_round(smo_mulhi_floor(a, b), s - 32u, r);
+    } else {
+        product = (int32_t)smo_shr_round(smo_smul32(a, b), s, r);
+    }
+    return product;
 }
 
 /* a from frac f to frac g, shift = f - g in [-32, 62]: right shifts round as r, left shifts
@@ -298,13 +307,13 @@ static inline uint32_t smo_clz64(uint64_t a)
 }
 
 /* Leading zero bits of a != 0: CLZ where the core has it (the library's __clzsi2 on ARMv6-M),
- * through the builtin whose argument has 32 bits (unsigned long where int has 16, as on AVR). */
+ * through the builtin on unsigned long, which has at least 32 bits (int may have 16, as on
+ * AVR), less the bits it has beyond 32 (64-bit hosts). */
 static inline uint32_t smo_clz32(uint32_t a)
 {
-#if defined(__GNUC__) && (UINT_MAX == 0xFFFFFFFFu)
-    return (uint32_t)__builtin_clz(a);
-#elif defined(__GNUC__) && (ULONG_MAX == 0xFFFFFFFFu)
-    return (uint32_t)__builtin_clzl(a);
+#if defined(__GNUC__)
+    const uint32_t extra_bits = (uint32_t)(8u * sizeof(unsigned long)) - 32u;
+    return (uint32_t)__builtin_clzl((unsigned long)a) - extra_bits;
 #else
     uint32_t rest = a;
     uint32_t zeros = 0u;
@@ -336,8 +345,8 @@ static inline int32_t smo_signed_difference(uint32_t x)
  * 3. The low digit: digit = floor(rest 2^16 / (2 root)) and its remainder part, from the
  *    estimate rest y / 2^15 and unit steps.
  * 4. (root 2^16 + digit)^2 exceeds u 2^32 by at most one step: then digit - 1.
- * Each loop below runs at most 5 times and 0.8 and 0.5 times on average over every u (the
- * estimates are that close; tests/test_fixed_kernels.py checks the result exactly). */
+ * The estimates are within a few units, so each loop runs a few times at most; the result is
+ * exact whatever they are (python -m firmware_sim.isqrt_check checks every u). */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
     static const uint16_t rsqrt_seed[12] = { 30894u, 27945u, 25705u, 23930u, 22479u, 21263u, 20225u, 19326u, 18536u, 17837u, 17211u, 16646u };

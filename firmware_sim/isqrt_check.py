@@ -1,0 +1,28 @@
+"""The q31 square root's core, smo_isqrt_top, checked exactly on every one of its 3 * 2^30
+normalised arguments (about 30 s of one host core; too long for every CI run, which tests
+a dense subset): `python -m firmware_sim.isqrt_check`. Exit status 0 when all agree."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
+
+SOURCE = Path(__file__).with_name("isqrt_check") / "exhaustive.c"
+
+
+def main() -> int:
+    with tempfile.TemporaryDirectory() as scratch:
+        directory = Path(scratch)
+        (directory / HEADER_NAME).write_text(kernel_header())
+        program = directory / "exhaustive"
+        subprocess.run(["gcc", "-std=gnu99", "-O2", f"-I{directory}", str(SOURCE), "-o",
+                        str(program)], check=True)
+        return subprocess.run([str(program)], check=False).returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())
