@@ -245,6 +245,41 @@ def test_sta_holds_within_twice_its_moving_error_after_hard_stops():
     assert rms(error, parts["holding"]) <= 2.0 * rms(error, parts["moving"])
 
 
+def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """The rest detector written again from README's words: the count of samples since x
+    last moved by more than `travel` from where it last moved (capped at the window), and
+    the sign of that move, before each step (the anchor starts at the stroke's low end)."""
+    anchor, count, heading = low, 0, 0.0
+    counts, headings = np.empty(len(x)), np.empty(len(x))
+    for k, value in enumerate(x.tolist()):
+        counts[k], headings[k] = count, heading
+        if abs(value - anchor) > travel:
+            anchor, count, heading = value, 0, float(np.sign(value - anchor))
+        else:
+            count = min(count + 1, window)
+    return counts, headings
+
+
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_the_rest_detector_is_the_one_readme_describes(estimator):
+    """The model's detector states on the short and long strokes equal the hand-written
+    detector's on the measured x, and at rest the friction machine's direction holds."""
+    data = _scenario("short_long")
+    config = _config("hold")
+    detector = rest_detector(config)
+    builder = sta_estimator if estimator == "sta" else hosm_estimator
+    states = run_reference(builder(config), data.inputs(), record_states=True).states
+    counts, headings = _detector_by_hand(data.x, config.ranges.x[0], detector.travel,
+                                         detector.window)
+    np.testing.assert_array_equal(states["fr_rest_count"][:, 0], counts)
+    np.testing.assert_array_equal(states["fr_x_heading"][:, 0], headings)
+    resting = counts[1:] >= detector.window
+    direction = states["fr_d"][:, 0]
+    assert resting.mean() > 0.5
+    np.testing.assert_array_equal(direction[1:][resting], direction[:-1][resting])
+
+
 def _taken_for_rest(estimator: str, widen: float = 1.0) -> float:
     """The share of the steady samples of the creep at twice the estimator's band on which
     the rest detector, its travel times `widen`, says the piston rests."""
