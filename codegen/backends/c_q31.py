@@ -4,9 +4,12 @@ smo_fixed.h beside it."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from codegen.backends.c_common import header_context
 from codegen.config import Config
 from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
+from codegen.fixed.formats import QFormat
 from codegen.fixed.ops import KINDS, CForm, Op, c_integer
 from codegen.fixed.program import FixedProgram
 from codegen.program import StepProgram
@@ -25,10 +28,18 @@ def _expression(op: Op, form: CForm, literals: dict[str, str]) -> str:
     return KINDS[op.kind].c(args, form)
 
 
-def _statements(ops: list[Op], form: CForm, literals: dict[str, str]) -> list[str]:
-    return [f"const {'int32_t' if op.fmt is not None else 'bool'} {op.target} = "
-            f"{_expression(op, form, literals)};"
-            for op in ops if op.kind != "const"]
+def _statements(ops: list[Op], form: CForm, literals: dict[str, str],
+                formats: Mapping[str, QFormat]) -> list[str]:
+    """One declaration per op, with its kind's note (bounds, thresholds) where it has one."""
+    lines = []
+    for op in ops:
+        if op.kind == "const":
+            continue
+        note = KINDS[op.kind].note
+        lines.append(f"const {'int32_t' if op.fmt is not None else 'bool'} {op.target} = "
+                     f"{_expression(op, form, literals)};"
+                     + (f" /* {note(op, formats)} */" if note else ""))
+    return lines
 
 
 def _literals(ops: list[Op]) -> dict[str, str]:
@@ -58,11 +69,13 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                             ("state", fixed.states))
         for signal in group
     ]
+    formats = {s.name: s.fmt for s in [*fixed.inputs, *fixed.states]}
+    formats |= {op.target: op.fmt for op in [*fixed.init_ops, *fixed.step_ops] if op.fmt}
     input_names = [s.name for s in fixed.inputs]
     state_names = [s.name for s in fixed.states]
     init = _reads(fixed.init_ops, input_names, "first", list(fixed.init_states.values()))
     literals = _literals(fixed.init_ops)
-    init += _statements(fixed.init_ops, form, literals)
+    init += _statements(fixed.init_ops, form, literals, formats)
     init += [f"s->{n} = {literals.get(fixed.init_states[n], fixed.init_states[n])};"
              for n in state_names]
     results = [*fixed.step_outputs.values(), *fixed.step_states.values(),
@@ -71,7 +84,7 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
             + _reads(fixed.step_ops, state_names, "s", results))
     step.append("uint32_t status = 0u;")
     literals = _literals(fixed.step_ops)
-    step += _statements(fixed.step_ops, form, literals)
+    step += _statements(fixed.step_ops, form, literals, formats)
     step += [f"out->{n} = {literals.get(v, v)};" for n, v in fixed.step_outputs.items()]
     step += [f"if ({operand}) {{ status |= {upper}_STATUS_{name}; }}"
              for name, operand in fixed.step_flags.items()]

@@ -135,7 +135,9 @@ class OpKind:
     operands'. reach: an enclosure of the computed value from where the operands' computed
     values can be, for kinds whose image is not `exact` of those (None: `exact` widened by
     the op's own rounding). nonnegative: the kernel never returns a negative value.
-    sets_status: the op may set STATE_SATURATED (never dropped as unused)."""
+    sets_status: the op may set STATE_SATURATED (never dropped as unused). note: what its
+    integer arguments stand for, printed beside the C (given the formats of the names), so
+    that a reviewer can check bounds and thresholds against the equations."""
 
     c: Callable[[tuple, CForm], str]
     python: Callable[[tuple], str]
@@ -144,6 +146,7 @@ class OpKind:
     reach: Callable[[Facts], Interval] | None = None
     nonnegative: bool = False
     sets_status: bool = False
+    note: Callable[[Op, Mapping[str, QFormat]], str] | None = None
 
 
 def _no_error(_: Facts) -> float:
@@ -189,6 +192,21 @@ def _held(f: Facts, low_index: int, high_index: int) -> Interval:
     inner = f.operand(0).reached
     low, high = (f.op.fmt.to_float(f.op.args[k]) for k in (low_index, high_index))
     return Interval(min(max(inner.low, low), high), max(min(inner.high, high), low))
+
+
+def _bounds_note(what: str, low_index: int, high_index: int
+                 ) -> Callable[[Op, Mapping[str, QFormat]], str]:
+    """'held in [lo, hi]' of an op whose bounds are integers of its own format."""
+    def note(op: Op, _: Mapping[str, QFormat]) -> str:
+        low, high = (op.fmt.to_float(op.args[k]) for k in (low_index, high_index))
+        return f"{what} [{low:.9g}, {high:.9g}] in {op.fmt}"
+    return note
+
+
+def _threshold_note(op: Op, formats: Mapping[str, QFormat]) -> str:
+    """The comparison with its constant as the value it stands for."""
+    operator, name, word = op.args
+    return f"{name} {operator} {formats[name].to_float(word):.9g} in {formats[name]}"
 
 
 def _ln_reach(f: Facts) -> Interval:
@@ -254,12 +272,12 @@ KINDS: dict[str, OpKind] = {
                         f"{c.rounding}, &status, {c.saturated})"),
         python=lambda a: f"k.store({_v(a[0])}, {a[1]}, {a[2]}, {a[3]}, R)",
         exact=lambda f: f.interval(0), error=lambda f: f.err(0) + f.shifted(f.op.args[1]),
-        reach=lambda f: _held(f, 2, 3), sets_status=True),
+        reach=lambda f: _held(f, 2, 3), sets_status=True, note=_bounds_note("held in", 2, 3)),
     "clamp": OpKind(
         c=lambda a, _: f"smo_clamp({a[0]}, {c_integer(a[1])}, {c_integer(a[2])})",
         python=lambda a: f"k.clamp({_v(a[0])}, {a[1]}, {a[2]})",
         exact=lambda f: intersect(f.interval(0), f.own_interval()), error=_first_error,
-        reach=lambda f: _held(f, 1, 2)),
+        reach=lambda f: _held(f, 1, 2), note=_bounds_note("clamped to", 1, 2)),
     "abs": OpKind(
         c=lambda a, _: f"smo_abs({a[0]})", python=lambda a: f"k.abs_sat({_v(a[0])})",
         exact=lambda f: f.interval(0).absolute(), error=_first_error, nonnegative=True),
@@ -292,7 +310,7 @@ KINDS: dict[str, OpKind] = {
         c=lambda a, _: (f"{a[1] if -(2**31) <= a[2] < 2**31 else f'(int64_t){a[1]}'} {a[0]} "
                         f"{c_integer(a[2])}"),
         python=lambda a: f"{_COMPARE[a[0]]}({_v(a[1])}, {a[2]})",
-        exact=None, error=_no_error),
+        exact=None, error=_no_error, note=_threshold_note),
     "cmp": OpKind(
         c=lambda a, _: (f"{_scaled(a[1], max(a[2], a[4]) - a[2])} {a[0]} "
                         f"{_scaled(a[3], max(a[2], a[4]) - a[4])}"),

@@ -13,8 +13,8 @@
 void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *first)
 {
     const int32_t x = first->x;
-    const bool q2 = x < 0;
-    const bool q4 = x > 1073741824;
+    const bool q2 = x < 0; /* x < 0 in s32.32 */
+    const bool q4 = x > 1073741824; /* x > 0.25 in s32.32 */
     const int32_t q5 = q4 ? 1073741824 /* 0.25 in s32.32 */ : x;
     const int32_t q6 = q2 ? 0 /* 0 in s32.32 */ : q5;
     s->z1_hat = q6;
@@ -51,16 +51,16 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t force_bar_y1 = s->force_bar_y1;
     const int32_t force_bar_y2 = s->force_bar_y2;
     uint32_t status = 0u;
-    const bool t0 = x > 1073741824;
-    const bool q2 = x < 0;
+    const bool t0 = x > 1073741824; /* x > 0.25 in s32.32 */
+    const bool q2 = x < 0; /* x < 0 in s32.32 */
     const int32_t q4 = t0 ? 1073741824 /* 0.25 in s32.32 */ : x;
     const int32_t x_in = q2 ? 0 /* 0 in s32.32 */ : q4;
-    const bool t1 = p_r > 1600000000;
-    const bool q7 = p_r < 0;
+    const bool t1 = p_r > 1600000000; /* p_r > 25000000 in s32.6 */
+    const bool q7 = p_r < 0; /* p_r < 0 in s32.6 */
     const int32_t q9 = t1 ? 1600000000 /* 25000000 in s32.6 */ : p_r;
     const int32_t p_r_in = q7 ? 0 /* 0 in s32.6 */ : q9;
-    const bool t2 = p_l > 1600000000;
-    const bool q12 = p_l < 0;
+    const bool t2 = p_l > 1600000000; /* p_l > 25000000 in s32.6 */
+    const bool q12 = p_l < 0; /* p_l < 0 in s32.6 */
     const int32_t q14 = t2 ? 1600000000 /* 25000000 in s32.6 */ : p_l;
     const int32_t p_l_in = q12 ? 0 /* 0 in s32.6 */ : q14;
     const int32_t q16 = -z1_hat;
@@ -80,7 +80,7 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q40 = smo_mul(-836178593 /* -0.0007605 in s32.40 */, p_l_in, 32u, SMO_ROUND_NEAREST);
     const int32_t u = q34 + q40;
     const int32_t q42 = smo_sign(z2_hat) * 1073741824;
-    const bool q43 = z2_hat != 0;
+    const bool q43 = z2_hat != 0; /* z2_hat != 0 in s32.30 */
     const int32_t fr_d_new = q43 ? q42 : fr_d;
     const bool t6 = fr_d != fr_d_new;
     const int32_t fr_z_r_new = t6 ? fr_z_prev : fr_z_r;
@@ -92,9 +92,9 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q55 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
     const int32_t q56 = smo_requant(q54, 1, SMO_ROUND_NEAREST);
     const int32_t q57 = q55 + q56;
-    const bool q59 = t7 <= 0;
-    const bool q61 = t7 >= 16777216;
-    const int32_t q62 = smo_clamp(t7, 1, 16777215);
+    const bool q59 = t7 <= 0; /* t7 <= 0 in s32.24 */
+    const bool q61 = t7 >= 16777216; /* t7 >= 1 in s32.24 */
+    const int32_t q62 = smo_clamp(t7, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
     const int32_t q63 = smo_ln(q62, 24u);
     const int32_t q64 = -q63;
     const int32_t q66 = 67108864 /* 1 in s32.26 */ + q64;
@@ -109,8 +109,8 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q78 = smo_mul(-2097152000 /* -2000 in s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
     const int32_t fr_zdot = q75 + q78;
     const int32_t t8 = smo_abs(z2_hat);
-    const bool q84 = t8 > 103079215;
-    const int32_t q85 = smo_clamp(t8, 0, 103079215);
+    const bool q84 = t8 > 103079215; /* t8 > 0.0959999999 in s32.30 */
+    const int32_t q85 = smo_clamp(t8, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
     const int32_t q86 = smo_sqrt(q85, 32u, SMO_ROUND_NEAREST);
     const int32_t q87 = smo_mul(q85, q86, 25u, SMO_ROUND_NEAREST);
     const int32_t q88 = q84 ? 2044027307 /* 0.0297445121 in s32.36 */ : q87;
@@ -138,21 +138,21 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q140 = smo_mul(8589935 /* 0.000500000024 in s32.34 */, z2_hat, 32u, SMO_ROUND_NEAREST);
     const int32_t q141 = z1_hat + q138;
     const int32_t q142 = q141 + q140;
-    const int32_t q143 = smo_store(q142, 0, -538443777, 1612185601, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q143 = smo_store(q142, 0, -538443777, 1612185601, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125366211, 0.375366211] in s32.32 */
     const int32_t q147 = smo_mul(137438953 /* 0.000499999998 in s32.38 */, inj2, 32u, SMO_ROUND_NEAREST);
     const int32_t q149 = smo_mul(17179869 /* 0.000499999995 in s32.35 */, z3_hat, 32u, SMO_ROUND_NEAREST);
     const int32_t q150 = z2_hat + q147;
     const int32_t q151 = q150 + q149;
-    const int32_t q152 = smo_store(q151, 0, -1612186480, 1612186480, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q152 = smo_store(q151, 0, -1612186480, 1612186480, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50146566, 1.50146566] in s32.30 */
     const int32_t q155 = smo_requant(z3_hat, 1, SMO_ROUND_NEAREST);
     const int32_t q157 = smo_mul(68719477 /* 0.000500000002 in s32.37 */, inj3, 32u, SMO_ROUND_NEAREST);
     const int32_t q159 = smo_mul(137438953 /* 0.000499999998 in s32.38 */, z4_hat, 32u, SMO_ROUND_NEAREST);
     const int32_t q160 = q155 + q157;
     const int32_t q161 = q160 + q159;
-    const int32_t q162 = smo_store(q161, -1, -2015382201, 2015382201, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q162 = smo_store(q161, -1, -2015382201, 2015382201, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-15.0157675, 15.0157675] in s32.27 */
     const int32_t q165 = smo_mul(8589935 /* 0.000500000024 in s32.34 */, inj4, 32u, SMO_ROUND_NEAREST);
     const int32_t q166 = z4_hat + q165;
-    const int32_t q167 = smo_store(q166, 0, -1583817011, 1583817011, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q167 = smo_store(q166, 0, -1583817011, 1583817011, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1510.44561, 1510.44561] in s32.20 */
     const int32_t q173 = smo_mul(1932735283 /* 0.9 in s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
     const int32_t q175 = smo_mul(1717986918 /* 0.1 in s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
     const int32_t q178 = smo_mul(18350080 /* 35 in s32.19 */, z2_hat, 32u, SMO_ROUND_NEAREST);
@@ -161,11 +161,11 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q182 = q178 + q180;
     const int32_t q183 = q182 + q173;
     const int32_t q184 = q183 + q181;
-    const int32_t q185 = smo_store(q184, -1, -1360408778, 1360408778, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q186 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q187 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q185 = smo_store(q184, -1, -1360408778, 1360408778, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5189.54765, 5189.54765] in s32.18 */
+    const int32_t q186 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q187 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0732422, 75.0732422] in s32.24 */
     const int32_t q188 = smo_requant(force_bar_in, -1, SMO_ROUND_NEAREST);
-    const int32_t q189 = smo_store(force_bar, -2, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q189 = smo_store(force_bar, -2, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-27074.7056, 40562.2056] in s32.15 */
     out->force = q132;
     out->velocity = z2_hat;
     out->acceleration = z3_hat;

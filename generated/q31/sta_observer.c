@@ -13,8 +13,8 @@
 void sta_observer_init(sta_observer_state_t *s, const sta_observer_input_t *first)
 {
     const int32_t x = first->x;
-    const bool q2 = x < 0;
-    const bool q4 = x > 1073741824;
+    const bool q2 = x < 0; /* x < 0 in s32.32 */
+    const bool q4 = x > 1073741824; /* x > 0.25 in s32.32 */
     const int32_t q5 = q4 ? 1073741824 /* 0.25 in s32.32 */ : x;
     const int32_t q6 = q2 ? 0 /* 0 in s32.32 */ : q5;
     s->x1_hat = q6;
@@ -47,16 +47,16 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t chi_bar_y1 = s->chi_bar_y1;
     const int32_t chi_bar_y2 = s->chi_bar_y2;
     uint32_t status = 0u;
-    const bool t0 = x > 1073741824;
-    const bool q2 = x < 0;
+    const bool t0 = x > 1073741824; /* x > 0.25 in s32.32 */
+    const bool q2 = x < 0; /* x < 0 in s32.32 */
     const int32_t q4 = t0 ? 1073741824 /* 0.25 in s32.32 */ : x;
     const int32_t x_in = q2 ? 0 /* 0 in s32.32 */ : q4;
-    const bool t1 = p_r > 1600000000;
-    const bool q7 = p_r < 0;
+    const bool t1 = p_r > 1600000000; /* p_r > 25000000 in s32.6 */
+    const bool q7 = p_r < 0; /* p_r < 0 in s32.6 */
     const int32_t q9 = t1 ? 1600000000 /* 25000000 in s32.6 */ : p_r;
     const int32_t p_r_in = q7 ? 0 /* 0 in s32.6 */ : q9;
-    const bool t2 = p_l > 1600000000;
-    const bool q12 = p_l < 0;
+    const bool t2 = p_l > 1600000000; /* p_l > 25000000 in s32.6 */
+    const bool q12 = p_l < 0; /* p_l < 0 in s32.6 */
     const int32_t q14 = t2 ? 1600000000 /* 25000000 in s32.6 */ : p_l;
     const int32_t p_l_in = q12 ? 0 /* 0 in s32.6 */ : q14;
     const int32_t q16 = -x1_hat;
@@ -66,7 +66,7 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q26 = smo_mul(-836178593 /* -0.0007605 in s32.40 */, p_l_in, 32u, SMO_ROUND_NEAREST);
     const int32_t u = q20 + q26;
     const int32_t q28 = smo_sign(x2_hat) * 1073741824;
-    const bool q29 = x2_hat != 0;
+    const bool q29 = x2_hat != 0; /* x2_hat != 0 in s32.30 */
     const int32_t fr_d_new = q29 ? q28 : fr_d;
     const bool t3 = fr_d != fr_d_new;
     const int32_t fr_z_r_new = t3 ? fr_z_prev : fr_z_r;
@@ -78,9 +78,9 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q41 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
     const int32_t q42 = smo_requant(q40, 1, SMO_ROUND_NEAREST);
     const int32_t q43 = q41 + q42;
-    const bool q45 = t4 <= 0;
-    const bool q47 = t4 >= 16777216;
-    const int32_t q48 = smo_clamp(t4, 1, 16777215);
+    const bool q45 = t4 <= 0; /* t4 <= 0 in s32.24 */
+    const bool q47 = t4 >= 16777216; /* t4 >= 1 in s32.24 */
+    const int32_t q48 = smo_clamp(t4, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
     const int32_t q49 = smo_ln(q48, 24u);
     const int32_t q50 = -q49;
     const int32_t q52 = 67108864 /* 1 in s32.26 */ + q50;
@@ -95,8 +95,8 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q64 = smo_mul(-2097152000 /* -2000 in s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
     const int32_t fr_zdot = q61 + q64;
     const int32_t t5 = smo_abs(x2_hat);
-    const bool q70 = t5 > 103079215;
-    const int32_t q71 = smo_clamp(t5, 0, 103079215);
+    const bool q70 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
+    const int32_t q71 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
     const int32_t q72 = smo_sqrt(q71, 32u, SMO_ROUND_NEAREST);
     const int32_t q73 = smo_mul(q71, q72, 25u, SMO_ROUND_NEAREST);
     const int32_t q74 = q70 ? 2044027307 /* 0.0297445121 in s32.36 */ : q73;
@@ -128,10 +128,10 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q131 = smo_mul(q127, q126, 37u, SMO_ROUND_NEAREST);
     const int32_t q132 = x1_hat + q130;
     const int32_t q133 = q132 + q131;
-    const int32_t q134 = smo_store(q133, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q134 = smo_store(q133, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
     const int32_t q138 = smo_mul(7322919 /* 0.00170499994 in s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
     const int32_t q139 = x2_hat + q138;
-    const int32_t q140 = smo_store(q139, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q140 = smo_store(q139, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
     const int32_t q146 = smo_mul(1932735283 /* 0.9 in s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
     const int32_t q148 = smo_mul(1717986918 /* 0.1 in s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
     const int32_t q151 = smo_mul(18350080 /* 35 in s32.19 */, x2_hat, 32u, SMO_ROUND_NEAREST);
@@ -140,11 +140,11 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q155 = q151 + q153;
     const int32_t q156 = q155 + q146;
     const int32_t q157 = q156 + q154;
-    const int32_t q158 = smo_store(q157, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q159 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED);
-    const int32_t q160 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q158 = smo_store(q157, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
+    const int32_t q159 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q160 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
     const int32_t q161 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
-    const int32_t q162 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q162 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
     out->force = q120;
     out->velocity = x2_hat;
     out->acceleration = chi_bar;
