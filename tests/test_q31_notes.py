@@ -28,7 +28,7 @@ def test_input_thresholds_are_the_declared_ranges(name):
     formats = _header(name)
     ranges = load_config(None).ranges
     seen = 0
-    for signal, operator, word, noted in re.findall(
+    for signal, _operator, word, noted in re.findall(
             r"= (x|p_r|p_l) ([<>]=?) (-?\d+); /\* \1 \2 ([-+.e\d]+) in s32\.\d+ \*/", source):
         value = int(word) / 2.0 ** formats[signal][0]
         assert float(noted) == pytest.approx(value, rel=1e-8), (signal, word)
