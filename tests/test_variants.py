@@ -93,7 +93,8 @@ def test_defaults_are_the_papers_and_leave_the_digest_alone():
 
 
 def test_the_band_is_derived_per_estimator_and_overridable():
-    """STA: 2.5 k2 Ts; HOSM N = 4: 5 Ts k2 L^(1/2) eps^(1/2), eps = 0.25 m / 2^18."""
+    """STA: 2.5 k2 Ts; HOSM N = 4: 5 Ts k2 L^(1/2) eps^(1/2), eps = 0.25 m / 2^18; each at
+    most the Stribeck velocity V = 6 mm/s."""
     config = _config("hold")
     assert standstill_band(config, "sta") == pytest.approx(2.5 * 1.1 * 3.1 / 2000.0)
     assert standstill_band(config, "hosm") == pytest.approx(
@@ -102,6 +103,9 @@ def test_the_band_is_derived_per_estimator_and_overridable():
     assert standstill_band(given, "sta") == standstill_band(given, "hosm") == 0.01
     faster = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": 4000.0}})
     assert standstill_band(faster, "sta") == pytest.approx(standstill_band(config, "sta") / 2)
+    slower = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": 500.0}})
+    assert 2.5 * 1.1 * 3.1 / 500.0 > 0.006  # STA's steps at 500 Hz: 17 mm/s, beyond V
+    assert standstill_band(slower, "sta") == 0.006
 
 
 @pytest.mark.parametrize(("raw", "message"), [

@@ -55,7 +55,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "standstill_band": Key("optional_number", None, "m/s", "velocity band of standstill = "
                                "\"hold\", for both estimators; default per estimator: STA "
                                "2.5 k2 Ts, HOSM 5 Ts k2 L^(2/N) eps^((N-2)/N) with eps the "
-                               "stroke range / 2^18",
+                               "stroke range / 2^18, each at most friction.V",
                                positive=True, limits=(1e-9, 10.0)),
         "standstill_travel": Key("optional_number", None, "m", "standstill = \"hold\": the "
                                  "piston rests once the measured x stays within this travel "

@@ -80,7 +80,9 @@ STROKE_SENSOR_BITS = 18
 
 def standstill_band(config: Config, estimator: str) -> float:
     """friction.standstill_band, else the derived band of `estimator` ("sta" or "hosm"): a
-    few of the velocity estimate's steps at rest (README, "The load at standstill")."""
+    few of the velocity estimate's steps at rest, at most the Stribeck velocity V (README,
+    "The load at standstill"). Inside the band the Stribeck level is Fs, which a band beyond
+    V holds on real motion (STA at 500 Hz: 17 mm/s); the rest detector sees rest there."""
     if config.standstill.band is not None:
         return config.standstill.band
     if estimator == "sta":
@@ -90,7 +92,7 @@ def standstill_band(config: Config, estimator: str) -> float:
         hc = config.hosm
         step = levant_velocity_step(hc.order, hc.L, hc.gains, config.Ts,
                                     (high - low) / 2.0**STROKE_SENSOR_BITS)
-    return BAND_STEPS[estimator] * step
+    return min(BAND_STEPS[estimator] * step, config.friction.V)
 
 
 #: The rest detector's derived travel in steps of that stroke sensor: at rest the project's
