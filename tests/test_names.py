@@ -10,6 +10,7 @@ import subprocess
 
 import pytest
 
+from codegen.cli import generate
 from codegen.config.names import c_identifiers, file_names, st_identifiers
 from tests.conftest import ESTIMATOR_NAMES, GENERATED
 
@@ -49,25 +50,36 @@ def _toml(names: dict) -> str:
                    for section, value in names.items())
 
 
-#: One class of each kind runs in the quick suite; every class runs in CI (slow): each run
-#: is a fresh `generate` process (2-3 s of imports).
+#: One class of each kind runs in the quick suite, through the installed `generate` script;
+#: every class runs in CI (slow), the others through the same entry point in this process
+#: (each script start costs 2-3 s of imports).
 QUICK = {"leading underscore (C99 7.1.3)", "ST keyword, any case", "a file q31 writes",
          "same after upper-casing", "CODESYS section", "an internal variable of the block"}
 
 
 @pytest.mark.parametrize("case", [c if c in QUICK else pytest.param(c, marks=pytest.mark.slow)
                                   for c in CASES])
-def test_a_bad_name_is_refused_in_one_line(case, tmp_path):
+def test_a_bad_name_is_refused_in_one_line(case, tmp_path, monkeypatch, capsys):
     names, message = CASES[case]
     (tmp_path / "c.toml").write_text(_toml(names))
-    command = shutil.which("generate")
-    assert command, "the console script `generate` is not installed (pip install -e .)"
-    result = subprocess.run([command, "--target", "all", "--config", "c.toml", "--out", "o"],
-                            cwd=tmp_path, capture_output=True, text=True, check=False)
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.splitlines()
+    argv = ["--target", "all", "--config", "c.toml", "--out", "o"]
+    if case in QUICK:
+        command = shutil.which("generate")
+        assert command, "the console script `generate` is not installed (pip install -e .)"
+        result = subprocess.run([command, *argv], cwd=tmp_path, capture_output=True, text=True,
+                                check=False)
+        status, err = result.returncode, result.stderr
+    else:
+        monkeypatch.chdir(tmp_path)
+        try:
+            status = generate.main(argv)
+        except SystemExit as exited:
+            status = exited.code
+        err = capsys.readouterr().err
+    assert status == 2, err
+    lines = err.splitlines()
     assert len(lines) == 1 and message in lines[0], lines
-    assert "Traceback" not in result.stderr
+    assert "Traceback" not in err
     assert not (tmp_path / "o").exists()
 
 
