@@ -37,6 +37,7 @@ from firmware_sim.bare_metal import run_report
 from firmware_sim.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
 from firmware_sim.harness import build
 from firmware_sim.scenarios import trapezoid_scenario
+from firmware_sim.st_executor import load_block
 from firmware_sim.standstill_scenarios import (
     creep_scenario,
     hard_stop_scenario,
@@ -432,6 +433,33 @@ def test_q31_variant_is_bit_exact_beyond_arm(key, estimator, core):
     expected = IntegerModel(fixed).run(words)
     for field, values in expected.items():
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm")])
+def test_st_blocks_compute_the_rest_detector(tmp_path, key, estimator):
+    """The PLC targets of "hold" on the short and long strokes up to 200 ms into the hold
+    after the first 100 mm stroke (the rest detector at work): LREAL one step from the
+    reference's states within 1e-12 of the peak, REAL closed loop within 1 % (+1 N) of
+    float64 against the truth."""
+    config = _config(key)
+    generate(config, tmp_path, ["st-lreal", "st-real"], estimator)
+    full = _scenario("short_long")
+    rows = slice(0, round(2.2 * config.fs))
+    inputs = {k: v[rows] for k, v in full.inputs().items()}
+    builder = sta_estimator if estimator == "sta" else hosm_estimator
+    ref = run_reference(builder(config), inputs, record_states=True)
+    name = getattr(config, estimator).name
+    lreal = load_block(str(tmp_path / "st-lreal" / f"{name}.st"), "LREAL")
+    out, _ = lreal.one_step({k: v[:, 0] for k, v in ref.states.items()}, inputs)
+    for field in ("force", "velocity", "acceleration", "friction"):
+        expected = ref.outputs[field][:, 0]
+        assert np.max(np.abs(out[field] - expected)) <= 1e-12 * max(
+            float(np.max(np.abs(expected))), 1.0), field
+    real = load_block(str(tmp_path / "st-real" / f"{name}.st"), "REAL").run(inputs)
+    truth = full.truth["F"][rows]
+    err_real = rms(real["force"] - truth)
+    assert err_real <= 1.01 * rms(ref.outputs["force"][:, 0] - truth) + 1.0, err_real
 
 
 def test_simulate_overlays_the_papers_semantics(tmp_path, capsys):

@@ -18,7 +18,7 @@ from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.c_float import FLOAT32, FLOAT64, FloatCPrinter, FloatType
-from codegen.program import Section, StepProgram
+from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
 
 FLOAT_TYPES = {"float64": FLOAT64, "float32": FLOAT32}
@@ -31,10 +31,6 @@ def held_output(name: str) -> str:
     return f"last_{name}"
 
 
-def _is_boolean(expr: sp.Basic) -> bool:
-    return isinstance(expr, sp.logic.boolalg.Boolean) and not expr.is_Symbol
-
-
 def _locals(section: Section, names: tuple[str, ...], source: str, c_type: str) -> list[str]:
     """`const T name = source->name;` for every input or state the section reads."""
     used = {s.name for _, e in section.temporaries for s in e.free_symbols}
@@ -45,7 +41,7 @@ def _locals(section: Section, names: tuple[str, ...], source: str, c_type: str) 
 def _temporaries(printer: FloatCPrinter, section: Section, c_type: str) -> list[str]:
     lines = []
     for symbol, expr in section.temporaries:
-        kind = "bool" if _is_boolean(expr) else c_type
+        kind = "bool" if is_boolean(expr) else c_type
         lines.append(f"const {kind} {symbol.name} = {printer.doprint(expr)};")
     return lines
 

@@ -29,7 +29,7 @@ from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
-from codegen.program import StepProgram
+from codegen.program import StepProgram, is_boolean
 from codegen.reference import run_reference
 from codegen.rendering import render
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
@@ -178,7 +178,7 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     states.append(StVariable(INITIALISED, "BOOL", "FALSE until the first call has initialised",
                              "FALSE"))
     boolean = {s.name for s, e in program.step.temporaries + program.init.temporaries
-               if isinstance(e, sp.logic.boolalg.Boolean)}
+               if is_boolean(e)}
     temporaries = [StVariable(n, t) for n in init_inputs.values()]
     temporaries += [StVariable(s.name, "BOOL" if s.name in boolean else t)
                     for s, _ in program.init.temporaries + program.step.temporaries]

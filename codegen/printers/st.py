@@ -21,6 +21,7 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter, known_functions_C99
 
 from codegen.errors import UserError
+from codegen.program.ir import is_boolean
 from codegen.program.powers import Cbrt, RootN, Sqrt
 
 #: The only functions the printed ST calls (all IEC 61131-3 standard functions).
@@ -231,7 +232,7 @@ class StStatements:
 
     def _lift(self, expr: sp.Basic, depth: int) -> sp.Basic:
         if isinstance(expr, sp.Piecewise):
-            name = self.new_temporary(isinstance(expr.args[0][0], sp.logic.boolalg.Boolean))
+            name = self.new_temporary(is_boolean(expr.args[0][0]))
             self._branch(name, expr, depth)
             return sp.Symbol(name, real=True)
         if not expr.args or isinstance(expr, sp.Symbol):

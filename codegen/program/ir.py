@@ -12,6 +12,13 @@ from dataclasses import dataclass
 import sympy as sp
 
 
+def is_boolean(expr: sp.Basic) -> bool:
+    """Whether a signal's expression is a truth value (a relation, And, Or, true or false). A
+    bare symbol is not: sympy's Symbol is also a Boolean, but here every symbol is a number
+    (a value copied into a temporary or a Piecewise branch, such as a state's next value)."""
+    return isinstance(expr, sp.logic.boolalg.Boolean) and not expr.is_Symbol
+
+
 @dataclass(frozen=True)
 class ProgramState:
     """A state: its meaning, and the range it keeps inside the declared envelope where the
