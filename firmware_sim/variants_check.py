@@ -1,5 +1,6 @@
 """The variants of issue 14 measured against the paper's semantics (`smo-codegen bench`,
-sections `standstill`, `hosm_filter` and `variants_q31`; README, "Beyond the paper").
+sections `standstill`, `standstill_unseen`, `hosm_filter` and `variants_q31`; README, "Beyond
+the paper").
 
 - Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` ("hold" with and
   without its rest detector) against the paper's friction machine, RMS of F_hat - F over the
