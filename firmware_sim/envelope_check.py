@@ -11,17 +11,25 @@ precision).
 from __future__ import annotations
 
 import json
+import tempfile
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 
+from codegen.backends.c_q31 import render_q31_target
+from codegen.config import Config
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.intervals import Interval
+from codegen.fixed.lower import FixedProgram
 from codegen.generate import fixed_programs
+from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
-from codegen.program import build_program
+from codegen.program import StepProgram, build_program
 from codegen.reference import run_reference
+from codegen.verify.directory import Found
+from codegen.verify.host import HostRunner
 from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
 from firmware_sim.harness import quantize
 from firmware_sim.metrics import error_metrics
@@ -85,17 +93,58 @@ def run_envelope(plant: str, variant: str) -> list[EnvelopeResult]:
     return [results[name] for name in ENVELOPE_SCENARIOS]
 
 
+def integer_closed_loop(model: StepModel, program: StepProgram, fixed: FixedProgram,
+                        config: Config, words: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """What `IntegerModel(fixed).run(words)` returns (words [T, B]: outputs and status), by the
+    q31 C of the same lowering, rendered from `fixed` and built on the host: each column runs
+    in the C, which reports its state after init and after every step, and the integer model
+    takes one vectorised step from each reported state. The same state at init and the same
+    outputs, status and next state on every transition make the model's closed loop the C's,
+    bit for bit (by induction over the samples); where they differ, a RuntimeError says so.
+    The model alone steps sample by sample in Python, several times as long as the build."""
+    with tempfile.TemporaryDirectory() as tmp:
+        directory = Path(tmp)
+        for file_name, text in render_q31_target(program, fixed, config).items():
+            (directory / file_name).write_text(text)
+        runner = HostRunner(Found(model, directory / f"{model.name}.h",
+                                  directory / f"{model.name}.c"), [])
+    integer = IntegerModel(fixed)
+    steps, columns = np.shape(words[integer.inputs[0]])
+    results = {n: np.empty((steps, columns), dtype=np.int64) for n in integer.outputs}
+    results["status"] = np.empty((steps, columns), dtype=np.uint32)
+    for column in range(columns):
+        run = {n: np.asarray(words[n][:, column], dtype=np.int64) for n in integer.inputs}
+        outputs, states = runner.trace(run)
+        first = integer.init({n: v[:1] for n, v in run.items()})
+        expected, after, status = integer.step(
+            {n: states[n][:-1].astype(np.int64) for n in integer.states}, run)
+        differing = ([n for n in integer.outputs if not np.array_equal(outputs[n], expected[n])]
+                     + (["status"] if not np.array_equal(outputs["status"], status) else [])
+                     + [f"state {n}" for n in integer.states
+                        if not (np.array_equal(states[n][:1], first[n])
+                                and np.array_equal(states[n][1:], after[n]))])
+        if differing:
+            raise RuntimeError(f"{model.name}: the q31 C and the integer model differ in "
+                               f"{', '.join(differing)} (column {column})")
+        for n in integer.outputs:
+            results[n][:, column] = outputs[n]
+        results["status"][:, column] = outputs["status"]
+    return results
+
+
 def _run_batch(plant: str, variant: str, names: list[str], duration: float
                ) -> list[EnvelopeResult]:
     runs = [envelope_scenario(plant, name, duration) for name in names]
     config = envelope_config(PLANTS[plant], ENVELOPE_SCENARIOS[names[0]].config,
                              VARIANTS[variant], source=f"{plant}/{variant}")
     model = build_models(config, "sta" if variant == "sta" else "hosm")[0]
-    fixed = fixed_programs(config, [build_program(model)])[0]
+    program = build_program(model)
+    fixed = fixed_programs(config, [program])[0]
     inputs = {k: np.stack([run.inputs()[k] for run in runs], axis=1) for k in INPUT_COLUMNS}
     reference = run_reference(model, inputs, record_states=True)
     integer = IntegerModel(fixed)
-    words = integer.run(quantize(inputs, {s.name: s.fmt.frac_bits for s in fixed.inputs}))
+    words = integer_closed_loop(model, program, fixed, config, quantize(
+        inputs, {s.name: s.fmt.frac_bits for s in fixed.inputs}))
     force_bits = next(s.fmt.frac_bits for s in fixed.outputs if s.name == "force")
     saturated = (words["status"] & np.uint32(1 << integer.saturated_bit)) != 0
     derived = {s.name: s.interval for s in fixed.states}

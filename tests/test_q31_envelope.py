@@ -6,7 +6,9 @@ truth, and have state ranges that hold every value the float64 reference takes.
 
 Formats fitted to the paper's two scenarios fail all three; `smo-codegen bench` (section
 `envelope`) prints the figures, and the ratio of each state's float64 hull to its range.
-Each case runs about 25 s (the integer model steps 25 000 samples), hence `slow`.
+Each case runs about 12 s (four q31 lowerings, the float64 reference over 25 000 samples,
+and the integer model's closed loop, which the C of the same lowering computes and the model
+checks step by step: firmware_sim/envelope_check.py, integer_closed_loop), hence `slow`.
 """
 
 from __future__ import annotations
