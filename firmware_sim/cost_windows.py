@@ -1,0 +1,79 @@
+"""Instructions per step on the emulated cores over windows of several scenarios, not only
+the one window `smo-codegen bench` measures (the trapezoid's first 0.2 s): the cost depends
+on the data (the square root's unit steps, the friction machine's branches), so a goal must
+hold on motion, holds, hard stops and reversals alike.
+`python -m firmware_sim.cost_windows [CORES [TARGETS]]`, e.g. `m0,m4 q31,float32`."""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from codegen.config import load_config
+from codegen.generate import generate
+from firmware_sim import bare_metal as bm
+from firmware_sim import cortex_m as cm
+from firmware_sim import standstill_scenarios as standstill
+from firmware_sim.harness import build
+from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+
+WINDOW = 400  # samples given to the firmware; steps 100 to 200 of them are counted
+WINDOWS_PER_SCENARIO = 3
+
+
+def scenarios() -> dict[str, Scenario]:
+    """The paper's two over 20 s, and three of ours with holds, hard stops and reversals."""
+    config = load_config(None)
+    return {"trapezoid": PAPER_SCENARIOS["trapezoid"](config, duration=20.0),
+            "saw": PAPER_SCENARIOS["saw"](config, duration=20.0),
+            "press": standstill.press_scenario(config),
+            "hard stops": standstill.hard_stop_scenario(config),
+            "short and long strokes": standstill.short_long_scenario(config)}
+
+
+def per_step(generated: Path, target: str, name: str, core: str,
+             chosen: dict[str, Scenario], seed: int = 5) -> list[tuple[str, int, float]]:
+    """(scenario, first sample, instructions per step) of each window."""
+    lib = build(generated / target, name)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for scenario_name, scenario in chosen.items():
+        inputs = scenario.inputs()
+        count = len(inputs["x"])
+        for start in sorted(int(s) for s in rng.integers(0, count - WINDOW,
+                                                         WINDOWS_PER_SCENARIO)):
+            window = {k: v[start:start + WINDOW] for k, v in inputs.items()}
+            if target == "q31":
+                window = lib.quantize(window)
+            short = cm.build_firmware(generated / target, lib, core, window, 100, False)
+            long = cm.build_firmware(generated / target, lib, core, window, 200, False)
+            rows.append((scenario_name, start, bm.per_step_instructions(short, long)[0]))
+    return rows
+
+
+def main(argv: list[str]) -> int:
+    cores = (argv[0] if argv else "m0,m4").split(",")
+    targets = (argv[1] if len(argv) > 1 else "q31,float32").split(",")
+    chosen = scenarios()
+    with tempfile.TemporaryDirectory() as scratch:
+        generated = Path(scratch)
+        generate(load_config(None), generated, targets)
+        print("| target | estimator | core | windows | min | mean | max (where) |")
+        print("|---|---|---|---|---|---|---|")
+        for core in cores:
+            for target in targets:
+                for name in ("sta_observer", "hosm_observer"):
+                    rows = per_step(generated, target, name, core, chosen)
+                    costs = [cost for _, _, cost in rows]
+                    worst = max(rows, key=lambda row: row[2])
+                    print(f"| {target} | {name} | {core} | {len(rows)} | {min(costs):.0f} | "
+                          f"{np.mean(costs):.0f} | {worst[2]:.0f} ({worst[0]}, sample "
+                          f"{worst[1]}) |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
