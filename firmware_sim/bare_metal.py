@@ -188,22 +188,37 @@ def decode_report(firmware: Firmware, lib: CompiledEstimator, text: str) -> Repo
     return Report({f: records[f].copy() for f in dtype.names}, int(lines[-1].split()[1], 16))
 
 
-def executed_instructions(firmware: Firmware) -> tuple[int, dict[str, int]]:
-    """Instructions executed by the whole run, in total and per function, inlined kernels by
-    their own name: QEMU translates one instruction per block (-singlestep) and logs every
-    block it executes; addr2line names the innermost function of each address."""
+def executed_addresses(firmware: Firmware) -> np.ndarray:
+    """The address of every instruction the run executes, in order: QEMU translates one
+    instruction per block (-singlestep) and logs every block it executes."""
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "exec.log"
         run_qemu(firmware, ("-singlestep", "-d", "exec,nochain", "-D", str(log)))
         pcs = re.findall(r"^Trace \d+: \w+ \[\w+/(\w+)/", log.read_text(), re.M)
-    addresses, hits = np.unique(np.array([int(a, 16) for a in pcs], dtype=np.int64),
-                                return_counts=True)
+    return np.array([int(a, 16) for a in pcs], dtype=np.int64)
+
+
+def executed_instructions(firmware: Firmware) -> tuple[int, dict[str, int]]:
+    """Instructions executed by the whole run, in total and per function, inlined kernels by
+    their own name (addr2line names the innermost function of each address)."""
+    pcs = executed_addresses(firmware)
+    addresses, hits = np.unique(pcs, return_counts=True)
     names = run_tool([f"{firmware.tools}addr2line", "-f", "-e", str(firmware.elf),
                       *(hex(a) for a in addresses)], "addr2line").splitlines()[::2]
     counts: dict[str, int] = {}
     for name, count in zip(names, hits, strict=True):
         counts[name] = counts.get(name, 0) + int(count)
     return len(pcs), counts
+
+
+def instructions_between_calls(firmware: Firmware, function: str) -> np.ndarray:
+    """Instructions from each entry into `function` to the next (one step and the test
+    program's loop around it): the cost of every single step, where per_step_instructions
+    gives their mean."""
+    symbols = run_tool([f"{firmware.tools}nm", str(firmware.elf)], "nm").splitlines()
+    entry = next(int(line.split()[0], 16) for line in symbols if line.split()[-1] == function)
+    pcs = executed_addresses(firmware)
+    return np.diff(np.flatnonzero((pcs & ~1) == (entry & ~1)))
 
 
 def per_step_instructions(short: Firmware, long: Firmware) -> tuple[float, dict[str, float]]:

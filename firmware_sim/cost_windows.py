@@ -1,8 +1,9 @@
 """Instructions per step on the emulated cores over windows of several scenarios, not only
 the one window `smo-codegen bench` measures (the trapezoid's first 0.2 s): the cost depends
 on the data (the square root's unit steps, the friction machine's branches), so a goal must
-hold on motion, holds, hard stops and reversals alike.
-`python -m firmware_sim.cost_windows [CORES [TARGETS]]`, e.g. `m0,m4 q31,float32`."""
+hold on motion, holds, hard stops and reversals alike, and for the worst single step, not
+only on average. Each window restarts the estimator (init at its first sample) and runs 200
+steps. `python -m firmware_sim.cost_windows [CORES [TARGETS]]`, e.g. `m0,m4 q31,float32`."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from firmware_sim import standstill_scenarios as standstill
 from firmware_sim.harness import build
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
 
-WINDOW = 400  # samples given to the firmware; steps 100 to 200 of them are counted
+WINDOW = 200  # samples, one step each
 WINDOWS_PER_SCENARIO = 3
 
 
@@ -35,8 +36,8 @@ def scenarios() -> dict[str, Scenario]:
 
 
 def per_step(generated: Path, target: str, name: str, core: str,
-             chosen: dict[str, Scenario], seed: int = 5) -> list[tuple[str, int, float]]:
-    """(scenario, first sample, instructions per step) of each window."""
+             chosen: dict[str, Scenario], seed: int = 5) -> list[tuple[str, int, np.ndarray]]:
+    """(scenario, first sample, instructions of each step) of each window."""
     lib = build(generated / target, name)
     rng = np.random.default_rng(seed)
     rows = []
@@ -48,9 +49,9 @@ def per_step(generated: Path, target: str, name: str, core: str,
             window = {k: v[start:start + WINDOW] for k, v in inputs.items()}
             if target == "q31":
                 window = lib.quantize(window)
-            short = cm.build_firmware(generated / target, lib, core, window, 100, False)
-            long = cm.build_firmware(generated / target, lib, core, window, 200, False)
-            rows.append((scenario_name, start, bm.per_step_instructions(short, long)[0]))
+            firmware = cm.build_firmware(generated / target, lib, core, window, WINDOW, False)
+            rows.append((scenario_name, start,
+                         bm.instructions_between_calls(firmware, f"{name}_step")))
     return rows
 
 
@@ -61,17 +62,19 @@ def main(argv: list[str]) -> int:
     with tempfile.TemporaryDirectory() as scratch:
         generated = Path(scratch)
         generate(load_config(None), generated, targets)
-        print("| target | estimator | core | windows | min | mean | max (where) |")
-        print("|---|---|---|---|---|---|---|")
+        print("| target | estimator | core | windows | mean of a window (min to max) "
+              "| worst single step (where) |")
+        print("|---|---|---|---|---|---|")
         for core in cores:
             for target in targets:
                 for name in ("sta_observer", "hosm_observer"):
                     rows = per_step(generated, target, name, core, chosen)
-                    costs = [cost for _, _, cost in rows]
-                    worst = max(rows, key=lambda row: row[2])
-                    print(f"| {target} | {name} | {core} | {len(rows)} | {min(costs):.0f} | "
-                          f"{np.mean(costs):.0f} | {worst[2]:.0f} ({worst[0]}, sample "
-                          f"{worst[1]}) |", flush=True)
+                    means = [float(np.mean(steps)) for _, _, steps in rows]
+                    worst = max(rows, key=lambda row: int(row[2].max()))
+                    step = int(np.argmax(worst[2]))
+                    print(f"| {target} | {name} | {core} | {len(rows)} | {min(means):.0f} to "
+                          f"{max(means):.0f} | {int(worst[2].max())} ({worst[0]}, sample "
+                          f"{worst[1] + step}) |", flush=True)
     return 0
 
 

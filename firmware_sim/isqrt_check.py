@@ -1,9 +1,11 @@
 """The q31 square root's core, smo_isqrt_top, checked exactly on every one of its 3 * 2^30
-normalised arguments (about 30 s of one host core; too long for every CI run, which tests
-a dense subset): `python -m firmware_sim.isqrt_check`. Exit status 0 when all agree."""
+normalised arguments: the proof that its bounded unit steps suffice (about 30 s of one host
+core, $CC or gcc with 128-bit integers; tests/test_isqrt_exhaustive.py runs it).
+`python -m firmware_sim.isqrt_check`. Exit status 0 when all agree."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -19,8 +21,8 @@ def main() -> int:
         directory = Path(scratch)
         (directory / HEADER_NAME).write_text(kernel_header())
         program = directory / "exhaustive"
-        subprocess.run(["gcc", "-std=gnu99", "-O2", f"-I{directory}", str(SOURCE), "-o",
-                        str(program)], check=True)
+        subprocess.run([os.environ.get("CC", "gcc"), "-std=gnu99", "-O2", f"-I{directory}",
+                        str(SOURCE), "-o", str(program)], check=True)
         return subprocess.run([str(program)], check=False).returncode
 
 

@@ -293,7 +293,10 @@ def test_isqrt_top_is_exact(c):
 @pytest.mark.parametrize("rounding", ROUNDINGS)
 def test_sqrt_is_correctly_rounded(c, rounding):
     rng = np.random.default_rng(1)
-    a = np.concatenate([EDGES, rng.integers(0, 2**31, 1000), 2 ** rng.integers(0, 31, 500),
+    # each leading-zero count, so each normalisation: the ends and the middle of each length
+    every_length = [v for b in range(1, 32) for v in (1 << (b - 1), (3 << b) >> 2, (1 << b) - 1)
+                    if 0 < v < 2**31]
+    a = np.concatenate([EDGES, rng.integers(0, 2**31, 1000), every_length,
                         rng.integers(0, 2**12, 500)])
     for shift in range(34):
         out = run_c(c, "sqrt", a=a, p=shift, rounding=rounding)

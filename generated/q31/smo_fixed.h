@@ -12,6 +12,7 @@
 #ifndef SMO_FIXED_H
 #define SMO_FIXED_H
 
+#include <stdbool.h>
 #include <stdint.h>
 
 /* How a right shift drops bits, chosen per operation by the generator. */
@@ -222,41 +223,35 @@ static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
  * it had to be held (the machine left its envelope). For shift in [-30, 31] in 32-bit words:
  * a right shift cannot overflow, and a left shift by n is compared through the bounds moved
  * the other way (a 2^n > hi iff a > floor(hi / 2^n), a 2^n < lo iff a < ceil(lo / 2^n)), so
- * a value that is stored fits. */
+ * a value that is stored fits. The rare shifts beyond (-32, -31, 32 to 62) take 64 bits. */
 static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi,
                                 smo_rounding_t r, uint32_t *status, uint32_t bit)
 {
-    int32_t held;
+    bool above;
+    bool below;
+    int32_t inside;
     if ((shift <= 0) && (shift >= -30)) {
         const uint32_t left = (uint32_t)(-shift);
         const int32_t scale = (int32_t)1 << left;
-        const int32_t hi_before = smo_floor_shr32(hi, left);
         const int32_t lo_floor = smo_floor_shr32(lo, left);
-        const int32_t lo_before = lo_floor + (((lo_floor * scale) != lo) ? 1 : 0);
-        if (a > hi_before) {
-            *status |= bit;
-            held = hi;
-        } else if (a < lo_before) {
-            *status |= bit;
-            held = lo;
-        } else {
-            held = a * scale;
-        }
+        above = a > smo_floor_shr32(hi, left);
+        below = a < (lo_floor + (((lo_floor * scale) != lo) ? 1 : 0));
+        inside = (above || below) ? 0 : (a * scale);
+    } else if ((shift > 0) && (shift < 32)) {
+        const int32_t moved = smo_shr32_round(a, (uint32_t)shift, r);
+        above = moved > hi;
+        below = moved < lo;
+        inside = moved;
     } else {
-        const int64_t wide = ((shift > 0) && (shift < 32))
-                                 ? (int64_t)smo_shr32_round(a, (uint32_t)shift, r)
-                                 : smo_shift_wide(a, shift, r);
-        if (wide > (int64_t)hi) {
-            *status |= bit;
-            held = hi;
-        } else if (wide < (int64_t)lo) {
-            *status |= bit;
-            held = lo;
-        } else {
-            held = (int32_t)wide;
-        }
+        const int64_t wide = smo_shift_wide(a, shift, r);
+        above = wide > (int64_t)hi;
+        below = wide < (int64_t)lo;
+        inside = (above || below) ? 0 : (int32_t)wide;
     }
-    return held;
+    if (above || below) {
+        *status |= bit;
+    }
+    return above ? hi : (below ? lo : inside);
 }
 
 /* |a|, with |INT32_MIN| saturated to INT32_MAX. */
@@ -345,8 +340,10 @@ static inline int32_t smo_signed_difference(uint32_t x)
  * 3. The low digit: digit = floor(rest 2^16 / (2 root)) and its remainder part, from the
  *    estimate rest y / 2^15 and unit steps.
  * 4. (root 2^16 + digit)^2 exceeds u 2^32 by at most one step: then digit - 1.
- * The estimates are within a few units, so each loop runs a few times at most; the result is
- * exact whatever they are (python -m firmware_sim.isqrt_check checks every u). */
+ * The estimates are within a few units: the unit steps are bounded by what the worst u needs
+ * (4 and 5 for the high digit, 4 and 6 for the low one), a fixed worst case for timing, and
+ * python -m firmware_sim.isqrt_check proves the result exact for every u with these bounds
+ * (tests/test_isqrt_exhaustive.py). Internal to smo_sqrt, which normalises u. */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
     static const uint16_t rsqrt_seed[12] = { 30894u, 27945u, 25705u, 23930u, 22479u, 21263u, 20225u, 19326u, 18536u, 17837u, 17211u, 16646u };
@@ -356,6 +353,7 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
     int32_t rest;
     uint32_t digit;
     int32_t part;
+    uint32_t left;
     int step;
     for (step = 0; step < 2; ++step) {
         const uint32_t uy2 = (u16 * ((y * y) >> 14)) >> 16; /* u y^2, s.14 */
@@ -363,31 +361,38 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
     }
     root = (u16 * y) >> 14;
     rest = smo_signed_difference(u - (root * root));
-    while (rest < 0) {
+    left = 4u;
+    while ((rest < 0) && (left != 0u)) {
         const uint32_t odd = (2u * root) - 1u; /* root^2 - (root - 1)^2 */
         rest += (int32_t)odd;
         root -= 1u;
+        left -= 1u;
     }
-    for (;;) {
+    left = 5u;
+    while (((uint32_t)rest > (2u * root)) && (left != 0u)) { /* rest >= 0 here */
         const uint32_t odd = (2u * root) + 1u; /* (root + 1)^2 - root^2 */
-        if (rest < (int32_t)odd) {
-            break;
-        }
         rest -= (int32_t)odd;
         root += 1u;
+        left -= 1u;
     }
     digit = ((uint32_t)rest * y) >> 15;
     if (digit > 65536u) {
-        digit = 65536u; /* the largest the quotient can be (rest = 2 root) */
+        /* the largest the quotient can be (rest = 2 root): keeps root * digit below 2^32
+         * by construction, whatever the estimate */
+        digit = 65536u;
     }
     part = smo_signed_difference(((uint32_t)rest << 15) - (root * digit));
-    while (part < 0) {
+    left = 4u;
+    while ((part < 0) && (left != 0u)) {
         digit -= 1u;
         part += (int32_t)root;
+        left -= 1u;
     }
-    while (part >= (int32_t)root) {
+    left = 6u;
+    while ((part >= (int32_t)root) && (left != 0u)) {
         digit += 1u;
         part -= (int32_t)root;
+        left -= 1u;
     }
     /* u 2^32 - (root 2^16 + digit)^2 = 2^17 part - digit^2: negative for digit = 2^16, and
      * else exactly when 2^17 part < digit^2 (never for part >= 2^15) */

@@ -1,0 +1,15 @@
+"""The q31 square root's unit steps are bounded (a fixed worst case for timing): the bounds
+suffice only if every normalised argument still gives floor(sqrt(u 2^32)) exactly, so check
+all 3 * 2^30 of them (one lowered bound breaks hundreds of thousands)."""
+
+from __future__ import annotations
+
+import pytest
+
+from firmware_sim import isqrt_check
+
+
+@pytest.mark.slow
+def test_isqrt_top_is_exact_on_every_argument(capfd):
+    assert isqrt_check.main() == 0
+    assert "0 of 3 * 2^30 arguments wrong" in capfd.readouterr().out
