@@ -282,25 +282,6 @@ static inline int32_t smo_clamp(int32_t a, int32_t lo, int32_t hi)
     return (a < lo) ? lo : ((a > hi) ? hi : a);
 }
 
-/* Leading zero bits of a != 0: the CLZ instruction where the compiler has it. */
-static inline uint32_t smo_clz64(uint64_t a)
-{
-#if defined(__GNUC__)
-    return (uint32_t)__builtin_clzll(a);
-#else
-    uint64_t rest = a;
-    uint32_t zeros = 0u;
-    uint32_t step;
-    for (step = 32u; step != 0u; step >>= 1) {
-        if ((rest >> (64u - step)) == 0u) {
-            zeros += step;
-            rest <<= step;
-        }
-    }
-    return zeros;
-#endif
-}
-
 /* Leading zero bits of a != 0: CLZ where the core has it (the library's __clzsi2 on ARMv6-M),
  * through the builtin on unsigned long, which has at least 32 bits (int may have 16, as on
  * AVR), less the bits it has beyond 32 (64-bit hosts). */
@@ -320,6 +301,18 @@ static inline uint32_t smo_clz32(uint32_t a)
         }
     }
     return zeros;
+#endif
+}
+
+/* Leading zero bits of a != 0: the CLZ instruction where the compiler has it, else the two
+ * words' counts. */
+static inline uint32_t smo_clz64(uint64_t a)
+{
+#if defined(__GNUC__)
+    return (uint32_t)__builtin_clzll(a);
+#else
+    const uint32_t high = (uint32_t)(a >> 32);
+    return (high != 0u) ? smo_clz32(high) : (32u + smo_clz32((uint32_t)a));
 #endif
 }
 
