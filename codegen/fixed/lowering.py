@@ -47,6 +47,7 @@ from codegen.fixed.ops import (
 )
 from codegen.fixed.program import Decision, Signal
 from codegen.fixed.refusal import FormatError
+from codegen.program.ir import is_boolean
 from codegen.program.powers import Cbrt, RootN, Sqrt
 
 #: Exponents below this are clamped to it: e^-64 < 2^-92 is 0 in every 32-bit format.
@@ -239,7 +240,7 @@ class Lowering(OneSignalBounds):
         return operand
 
     def _lower(self, expr: sp.Basic, target: str | None) -> Operand:
-        if isinstance(expr, sp.logic.boolalg.Boolean) and not expr.is_Symbol:
+        if is_boolean(expr):
             return self._boolean(expr, target)
         interval = self.interval_of(expr)
         fmt = format_for(interval)
