@@ -4,7 +4,8 @@ The motion is prescribed (minimum-jerk moves with standstills between them, so v
 reverses and rests), and so is the load F. The true friction is the model driven by the true
 velocity on a grid `oversample` times finer than the sampling. The hydraulic force is
 u = m a + f + F (eq. 1), split into the two chamber pressures around a bias pressure, and
-stroke and pressures get seeded Gaussian noise and ADC quantisation.
+stroke and pressures get seeded Gaussian noise and ADC quantisation, as the configuration's
+[sensors] declare them.
 """
 
 from __future__ import annotations
@@ -14,22 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, SensorConfig
 from codegen.model.friction import FrictionLaw, PaperFriction
 from firmware_sim.truth import true_friction
 
 TRUTH_COLUMNS = ("F", "v", "a", "f")
 INPUT_COLUMNS = ("x", "p_r", "p_l")
-
-
-@dataclass(frozen=True)
-class Sensors:
-    """Noise (standard deviation) and ADC step of the stroke and pressure sensors."""
-
-    x_noise: float = 0.3e-6  # m
-    x_lsb: float = 1.0e-6  # m: 18 bits over 0.25 m
-    p_noise: float = 1.5e3  # Pa
-    p_lsb: float = 25.0e6 / 65536  # Pa: 16 bits over 25 MPa
 
 
 @dataclass(frozen=True)
@@ -114,10 +105,10 @@ def saw_load(t: np.ndarray, peak: float = 4000.0, frequency: float = 2.0,
 
 
 def simulate(config: Config, name: str, motion: MoveAndHold, load: Callable, duration: float,
-             seed: int = 0, sensors: Sensors | None = None, oversample: int = 10,
+             seed: int = 0, sensors: SensorConfig | None = None, oversample: int = 10,
              bias_pressure: float = 8.0e6, friction: FrictionLaw | None = None) -> Scenario:
     """Sample a prescribed motion and load as the estimators' sensors would see them."""
-    sensors = sensors or Sensors()
+    sensors = sensors or config.sensors
     friction = friction or PaperFriction(config.friction)
     n_samples = round(duration * config.fs)
     fine_t = np.arange(n_samples * oversample) * (config.Ts / oversample)
@@ -140,9 +131,9 @@ def simulate(config: Config, name: str, motion: MoveAndHold, load: Callable, dur
 
     return Scenario(
         name=name, t=t,
-        x=sense(x, sensors.x_noise, sensors.x_lsb),
-        p_r=sense(p_r, sensors.p_noise, sensors.p_lsb),
-        p_l=sense(p_l, sensors.p_noise, sensors.p_lsb),
+        x=sense(x, sensors.x_noise, sensors.x_resolution),
+        p_r=sense(p_r, sensors.p_noise, sensors.p_resolution),
+        p_l=sense(p_l, sensors.p_noise, sensors.p_resolution),
         truth={"F": F, "v": v, "a": a, "f": f},
     )
 
@@ -154,7 +145,7 @@ def trapezoid_scenario(config: Config, duration: float = 20.0, seed: int = 1) ->
 
 
 def saw_scenario(config: Config, duration: float = 20.0, seed: int = 2,
-                 sensors: Sensors | None = None) -> Scenario:
+                 sensors: SensorConfig | None = None) -> Scenario:
     """Paper experiment 2: 2 Hz saw-shaped counteraction with steep load peaks."""
     motion = MoveAndHold(positions=(0.04, 0.16, 0.10), move_time=1.2, hold_time=0.5)
     return simulate(config, "saw_2Hz", motion, saw_load, duration, seed, sensors)

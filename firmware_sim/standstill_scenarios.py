@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.config import Config
-from firmware_sim.scenarios import MoveAndHold, Scenario, Sensors, simulate
+from codegen.config import Config, SensorConfig
+from firmware_sim.scenarios import MoveAndHold, Scenario, simulate
 
 #: How long after a reversal a sample counts as "reversing", s.
 REVERSAL_WINDOW = 0.15
@@ -133,7 +133,7 @@ def _hold_load(motion: MoveAndHold | HardStops, low: float, high: float
 
 
 def press_scenario(config: Config, duration: float = 15.0, seed: int = 31,
-                   sensors: Sensors | None = None) -> Scenario:
+                   sensors: SensorConfig | None = None) -> Scenario:
     """A press: 40 mm strokes in 0.4 s and 1.1 s holds (the piston still 73 % of the time),
     the load 1 kN while moving and up to 4.5 kN during each hold."""
     motion = MoveAndHold(positions=(0.08, 0.12), move_time=0.4, hold_time=1.1)

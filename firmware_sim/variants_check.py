@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import lfilter
 
-from codegen.config import Config
+from codegen.config import Config, SensorConfig
 from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs
@@ -40,7 +40,7 @@ from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
 from firmware_sim.harness import quantize
-from firmware_sim.scenarios import Scenario, Sensors, saw_scenario, trapezoid_scenario
+from firmware_sim.scenarios import Scenario, saw_scenario, trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
     HOLD_START,
     creep_scenario,
@@ -199,15 +199,15 @@ def standstill_unseen(config: Config) -> dict[str, Any]:
     return table
 
 
-#: How much noisier than the project's (firmware_sim.scenarios.Sensors) the pressure
+#: How much noisier than the project's (firmware_sim.scenarios.SensorConfig) the pressure
 #: sensors of the noisy runs are: the saw ten times, the press (slow loads) a hundred.
 NOISIER = {"saw": 10.0, "press": 100.0}
 
 
 def noisy_scenarios(config: Config) -> dict[str, Scenario]:
     """The saw and the press with noisier pressure sensors (NOISIER)."""
-    def sensors(kind: str) -> Sensors:
-        return Sensors(p_noise=Sensors().p_noise * NOISIER[kind])
+    def sensors(kind: str) -> SensorConfig:
+        return SensorConfig(p_noise=SensorConfig().p_noise * NOISIER[kind])
 
     return {f"saw_p_noise_x{NOISIER['saw']:g}": saw_scenario(config, 20.0,
                                                              sensors=sensors("saw")),

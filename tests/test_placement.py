@@ -11,17 +11,17 @@ from functools import cache
 import pytest
 
 from codegen.cli.smo_codegen import main
-from codegen.config import load_config
+from codegen.config import SensorConfig, load_config
 from codegen.design.placement import measured, predicted, pressure_noise
 from firmware_sim.recording import save_csv
-from firmware_sim.scenarios import Sensors, saw_scenario
+from firmware_sim.scenarios import saw_scenario
 from firmware_sim.standstill_scenarios import press_scenario
 
 
-def _noise_on_u(sensors: Sensors) -> float:
+def _noise_on_u(sensors: SensorConfig) -> float:
     """A sigma_p sqrt(1 + n^2), each sensor's noise with its ADC's rounding (lsb^2 / 12)."""
     plant = load_config().plant
-    per_sensor = math.sqrt(sensors.p_noise**2 + sensors.p_lsb**2 / 12.0)
+    per_sensor = math.sqrt(sensors.p_noise**2 + sensors.p_resolution**2 / 12.0)
     return plant.A * per_sensor * math.sqrt(1.0 + plant.n**2)
 
 
@@ -30,12 +30,12 @@ def _run(kind: str):
     config = load_config()
     if kind == "saw":
         return saw_scenario(config, 4.0)
-    return press_scenario(config, 4.5, sensors=Sensors(p_noise=100 * Sensors().p_noise))
+    return press_scenario(config, 4.5, sensors=SensorConfig(p_noise=100 * SensorConfig().p_noise))
 
 
 @pytest.mark.parametrize("factor", [1.0, 10.0])
 def test_pressure_noise_is_read_off_u(factor):
-    sensors = Sensors(p_noise=factor * Sensors().p_noise)
+    sensors = SensorConfig(p_noise=factor * SensorConfig().p_noise)
     data = saw_scenario(load_config(), 4.0, sensors=sensors)
     plant = load_config().plant
     u = plant.A * (data.p_r - plant.n * data.p_l)

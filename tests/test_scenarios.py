@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from codegen.config import SensorConfig
 from codegen.errors import UserError
 from firmware_sim.recording import load_csv, save_csv
-from firmware_sim.scenarios import MoveAndHold, Sensors, simulate, trapezoid_load
+from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
 from tests.conftest import paper_scenario
 
 
@@ -35,7 +36,7 @@ def test_velocity_and_acceleration_are_the_derivatives_of_the_motion():
 
 
 def test_noise_free_pressures_reproduce_equation_one(config):
-    quiet = Sensors(x_noise=0.0, x_lsb=1e-12, p_noise=0.0, p_lsb=1e-6)
+    quiet = SensorConfig(x_noise=0.0, x_resolution=1e-12, p_noise=0.0, p_resolution=1e-6)
     motion = MoveAndHold(positions=(0.05, 0.15), move_time=0.9, hold_time=0.35)
     data = simulate(config, "quiet", motion, trapezoid_load, duration=2.0, sensors=quiet)
     plant = config.plant

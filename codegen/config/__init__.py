@@ -114,6 +114,41 @@ class TuneConfig:
 
 
 @dataclass(frozen=True)
+class SensorConfig:
+    """The stroke and pressure sensors: step (LSB) and RMS noise before quantisation, in m
+    and Pa. What depends on the sensors (the standstill band and travel, tune's
+    predictions, the simulated recordings) is derived from these."""
+
+    x_resolution: float = 1.0e-6
+    x_noise: float = 0.3e-6
+    p_resolution: float = 25.0e6 / 65536
+    p_noise: float = 1.5e3
+
+    @property
+    def x_error(self) -> float:
+        """The RMS error of one stroke reading: noise and quantisation (step^2 / 12)."""
+        return math.sqrt(self.x_noise**2 + self.x_resolution**2 / 12.0)
+
+    @property
+    def p_error(self) -> float:
+        """The RMS error of one pressure reading, likewise."""
+        return math.sqrt(self.p_noise**2 + self.p_resolution**2 / 12.0)
+
+
+@dataclass(frozen=True)
+class AccuracyConfig:
+    """The user's accuracy requirement on the force estimate, N (None: not required)."""
+
+    force_rms: float | None = None
+    force_max: float | None = None
+    holding_rms: float | None = None
+
+    @property
+    def required(self) -> bool:
+        return any(v is not None for v in (self.force_rms, self.force_max, self.holding_rms))
+
+
+@dataclass(frozen=True)
 class Ranges:
     """The declared physical envelope of the machine: the q31 formats follow from it."""
 
@@ -164,6 +199,8 @@ class Config:
     source: str
     standstill: StandstillConfig = StandstillConfig("paper", None)
     provenance: Provenance = Provenance()
+    sensors: SensorConfig = SensorConfig()
+    accuracy: AccuracyConfig = AccuracyConfig()
 
     @property
     def Ts(self) -> float:
@@ -173,11 +210,12 @@ class Config:
         """A short hash of the values the generated code depends on (not the design data of
         [actuator] and [tune]): the same values give the same generated files."""
         values = {k: v for k, v in asdict(self).items()
-                  if k not in ("source", "actuator", "tune", "provenance")}
+                  if k not in ("source", "actuator", "tune", "provenance", "accuracy")}
         # The variants enter only when switched on: the paper's configuration keeps the
-        # digest, and so the generated files, that it had before they existed.
+        # digest, and so the generated files, that it had before they existed. The sensors
+        # enter the code only through the standstill rule's derived band and travel.
         if self.standstill.mode == "paper":
-            del values["standstill"]
+            del values["standstill"], values["sensors"]
         for key, paper in HOSM_PAPER_VARIANT.items():
             if values["hosm"][key] == paper:
                 del values["hosm"][key]
@@ -230,7 +268,8 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     tune = _resolve_tune(values["tune"], where)
     standstill = StandstillConfig(*standstill_keys.values())
     config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, actuator, tune, source,
-                    standstill)
+                    standstill, sensors=SensorConfig(**values["sensors"]),
+                    accuracy=AccuracyConfig(**values["accuracy"]))
     _check_cross_rules(config, where)
     return config
 
@@ -458,7 +497,24 @@ def _check_cross_rules(config: Config, where: str) -> None:
                         f"Nyquist frequency pi fs = {math.pi * config.fs:.6g} rad/s; allowed: "
                         "a lower cut-off")
     check_pair({"sta.name": config.sta.name, "hosm.name": config.hosm.name}, where)
+    _check_sensors(config, where)
     _check_filter(config.filter, where)
+
+
+#: The coarsest stroke sensor accepted: this many steps over the declared stroke range.
+MIN_STROKE_STEPS = 256
+
+
+def _check_sensors(config: Config, where: str) -> None:
+    """A stroke sensor of fewer than MIN_STROKE_STEPS steps over the stroke (8 bits) cannot
+    feed a differentiator: each step is a velocity impulse of step/Ts."""
+    low, high = config.ranges.x
+    step = config.sensors.x_resolution
+    if step * MIN_STROKE_STEPS > high - low:
+        raise UserError(f"{where}: sensors.x_resolution = {step:g} m gives "
+                        f"{(high - low) / step:.3g} steps over ranges.x = [{low:g}, {high:g}] "
+                        f"m; allowed: at most {(high - low) / MIN_STROKE_STEPS:g} m (at least "
+                        f"{MIN_STROKE_STEPS} steps, 8 bits)")
 
 
 def _check_filter(filt: FilterConfig, where: str) -> None:
@@ -491,6 +547,7 @@ def _check_filter(filt: FilterConfig, where: str) -> None:
 
 
 __all__ = [
+    "AccuracyConfig",
     "ActuatorConfig",
     "Config",
     "FilterConfig",
@@ -499,6 +556,7 @@ __all__ = [
     "PlantParams",
     "Q31Config",
     "Ranges",
+    "SensorConfig",
     "StaConfig",
     "StandstillConfig",
     "TuneConfig",

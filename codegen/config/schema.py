@@ -67,6 +67,31 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                  "noise",
                                  positive=True, limits=(1e-9, 1e3)),
     },
+    "sensors": {
+        "x_resolution": Key("number", 1.0e-6, "m", "stroke sensor's step (LSB): 18 bits over "
+                            "0.25 m by default; the standstill band and travel, tune's "
+                            "predictions and the simulated recordings follow from it",
+                            positive=True, limits=(1e-9, 1.0)),
+        "x_noise": Key("number", 0.3e-6, "m", "stroke sensor's noise, RMS, before its "
+                       "quantisation", limits=(1e-12, 1.0)),
+        "p_resolution": Key("number", 25.0e6 / 65536, "Pa", "pressure sensors' step (LSB): "
+                            "16 bits over 25 MPa by default", positive=True,
+                            limits=(1e-3, 1e8)),
+        "p_noise": Key("number", 1.5e3, "Pa", "pressure sensors' noise, RMS, before their "
+                       "quantisation", limits=(1e-6, 1e9)),
+    },
+    "accuracy": {
+        "force_rms": Key("optional_number", None, "N", "required RMS of the force estimate's "
+                         "error against the true load; simulate and tune report against it, "
+                         "verify fails a recording with truth or a duty cycle that misses it",
+                         positive=True, limits=(1e-6, 1e10)),
+        "force_max": Key("optional_number", None, "N", "required largest force error (after "
+                         "the start-up second), likewise", positive=True,
+                         limits=(1e-6, 1e10)),
+        "holding_rms": Key("optional_number", None, "N", "required RMS of the force error "
+                           "while the piston holds (true v = 0), likewise", positive=True,
+                           limits=(1e-6, 1e10)),
+    },
     "sampling": {
         "fs": Key("number", 2000.0, "Hz", "sampling rate, Ts = 1/fs", positive=True,
                   limits=(1.0, 1e5)),
