@@ -10,6 +10,9 @@ the paper").
   STA, on scenarios of varied motion and load, with the project's sensors and with noisier
   pressure sensors (with and without the pressure low-pass).
 - q31: each variant's integer model against its float64 reference, both against the truth.
+- Sensors: the paper's semantics and "hold" on stroke sensors of 12 to 18 bits
+  (`firmware_sim.world.sensors`), the band and travel derived from each, on a press duty
+  cycle (`standstill_sensors`).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from codegen.model.friction import (
     PaperFriction,
     Standstill,
 )
+from codegen.model.blocks import StepModel
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
@@ -43,6 +47,8 @@ from firmware_sim.harness import quantize
 from firmware_sim.scenarios import Scenario, saw_scenario, trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
     HOLD_START,
+    PAPER_RIG,
+    Duty,
     creep_scenario,
     hard_stop_scenario,
     long_holds_scenario,
@@ -50,6 +56,7 @@ from firmware_sim.standstill_scenarios import (
     segments,
     short_long_scenario,
 )
+from firmware_sim.world.sensors import GRADES, with_grade
 
 BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 
@@ -287,3 +294,67 @@ def paper_semantics(config: Config) -> Config:
     overlays."""
     return varied(config, "paper", filter="estimate", pressure_filter_order=0,
                   pressure_cutoff=None)
+
+
+def run_batch(models: list[StepModel], runs: list[list[Scenario]]) -> list[list[np.ndarray]]:
+    """The force estimate of each model over each of its runs (all of one length), as one
+    batch of the reference: the models may differ in their parameters' values only (what the
+    sensors change), which become one value per batch column."""
+    first = models[0]
+    for model in models[1:]:
+        if (model.steps, model.updates, model.outputs) != (first.steps, first.updates,
+                                                           first.outputs):
+            raise ValueError("run_batch: the models differ in more than their parameters")
+    per_model = len(runs[0])
+    columns = [scenario.inputs() for scenario_list in runs for scenario in scenario_list]
+    inputs = {name: np.stack([c[name] for c in columns], axis=1) for name in columns[0]}
+    batched = replace(first, parameters={
+        symbol: np.repeat([m.parameters[symbol] for m in models], per_model)
+        for symbol in first.parameters})
+    force = run_reference(batched, inputs).outputs["force"]
+    return [[force[:, i * per_model + j] for j in range(per_model)] for i in range(len(models))]
+
+
+def sensor_scenarios(config: Config, duty: Duty, duration: float) -> dict[str, Scenario]:
+    """A press duty cycle with `config`'s sensors, each run `duration` long: the press, the
+    long holds and the creep at twice the finer of the two estimators' bands (the speed
+    above which the rest detector may never see rest)."""
+    band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
+    return {"press": press_scenario(config, duration, duty=duty),
+            "long_holds": long_holds_scenario(config, duration, duty=duty),
+            "creep_2x_band": creep_scenario(config, 2.0 * band, duration, duty=duty)}
+
+
+def standstill_sensors(config: Config, duty: Duty = PAPER_RIG, grades: tuple[int, ...] = GRADES,
+                       duration: float = 10.0) -> dict[str, Any]:
+    """Per stroke-sensor grade (bits, matching noise), estimator (STA, HOSM with eq. 29 and
+    with "inertia") and semantics (the paper's, "hold" with the band and travel derived from
+    the grade): RMS of F_hat - F over all, holding and moving samples of each run of
+    `sensor_scenarios`, and over the peak load; and each grade's derived band and rest
+    detector."""
+    graded = {bits: with_grade(config, bits) for bits in grades}
+    runs = {bits: sensor_scenarios(c, duty, duration) for bits, c in graded.items()}
+    table: dict[str, Any] = {}
+    for bits, changed in graded.items():
+        hold = varied(changed, "hold")
+        detector = rest_detector(hold)
+        table[f"{bits}bit/derived"] = {
+            "x_resolution_m": changed.sensors.x_resolution, "x_noise_m": changed.sensors.x_noise,
+            "band_sta_m_per_s": standstill_band(hold, "sta"),
+            "band_hosm_m_per_s": standstill_band(hold, "hosm"),
+            "travel_m": detector.travel, "window_samples": detector.window}
+    for label, (builder, _) in _estimators(config).items():
+        for semantics in ("paper", "hold"):
+            models = []
+            for changed in graded.values():
+                base = _estimators(changed)[label][1]
+                models.append(builder(varied(base, semantics)))
+            forces = run_batch(models, [list(r.values()) for r in runs.values()])
+            for bits, per_run in zip(grades, forces, strict=True):
+                for (name, scenario), force in zip(runs[bits].items(), per_run, strict=True):
+                    figures = segment_rms(force, scenario)
+                    peak = float(np.max(np.abs(scenario.truth["F"])))
+                    table[f"{bits}bit/{label}/{semantics}/{name}"] = {
+                        "all": figures["all"], "holding": figures["holding"],
+                        "moving": figures["moving"], "all_over_peak": figures["all"] / peak}
+    return table

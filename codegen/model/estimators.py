@@ -73,9 +73,13 @@ def _motion(differentiator: Block, config: Config) -> MotionBounds:
 #: chatters by up to 3.5 of its steps on the project's scenarios (bench, standstill), and 5
 #: leaves room.
 BAND_STEPS = {"sta": 2.5, "hosm": 5.0}
-#: The stroke sensor the HOSM band assumes: this many bits over the declared stroke (the
-#: project's simulated sensor has 1 um steps over 0.25 m, 18 bits).
-STROKE_SENSOR_BITS = 18
+
+
+def stroke_error_width(config: Config) -> float:
+    """eps, the width of the stroke sensor's reading error: sqrt(12) times its RMS (noise and
+    quantisation), the width of a uniform error of that RMS; one step for a noiseless
+    quantiser."""
+    return math.sqrt(12.0) * config.sensors.x_error
 
 
 def standstill_band(config: Config, estimator: str) -> float:
@@ -88,28 +92,37 @@ def standstill_band(config: Config, estimator: str) -> float:
     if estimator == "sta":
         step = sta_velocity_step(config.sta.k2, config.Ts)
     else:
-        low, high = config.ranges.x
         hc = config.hosm
         step = levant_velocity_step(hc.order, hc.L, hc.gains, config.Ts,
-                                    (high - low) / 2.0**STROKE_SENSOR_BITS)
+                                    stroke_error_width(config))
     return min(BAND_STEPS[estimator] * step, config.friction.V)
 
 
-#: The rest detector's derived travel in steps of that stroke sensor: at rest the project's
-#: (0.3 um noise on 1 um steps) spans at most 2 steps within a hold of its scenarios.
-REST_TRAVEL_STEPS = 4.0
+#: The rest travel's margin over the stroke sensor's noise, in noise RMS: the range (peak to
+#: peak) of 10^4 samples of Gaussian noise, a 5 s hold at 2 kHz, exceeds 10 RMS once in
+#: about 250 holds (and of 10^5 samples once in 11), and quantising adds at most one step.
+REST_TRAVEL_NOISE = 10.0
 #: The shortest rest window, samples: one quiet sample is no rest (at 500 Hz the band's
 #: window is 1 sample, and 2 measured better on creep and after the strokes; bench, unseen).
 REST_WINDOW_MIN = 2
 
 
+def rest_travel(config: Config) -> float:
+    """friction.standstill_travel, else one step of the stroke sensor plus REST_TRAVEL_NOISE
+    times its noise: more than its reading spans at rest over a long hold, so that the noise
+    never moves the resting piston nor turns it."""
+    if config.standstill.travel is not None:
+        return config.standstill.travel
+    sensors = config.sensors
+    return sensors.x_resolution + REST_TRAVEL_NOISE * sensors.x_noise
+
+
 def rest_detector(config: Config) -> RestDetector:
     """The rest detector of standstill = "hold" (README, "The load at standstill"): the travel
-    friction.standstill_travel, else REST_TRAVEL_STEPS sensor steps; the window the samples
-    in which a speed of the finer band of the two estimators covers the travel, so that
-    motion faster than either band is never taken for rest."""
-    low, high = config.ranges.x
-    travel = config.standstill.travel or REST_TRAVEL_STEPS * (high - low) / 2.0**STROKE_SENSOR_BITS
+    `rest_travel`; the window the samples in which a speed of the finer band of the two
+    estimators covers the travel, so that motion faster than either band is never taken for
+    rest."""
+    travel = rest_travel(config)
     band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
     return RestDetector(travel, max(REST_WINDOW_MIN, math.ceil(travel / (band * config.Ts))))
 
