@@ -15,11 +15,12 @@ import numpy as np
 
 from codegen.config import load_config
 from codegen.generate import generate
+from codegen.records.scenario import Scenario
 from firmware_sim import bare_metal as bm
 from firmware_sim import cortex_m as cm
 from firmware_sim import standstill_scenarios as standstill
 from firmware_sim.harness import build
-from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+from firmware_sim.scenarios import PAPER_SCENARIOS
 
 WINDOW = 200  # samples, one step each
 WINDOWS_PER_SCENARIO = 3

@@ -26,7 +26,8 @@ import numpy as np
 
 from codegen.config import Config, config_from_dict
 from codegen.config.schema import SCHEMA
-from firmware_sim.scenarios import MoveAndHold, Scenario, simulate, trapezoid_load
+from codegen.records.scenario import Scenario
+from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
 
 #: The declared envelope every configuration here starts from, written out (it is the
 #: README's default) so that the scenarios stay where they are if a default moves.

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from firmware_sim.scenarios import INPUT_COLUMNS, Scenario
+from codegen.records.scenario import INPUT_COLUMNS, Scenario
 
 
 def _window(t: np.ndarray, start: float, end: float) -> np.ndarray:

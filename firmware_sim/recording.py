@@ -20,7 +20,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.errors import UserError
-from firmware_sim.scenarios import INPUT_COLUMNS, TRUTH_COLUMNS, Scenario
+from codegen.records.scenario import INPUT_COLUMNS, TRUTH_COLUMNS, Scenario
 
 #: Relative tolerance on the sampling period of a recording, on top of the rounding of the
 #: time values themselves (absolute timestamps carry only about 1e-7 s at t = 1e9 s).

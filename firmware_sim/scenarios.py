@@ -17,29 +17,8 @@ import numpy as np
 
 from codegen.config import Config, SensorConfig
 from codegen.model.friction import FrictionLaw, PaperFriction
+from codegen.records.scenario import Scenario
 from firmware_sim.truth import true_friction
-
-TRUTH_COLUMNS = ("F", "v", "a", "f")
-INPUT_COLUMNS = ("x", "p_r", "p_l")
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A sampled record: time, the three measured inputs and, when known, the truth."""
-
-    name: str
-    t: np.ndarray
-    x: np.ndarray
-    p_r: np.ndarray
-    p_l: np.ndarray
-    truth: dict[str, np.ndarray] | None = None
-
-    @property
-    def fs(self) -> float:
-        return 1.0 / float(self.t[1] - self.t[0])
-
-    def inputs(self) -> dict[str, np.ndarray]:
-        return {"x": self.x, "p_r": self.p_r, "p_l": self.p_l}
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.config import Config, SensorConfig
-from firmware_sim.scenarios import MoveAndHold, Scenario, simulate
+from codegen.records.scenario import Scenario
+from firmware_sim.scenarios import MoveAndHold, simulate
 
 #: How long after a reversal a sample counts as "reversing", s.
 REVERSAL_WINDOW = 0.15

@@ -38,9 +38,10 @@ from codegen.model.friction import (
 )
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from firmware_sim.harness import quantize
-from firmware_sim.scenarios import Scenario, saw_scenario, trapezoid_scenario
+from firmware_sim.scenarios import saw_scenario, trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
     HOLD_START,
     creep_scenario,

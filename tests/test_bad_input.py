@@ -550,7 +550,7 @@ def test_simulate_on_any_recording_succeeds_or_refuses(tmp_path_factory, data):
 
 def test_tune_searches_the_first_minute_of_a_longer_recording(capsys):
     from codegen.cli.tune import MAX_SEARCH_SECONDS, shortened
-    from firmware_sim.scenarios import Scenario
+    from codegen.records.scenario import Scenario
 
     count = int((MAX_SEARCH_SECONDS + 1.0) * 2000)
     ones = np.ones(count)

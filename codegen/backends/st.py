@@ -30,9 +30,10 @@ from codegen.model.blocks import StepModel, non_finite_bit
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
-from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+from firmware_sim.scenarios import PAPER_SCENARIOS
 
 #: Samples of the test bench (at fs): the first second of the paper's trapezoid scenario
 #: at 2 kHz, which starts a move under a rising load.

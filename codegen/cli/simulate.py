@@ -20,12 +20,13 @@ from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
 from codegen.output import check_writable, write_files
 from codegen.printers.st import ST_TYPES
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.verify.recordings import built_in
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.recording import csv_text, declared_ranges, load_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+from firmware_sim.scenarios import PAPER_SCENARIOS
 from firmware_sim.st_executor import load_block
 from firmware_sim.variants_check import paper_semantics
 

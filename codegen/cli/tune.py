@@ -22,8 +22,8 @@ from codegen.design.lowpass import butterworth, gain_at
 from codegen.design.placement import placement_report
 from codegen.errors import UserError
 from codegen.output import check_writable, write_files
+from codegen.records.scenario import Scenario
 from firmware_sim.recording import declared_ranges, load_csv
-from firmware_sim.scenarios import Scenario
 
 SUMMARY = "derive gains, chattering frequency, low-pass and L by the paper's procedure"
 DESCRIPTION = ("Derive the estimators' parameters by the paper's procedure: the STA gains "

@@ -24,8 +24,8 @@ from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L
 from codegen.errors import UserError
 from codegen.model.blocks import Block, StepModel, signal
 from codegen.model.differentiators import levant, super_twisting
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
-from firmware_sim.scenarios import Scenario
 
 #: Cut-off of the zero-phase low-pass applied after each numerical differentiation of x.
 REFERENCE_CUTOFF_HZ = 20.0

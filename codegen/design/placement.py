@@ -24,8 +24,8 @@ from codegen.config import Config
 from codegen.design.lowpass import butterworth
 from codegen.model.estimators import hosm_estimator
 from codegen.model.lowpass import discretise
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
-from firmware_sim.scenarios import Scenario
 
 #: Cut-offs of the pressure low-pass (order 2) that tune and the bench try, rad/s.
 PRESSURE_CUTOFFS = (100.0, 300.0, 1000.0, 3000.0)

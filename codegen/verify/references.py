@@ -22,10 +22,10 @@ import numpy as np
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower import FixedProgram
 from codegen.model.blocks import StepModel
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.verify.compare import Row, accuracy_row, compare
 from codegen.verify.tolerance import ULPS, per_step_tolerance
-from firmware_sim.scenarios import Scenario
 
 OUTPUT_UNITS = {"force": "N", "velocity": "m/s", "acceleration": "m/s^2", "friction": "N"}
 Columns = dict[str, np.ndarray]

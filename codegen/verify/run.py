@@ -10,12 +10,12 @@ from codegen.config import Config
 from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
 from codegen.program import build_program
+from codegen.records.scenario import Scenario
 from codegen.verify.compare import Row
 from codegen.verify.core import CoreRunner
 from codegen.verify.directory import find_estimators, support_sources, target_directory
 from codegen.verify.host import HostRunner
 from codegen.verify.references import FloatReference, Q31Reference
-from firmware_sim.scenarios import Scenario
 
 TARGETS = ("float64", "float32", "q31")
 CORES = ("host", "m0", "m3", "m4")

@@ -25,11 +25,11 @@ from codegen.fixed.lower import FixedProgram
 from codegen.generate import fixed_programs
 from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
+from codegen.records.scenario import INPUT_COLUMNS, Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
 from codegen.verify.tolerance import ULPS, injection_differences, per_step_tolerance
 from firmware_sim.harness import frac_bits, quantize
-from firmware_sim.scenarios import INPUT_COLUMNS, Scenario
 
 DEFAULT_SAMPLES = 2000
 C_TARGETS = ("float64", "float32", "q31")

@@ -1,0 +1,32 @@
+"""A sampled record: time, the three measured inputs and, when known, the exact truth."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: The truth columns of a simulated scenario or a recording that has them: the load, the
+#: piston's velocity and acceleration, and the friction force.
+TRUTH_COLUMNS = ("F", "v", "a", "f")
+#: The measured inputs every estimator takes.
+INPUT_COLUMNS = ("x", "p_r", "p_l")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A sampled record: time, the three measured inputs and, when known, the truth."""
+
+    name: str
+    t: np.ndarray
+    x: np.ndarray
+    p_r: np.ndarray
+    p_l: np.ndarray
+    truth: dict[str, np.ndarray] | None = None
+
+    @property
+    def fs(self) -> float:
+        return 1.0 / float(self.t[1] - self.t[0])
+
+    def inputs(self) -> dict[str, np.ndarray]:
+        return {"x": self.x, "p_r": self.p_r, "p_l": self.p_l}
