@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.config import Config, SensorConfig
+from codegen.errors import UserError
 from codegen.model.friction import FrictionLaw, PaperFriction
 from codegen.records.scenario import Scenario
 from firmware_sim.truth import true_friction
@@ -83,10 +84,35 @@ def saw_load(t: np.ndarray, peak: float = 4000.0, frequency: float = 2.0,
     return peak * np.where(phase < rise_time, rising, falling)
 
 
+#: How many RMS pressure errors the simulated pressures keep from the ends of their ranges.
+PRESSURE_MARGIN = 6.0
+
+
+def centred_bias(config: Config, u: np.ndarray) -> float:
+    """The bias pressure that keeps both chamber pressures of the hydraulic force u (p_r =
+    n b + u / 2A, p_l = b - u / 2An) inside their declared ranges, in the middle of what
+    allows it; a UserError when no bias does."""
+    A, n = config.plant.A, config.plant.n
+    margin = PRESSURE_MARGIN * config.sensors.p_error
+    (r_low, r_high), (l_low, l_high) = config.ranges.p_r, config.ranges.p_l
+    u_low, u_high = float(np.min(u)), float(np.max(u))
+    low = max((r_low + margin - u_low / (2 * A)) / n, l_low + margin + u_high / (2 * A * n))
+    high = min((r_high - margin - u_high / (2 * A)) / n, l_high - margin + u_low / (2 * A * n))
+    if low > high:
+        raise UserError(f"the hydraulic force u = m a + f + F of this motion and load, "
+                        f"{u_low:.6g} to {u_high:.6g} N, needs chamber pressures beyond "
+                        f"ranges.p_r = [{r_low:g}, {r_high:g}] and ranges.p_l = [{l_low:g}, "
+                        f"{l_high:g}] Pa at A = {A:g} m^2, n = {n:g}; allowed: a load within "
+                        "what the declared pressures can push")
+    return 0.5 * (low + high)
+
+
 def simulate(config: Config, name: str, motion: MoveAndHold, load: Callable, duration: float,
              seed: int = 0, sensors: SensorConfig | None = None, oversample: int = 10,
-             bias_pressure: float = 8.0e6, friction: FrictionLaw | None = None) -> Scenario:
-    """Sample a prescribed motion and load as the estimators' sensors would see them."""
+             bias_pressure: float | None = 8.0e6, friction: FrictionLaw | None = None
+             ) -> Scenario:
+    """Sample a prescribed motion and load as the estimators' sensors would see them (with
+    bias_pressure None, the bias that centres the pressures in their declared ranges)."""
     sensors = sensors or config.sensors
     friction = friction or PaperFriction(config.friction)
     n_samples = round(duration * config.fs)
@@ -100,6 +126,8 @@ def simulate(config: Config, name: str, motion: MoveAndHold, load: Callable, dur
     F = load(t)
     plant = config.plant
     u = plant.m * a + f + F
+    if bias_pressure is None:
+        bias_pressure = centred_bias(config, u)
     p_r = plant.n * bias_pressure + u / (2 * plant.A)
     p_l = bias_pressure - u / (2 * plant.A * plant.n)
 

@@ -1,0 +1,374 @@
+"""A duty cycle: the motion and the load a machine goes through, noise-free, from which the
+simulated world (`firmware_sim.world.plant`) makes a recording with exact truth.
+
+Two forms, both validated against the configuration's declared envelope with one message
+naming what is wrong and what is allowed:
+
+- a CSV with columns `t` (s), `x` (m), `F` (N) and optionally `v` (m/s) and `a` (m/s^2): the
+  planned trajectory, sampled at least at the sampling rate. Between the rows x is
+  interpolated by a monotone cubic (PCHIP: a hold stays exactly still, a move never
+  overshoots), and v and a are its first and second derivatives; given as columns, v and a
+  are interpolated linearly instead. F is interpolated linearly.
+- a TOML file of segments (`docs/duty_cycle.md`): `start` (m), optional `repeat`, and a list
+  `[[segment]]`, each either a move (`move` m, `v_max` m/s, `a_max` m/s^2) or a hold (`hold`
+  s), with a load: a constant (N), a ramp `[from, to]` over the segment, or a table
+  `{t = [...], F = [...]}` (s from the segment's start, linear, held beyond its ends).
+
+A move accelerates along a raised cosine up to a_max (so the jerk is bounded and continuous),
+coasts at v_max when the distance allows, and brakes the same way: the velocity peaks at
+min(v_max, sqrt(|move| a_max / 2)).
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.interpolate import PchipInterpolator
+
+from codegen.config import Config
+from codegen.errors import UserError
+
+#: The longest duty cycle accepted, s (the simulated world samples it ten times finer).
+MAX_DURATION = 3600.0
+#: The most samples at the sampling rate a duty cycle may give.
+MAX_SAMPLES = 4_000_000
+#: Relative slack on the sampling-rate rule for CSV rows (timestamps carry rounding).
+PERIOD_TOLERANCE = 1e-6
+CSV_REQUIRED = ("t", "x", "F")
+CSV_OPTIONAL = ("v", "a")
+TOP_KEYS = ("start", "repeat", "segment")
+MOVE_KEYS = ("move", "v_max", "a_max", "load")
+HOLD_KEYS = ("hold", "load")
+
+Motion = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class DutyCycle:
+    """A named duty cycle: `motion(t)` gives x, v, a and `load(t)` the load F, exactly, for
+    0 <= t <= duration."""
+
+    name: str
+    duration: float
+    motion: Motion
+    load: Callable[[np.ndarray], np.ndarray]
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, v, a at times t (the interface of the simulated world's motions)."""
+        return self.motion(t)
+
+
+def load_duty_cycle(path: str | Path, config: Config) -> DutyCycle:
+    """Read and validate a duty cycle file: TOML (by its .toml ending) or CSV."""
+    path = Path(path)
+    if not path.is_file():
+        what = "does not exist" if not path.exists() else "is not a regular file"
+        raise UserError(f"--duty-cycle {path}: {what}; a CSV (t, x, F) or TOML file of "
+                        "segments is needed")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise UserError(f"--duty-cycle {path}: cannot read it ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise UserError(f"--duty-cycle {path}: not UTF-8 text") from None
+    where = f"duty cycle {path}"
+    duty = (_from_toml(text, where, path.stem) if path.suffix.lower() == ".toml"
+            else _from_csv(text, where, path.stem, config))
+    check_duty_cycle(duty, config, where)
+    return duty
+
+
+def check_duty_cycle(duty: DutyCycle, config: Config, where: str) -> None:
+    """The duty cycle's motion and load, sampled at the sampling rate, inside the declared
+    envelope (ranges.x, v, a, F) and of an accepted length."""
+    if not 0.0 < duty.duration <= MAX_DURATION:
+        raise UserError(f"{where}: lasts {duty.duration:g} s; allowed: more than 0 and at most "
+                        f"{MAX_DURATION:g} s")
+    samples = math.floor(duty.duration * config.fs) + 1
+    if samples > MAX_SAMPLES:
+        raise UserError(f"{where}: {duty.duration:g} s at sampling.fs = {config.fs:g} Hz is "
+                        f"{samples} samples; allowed: at most {MAX_SAMPLES}")
+    if samples < 2:
+        raise UserError(f"{where}: lasts {duty.duration:g} s, less than one sampling period "
+                        f"({config.Ts:g} s)")
+    t = np.arange(samples) * config.Ts
+    x, v, a = duty.motion(t)
+    load = duty.load(t)
+    r = config.ranges
+    force = r.F if r.F is not None else (-1e10, 1e10)
+    for name, values, (low, high), unit in (("x", x, r.x, "m"), ("v", v, r.v, "m/s"),
+                                            ("a", a, r.a, "m/s^2"), ("F", load, force, "N")):
+        if not np.all(np.isfinite(values)):
+            raise UserError(f"{where}: {name} is not finite at t = "
+                            f"{t[np.argmax(~np.isfinite(values))]:g} s")
+        slack = 1e-9 * (high - low)
+        outside = (values < low - slack) | (values > high + slack)
+        if outside.any():
+            k = int(np.argmax(outside))
+            key = f"ranges.{name}" if name != "F" or r.F is not None else "the force limit"
+            raise UserError(f"{where}: {name} = {values[k]:.6g} {unit} at t = {t[k]:g} s is "
+                            f"outside {key} = [{low:g}, {high:g}] {unit}; allowed: a duty "
+                            "cycle inside the declared envelope")
+
+
+def _suggest(name: str, allowed: tuple[str, ...]) -> str:
+    close = difflib.get_close_matches(name, allowed, n=1)
+    return f"allowed: {', '.join(allowed)}" + (f"; did you mean '{close[0]}'?" if close else "")
+
+
+def _number(where: str, label: str, value: Any, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
+            value):
+        raise UserError(f"{where}: {label} = {value!r}; a finite number is needed")
+    if positive and value <= 0:
+        raise UserError(f"{where}: {label} = {value:g}; allowed: > 0")
+    return float(value)
+
+
+# --- the TOML form -----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Segment:
+    start_time: float
+    duration: float
+    start_x: float
+    #: a move's signed distance, peak speed and acceleration time (0 for a hold)
+    distance: float
+    peak: float
+    ramp: float
+    load: Callable[[np.ndarray], np.ndarray]  # of the time since the segment's start
+
+
+def _load_of(where: str, label: str, value: Any, duration: float
+             ) -> Callable[[np.ndarray], np.ndarray]:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        level = _number(where, label, value)
+        return lambda tau: np.full(np.shape(tau), level)
+    if isinstance(value, list):
+        if len(value) != 2:
+            raise UserError(f"{where}: {label} = {value!r}; a ramp is [from, to] (two numbers)")
+        first, last = (_number(where, f"{label}[{i}]", v) for i, v in enumerate(value))
+        return lambda tau: first + (last - first) * np.clip(tau / duration, 0.0, 1.0)
+    if isinstance(value, dict):
+        if set(value) != {"t", "F"}:
+            raise UserError(f"{where}: {label} has keys {sorted(value)}; a table is "
+                            "{t = [...], F = [...]}")
+        times, forces = value["t"], value["F"]
+        if not (isinstance(times, list) and isinstance(forces, list)
+                and len(times) == len(forces) >= 1):
+            raise UserError(f"{where}: {label}: t and F must be lists of the same length")
+        ts = np.array([_number(where, f"{label}.t[{i}]", v) for i, v in enumerate(times)])
+        fs = np.array([_number(where, f"{label}.F[{i}]", v) for i, v in enumerate(forces)])
+        if np.any(np.diff(ts) <= 0):
+            raise UserError(f"{where}: {label}.t must increase")
+        return lambda tau: np.interp(tau, ts, fs)
+    raise UserError(f"{where}: {label} = {value!r}; allowed: a number (N), a ramp [from, to] "
+                    "or a table {t = [...], F = [...]}")
+
+
+def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float]:
+    for key in raw:
+        if key not in TOP_KEYS:
+            raise UserError(f"{where}: unknown key {key!r}; {_suggest(key, TOP_KEYS)}")
+    if "start" not in raw or "segment" not in raw:
+        raise UserError(f"{where}: needs start (m) and a list of [[segment]]")
+    x = _number(where, "start", raw["start"])
+    repeat = raw.get("repeat", 1)
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= 100000:
+        raise UserError(f"{where}: repeat = {repeat!r}; allowed: an integer from 1 to 100000")
+    listed = raw["segment"]
+    if not isinstance(listed, list) or not listed or not all(isinstance(s, dict)
+                                                             for s in listed):
+        raise UserError(f"{where}: segment must be a list of tables ([[segment]])")
+    out: list[_Segment] = []
+    t = 0.0
+    for _ in range(repeat):
+        for i, seg in enumerate(listed):
+            label = f"segment {i + 1}"
+            kind = "move" if "move" in seg else "hold" if "hold" in seg else None
+            if kind is None:
+                raise UserError(f"{where}: {label} has neither move (m) nor hold (s)")
+            allowed = MOVE_KEYS if kind == "move" else HOLD_KEYS
+            for key in seg:
+                if key not in allowed:
+                    raise UserError(f"{where}: {label}: unknown key {key!r} for a {kind}; "
+                                    f"{_suggest(key, allowed)}")
+            if kind == "hold":
+                duration = _number(where, f"{label}.hold", seg["hold"], positive=True)
+                distance = peak = ramp = 0.0
+            else:
+                missing = [k for k in ("v_max", "a_max") if k not in seg]
+                if missing:
+                    raise UserError(f"{where}: {label} (a move) needs {' and '.join(missing)}")
+                distance = _number(where, f"{label}.move", seg["move"])
+                if distance == 0.0:
+                    raise UserError(f"{where}: {label}.move = 0; a move needs a distance "
+                                    "(a pause is a hold)")
+                v_max = _number(where, f"{label}.v_max", seg["v_max"], positive=True)
+                a_max = _number(where, f"{label}.a_max", seg["a_max"], positive=True)
+                peak = min(v_max, math.sqrt(abs(distance) * a_max / 2.0))
+                ramp = 2.0 * peak / a_max
+                duration = 2.0 * ramp + (abs(distance) - peak * ramp) / peak
+            load = (_load_of(where, f"{label}.load", seg["load"], duration) if "load" in seg
+                    else _load_of(where, f"{label}.load", 0.0, duration))
+            out.append(_Segment(t, duration, x, distance, peak, ramp, load))
+            t += duration
+            x += distance
+    return out, t
+
+
+def _move_shape(tau: np.ndarray, seg: _Segment) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Displacement, speed and acceleration of a move at times tau since its start (for a
+    positive distance; the caller applies the sign)."""
+    T, peak = seg.ramp, seg.peak
+    A = 2.0 * peak / T  # the peak acceleration, a_max
+    w = 2.0 * math.pi / T
+    coast = seg.duration - 2.0 * T
+
+    def rise(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a = 0.5 * A * (1.0 - np.cos(w * s))
+        v = 0.5 * A * (s - np.sin(w * s) / w)
+        x = 0.5 * A * (s**2 / 2.0 + (np.cos(w * s) - 1.0) / w**2)
+        return x, v, a
+
+    x, v, a = np.zeros_like(tau), np.zeros_like(tau), np.zeros_like(tau)
+    up = tau < T
+    x[up], v[up], a[up] = rise(tau[up])
+    rise_x = peak * T / 2.0
+    cruise = (tau >= T) & (tau < T + coast)
+    x[cruise] = rise_x + peak * (tau[cruise] - T)
+    v[cruise] = peak
+    down = tau >= T + coast
+    s = seg.duration - tau[down]  # braking is the rise run backwards from the end
+    xd, vd, ad = rise(np.maximum(s, 0.0))
+    x[down], v[down], a[down] = abs(seg.distance) - xd, vd, -ad
+    return x, v, a
+
+
+def _segment_motion(segments: list[_Segment]) -> Motion:
+    starts = np.array([s.start_time for s in segments])
+
+    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=np.float64)
+        index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
+        x, v, a = np.empty_like(t), np.zeros_like(t), np.zeros_like(t)
+        for i in np.unique(index):
+            seg, here = segments[i], index == i
+            tau = np.clip(t[here] - seg.start_time, 0.0, seg.duration)
+            if seg.distance == 0.0:
+                x[here] = seg.start_x
+                continue
+            dx, dv, da = _move_shape(tau, seg)
+            sign = math.copysign(1.0, seg.distance)
+            x[here], v[here], a[here] = seg.start_x + sign * dx, sign * dv, sign * da
+        return x, v, a
+
+    return motion
+
+
+def _segment_load(segments: list[_Segment]) -> Callable[[np.ndarray], np.ndarray]:
+    starts = np.array([s.start_time for s in segments])
+
+    def load(t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=np.float64)
+        index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
+        out = np.empty_like(t)
+        for i in np.unique(index):
+            here = index == i
+            out[here] = segments[i].load(t[here] - segments[i].start_time)
+        return out
+
+    return load
+
+
+def _from_toml(text: str, where: str, name: str) -> DutyCycle:
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserError(f"{where}: not valid TOML: {err}") from None
+    except RecursionError:
+        raise UserError(f"{where}: values nested too deeply to read") from None
+    segments, duration = _segments(raw, where)
+    return DutyCycle(name, duration, _segment_motion(segments), _segment_load(segments))
+
+
+# --- the CSV form ------------------------------------------------------------------------
+
+
+def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
+    rows = csv.reader(text.splitlines())
+    try:
+        header = [h.strip() for h in next(rows)]
+    except StopIteration:
+        raise UserError(f"{where}: empty; a header t, x, F (and optionally v, a) is "
+                        "needed") from None
+    allowed = (*CSV_REQUIRED, *CSV_OPTIONAL)
+    for column in header:
+        if column not in allowed:
+            raise UserError(f"{where}: unknown column {column!r}; {_suggest(column, allowed)}")
+    missing = [c for c in CSV_REQUIRED if c not in header]
+    if missing or len(set(header)) != len(header):
+        raise UserError(f"{where}: columns {header}; needed: t, x, F once each (v and a "
+                        "optional)")
+    values: list[list[float]] = []
+    for row_number, row in enumerate(rows, start=2):
+        if not row or all(not cell.strip() for cell in row):
+            continue
+        if len(row) != len(header):
+            raise UserError(f"{where}: row {row_number} has {len(row)} cells; the header has "
+                            f"{len(header)}")
+        numbers = []
+        for column, cell in zip(header, row, strict=True):
+            try:
+                number = float(cell)
+            except ValueError:
+                number = math.nan
+            if "_" in cell or not math.isfinite(number):
+                raise UserError(f"{where}: row {row_number}, column {column}: {cell.strip()!r} "
+                                "is not a finite number")
+            numbers.append(number)
+        values.append(numbers)
+    if len(values) < 2:
+        raise UserError(f"{where}: {len(values)} rows of data; at least 2 are needed")
+    data = dict(zip(header, np.array(values).T, strict=True))
+    t = data["t"]
+    steps = np.diff(t)
+    if np.any(steps <= 0.0):
+        k = int(np.argmax(steps <= 0.0))
+        raise UserError(f"{where}: t does not increase at row {k + 3} ({t[k + 1]:g} s after "
+                        f"{t[k]:g} s); allowed: strictly increasing time")
+    if steps.max() > config.Ts * (1.0 + PERIOD_TOLERANCE):
+        k = int(np.argmax(steps))
+        raise UserError(f"{where}: rows {k + 2} and {k + 3} are {steps[k]:g} s apart, coarser "
+                        f"than the sampling period {config.Ts:g} s; allowed: a trajectory at "
+                        "least at the sampling rate (sampling.fs)")
+    t0 = t - t[0]
+    if "v" in data and "a" in data:
+        position = PchipInterpolator(t0, data["x"])
+
+        def motion(at: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            at = np.clip(at, 0.0, t0[-1])
+            return position(at), np.interp(at, t0, data["v"]), np.interp(at, t0, data["a"])
+    elif "v" in data or "a" in data:
+        raise UserError(f"{where}: columns v and a come together (both given, or both derived "
+                        "from x)")
+    else:
+        position = PchipInterpolator(t0, data["x"])
+        speed, acceleration = position.derivative(1), position.derivative(2)
+
+        def motion(at: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            at = np.clip(at, 0.0, t0[-1])
+            return position(at), speed(at), acceleration(at)
+
+    force = data["F"]
+    return DutyCycle(name, float(t0[-1]), motion,
+                     lambda at: np.interp(np.clip(at, 0.0, t0[-1]), t0, force))

@@ -1,0 +1,1 @@
+"""The simulated world: machines, sensors and duty cycles with exact ground truth."""
