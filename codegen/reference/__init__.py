@@ -1,5 +1,5 @@
 """The float64 reference: the model evaluated directly with numpy, batched."""
 
-from codegen.reference.float64 import ReferenceResult, run_reference
+from codegen.reference.float64 import ReferenceResult, run_reference, run_variants
 
-__all__ = ["ReferenceResult", "run_reference"]
+__all__ = ["ReferenceResult", "run_reference", "run_variants"]

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
@@ -105,8 +105,42 @@ def _depends_on(expr: sp.Basic, names: set[str]) -> bool:
     return any(sym.name in names for sym in expr.free_symbols)
 
 
+def run_variants(models: list[StepModel], inputs: dict[str, np.ndarray]) -> ReferenceResult:
+    """Run models that differ only in their parameter values and filter coefficients (one
+    model built from each of several configurations of the same structure) on the same
+    inputs [T], in one batch: column b of the result is models[b]'s run, as run_reference
+    would give it alone."""
+    first = models[0]
+    shape = _structure(first)
+    for other in models[1:]:
+        if _structure(other) != shape:
+            raise ValueError(f"{other.name}: not of the same structure as {first.name}")
+    parameters = {sym: np.array([m.parameters[sym] for m in models])
+                  for sym in first.parameters}
+    coefficients = {step.name: [next(s for s in m.steps if isinstance(s, LinearFilter)
+                                     and s.name == step.name) for m in models]
+                    for step in first.steps if isinstance(step, LinearFilter)}
+    batch = len(models)
+    wide = {k: np.broadcast_to(np.asarray(v, dtype=np.float64)[:, None], (len(v), batch))
+            for k, v in inputs.items()}
+    return run_reference(replace(first, parameters=parameters), wide,
+                         _filters_by_column=coefficients)
+
+
+def _structure(model: StepModel) -> tuple:
+    """What must be equal for two models to run as columns of one batch: every expression
+    (parameters as symbols), all but the parameters' values and the filters' coefficients."""
+    steps = tuple((s.name, s.input, s.output) if isinstance(s, LinearFilter) else
+                  (s.symbol, s.expr) for s in model.steps)
+    return (model.inputs, tuple(s.symbol for s in model.states),
+            tuple(s.initial for s in model.states), steps, tuple(model.updates.items()),
+            tuple(model.outputs.items()), tuple(model.parameters))
+
+
 def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
-                  record_states: bool = False, portable_math: bool = False) -> ReferenceResult:
+                  record_states: bool = False, portable_math: bool = False,
+                  _filters_by_column: dict[str, list[LinearFilter]] | None = None
+                  ) -> ReferenceResult:
     """Run `model` over inputs of shape [T] or [T, B] (a batch of independent runs).
     portable_math: the C library's exp, log and pow, the same bits on every CPU (slower on
     large batches), for results that are committed."""
@@ -184,8 +218,13 @@ def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
             post.update(history)
         for filt, make_input in zip(filters, filter_inputs, strict=True):
             w = np.broadcast_to(make_input(post), (n_steps, batch))
-            y = _skipping_lfilter(filt, w, finite) if skipping else lfilter(filt.b, filt.a, w,
-                                                                            axis=0)
+            if _filters_by_column is not None and filt.name in _filters_by_column:
+                y = np.column_stack([lfilter(f.b, f.a, w[:, b]) for b, f in
+                                     enumerate(_filters_by_column[filt.name])])
+            elif skipping:
+                y = _skipping_lfilter(filt, w, finite)
+            else:
+                y = lfilter(filt.b, filt.a, w, axis=0)
             post[filt.output.name] = y
             if history is not None:
                 history.update(_filter_history(filt, w, y))
