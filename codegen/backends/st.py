@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 import sympy as sp
@@ -32,7 +33,9 @@ from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
 from codegen.reference import run_reference
 from codegen.rendering import render
-from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
+
+if TYPE_CHECKING:
+    from firmware_sim.scenarios import Scenario
 
 #: Samples of the test bench (at fs): the first second of the paper's trapezoid scenario
 #: at 2 kHz, which starts a move under a rising load.
@@ -197,6 +200,8 @@ def function_block(program: StepProgram, config: Config, st_type: StType
 @lru_cache(maxsize=4)
 def _testbench_scenario(config: Config) -> Scenario:
     """The bench's scenario, simulated once for both estimators and both types."""
+    from firmware_sim.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
+
     duration = TESTBENCH_SAMPLES / config.fs
     return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
 

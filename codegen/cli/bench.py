@@ -71,7 +71,6 @@ from firmware_sim.variants_check import (
     variants_q31,
 )
 
-SUMMARY = "measure speed, accuracy and equivalence figures"
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
                "q31 integer model), accuracy against the simulated truth, equivalence of the "
                "targets, the q31 error budget, the sensor faults, q31 on the envelope "

@@ -4,17 +4,19 @@ text output of figures, and a progress bar only on a terminal."""
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import re
 import sys
-from collections.abc import Callable
-from typing import Any, NoReturn
-
-import numpy as np
-from tqdm import tqdm
+from collections.abc import Callable, Iterator
+from functools import cached_property
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from codegen.errors import UserError
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 _INVALID_CHOICE = re.compile(r"argument (\S+): invalid choice: '(.*)' \(choose from (.*)\)$",
                              re.DOTALL)
@@ -54,8 +56,30 @@ def report_errors(command: str, run: Callable[[argparse.Namespace], int],
         return 2
 
 
+class LazyChoices:
+    """An option's allowed values, read from `module.name` (its keys, for a dict) only when
+    argparse checks a given value or prints the help: a command that does not use the option
+    does not import the module. Give the option a `metavar`, since argparse reads the choices
+    of one without it as soon as it is added; "%(choices)s" in its help lists them."""
+
+    def __init__(self, module: str, name: str) -> None:
+        self._module, self._name = module, name
+
+    @cached_property
+    def _values(self) -> tuple[str, ...]:
+        return tuple(getattr(importlib.import_module(self._module), self._name))
+
+    def __contains__(self, value: object) -> bool:
+        return value in self._values
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+
 def plain(value: Any) -> Any:
     """Numbers, arrays and tuples as JSON-ready Python values (non-finite as null)."""
+    import numpy as np  # here, so that a command's start (and --help) does not load numpy
+
     if isinstance(value, dict):
         return {str(k): plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple | np.ndarray):
@@ -73,5 +97,7 @@ def dump_json(figures: dict[str, Any]) -> str:
 
 def progress_bar(total: int, description: str) -> tqdm:
     """A bar on stderr when it is a terminal; silent otherwise (CI logs, pipes)."""
+    from tqdm import tqdm
+
     return tqdm(total=total, desc=description, unit="L", disable=not sys.stderr.isatty(),
                 leave=False)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from codegen.backends.c_common import regenerate_command
-from codegen.cli.common import Parser, report_errors
+from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_hulls
@@ -16,11 +16,8 @@ from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all, se
 from codegen.model.estimators import build_models
 from codegen.output import write_files
 from codegen.program import build_program
-from codegen.verify.recordings import SCENARIOS, outside_ranges, recording
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
-from firmware_sim.scenarios import PAPER_SCENARIOS
 
-SUMMARY = "generate the C code of the estimators (the same as `generate`)"
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
                "Fridman and Pasolli (2019) into OUT/<target>/. The same configuration always "
                "gives byte-identical files; a failure leaves the previous output intact.")
@@ -49,8 +46,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     source = bench.add_mutually_exclusive_group()
     source.add_argument("--recording", metavar="CSV",
                         help="the test bench's samples come from this recording")
-    source.add_argument("--scenario", choices=list(SCENARIOS), default=None,
-                        help="... or from this simulated scenario (default: trapezoid)")
+    source.add_argument("--scenario", choices=LazyChoices("codegen.verify.recordings",
+                                                          "SCENARIOS"),
+                        metavar="NAME", default=None,
+                        help="... or from this simulated scenario: %(choices)s (default: "
+                        "trapezoid)")
     bench.add_argument("--samples", type=int, metavar="N",
                        help=f"the first N samples (default: {DEFAULT_SAMPLES}, or all the "
                        "data hold when fewer; more than they hold is refused)")
@@ -88,6 +88,9 @@ def _paper_scenarios_fit(config: Config) -> bool:
     """Whether the paper scenarios that --explain's "simulated (paper)" column runs stay in
     the declared input ranges; when not, the column would be the hull of clamped inputs and
     says "-" instead, and one note on stderr says why."""
+    from codegen.verify.recordings import outside_ranges  # the simulated world, on demand
+    from firmware_sim.scenarios import PAPER_SCENARIOS
+
     for name, make in PAPER_SCENARIOS.items():
         problem = outside_ranges(config, make(config, duration=SIMULATED_SECONDS))
         if problem is not None:
@@ -109,6 +112,8 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
                              targets: list[str]) -> tuple[list[Path], int]:
     """The estimators and their test benches, written together (all or nothing): the files
     written and the number of files of the run."""
+    from codegen.verify.recordings import recording  # the simulated world, on demand
+
     c_targets = [t for t in targets if t in C_TARGETS]
     if not c_targets:
         raise UserError(f"--testbench writes C test benches; allowed with --target "

@@ -26,7 +26,6 @@ from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.recording import csv_text, declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
-from firmware_sim.st_executor import load_block
 from firmware_sim.variants_check import paper_semantics
 
 SUMMARY = "run an estimator on a scenario or recording: metrics and plots"
@@ -88,6 +87,8 @@ def estimate(config: Config, estimator: str, runner: str, data: Scenario,
         return {**{k: v[:, 0] for k, v in result.outputs.items()}, "status": result.status[:, 0]}
     generate(config, workdir, [runner], estimator)
     if runner in ST_TYPES:  # the Structured Text, run by the executor of its subset
+        from firmware_sim.st_executor import load_block  # blark's parser, only for ST
+
         return load_block(str(workdir / runner / f"{model.name}.st"),
                           ST_TYPES[runner].name).run(data.inputs())
     lib = build(workdir / runner, model.name)

@@ -14,7 +14,6 @@ from codegen.verify.recordings import SCENARIOS, recording
 from codegen.verify.report import figures, junit, text
 from codegen.verify.run import CORES, TARGETS, verify
 
-SUMMARY = "check generated C against the references on a recording (exit 0, 1 or 2)"
 DESCRIPTION = ("Compile the estimators found in DIR as they are, run them on a recording and "
                "compare: q31 with the integer model, every output, status bit and state word "
                "exactly; float64 and float32 with the float64 reference one step at a time from "

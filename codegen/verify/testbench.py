@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -28,8 +29,9 @@ from codegen.program import StepProgram
 from codegen.reference import run_reference
 from codegen.rendering import render
 from codegen.verify.tolerance import ULPS, injection_differences, per_step_tolerance
-from firmware_sim.harness import frac_bits, quantize
-from firmware_sim.scenarios import INPUT_COLUMNS, Scenario
+
+if TYPE_CHECKING:
+    from firmware_sim.scenarios import Scenario
 
 DEFAULT_SAMPLES = 2000
 C_TARGETS = ("float64", "float32", "q31")
@@ -95,7 +97,7 @@ def _rounded_up(values: np.ndarray) -> np.ndarray:
 
 
 def _window(data: Scenario, samples: int, extra: int) -> dict[str, np.ndarray]:
-    return {c: getattr(data, c)[:samples + extra] for c in INPUT_COLUMNS}
+    return {c: v[:samples + extra] for c, v in data.inputs().items()}
 
 
 def _context(program: StepProgram, config: Config, target: str, data: Scenario,
@@ -111,13 +113,15 @@ def _context(program: StepProgram, config: Config, target: str, data: Scenario,
 def q31_vectors(program: StepProgram, fixed: FixedProgram, config: Config, header: str,
                 data: Scenario, samples: int, regenerate: str) -> dict[str, str]:
     """{file name: text} of the q31 test bench: closed loop, exact."""
+    from firmware_sim.harness import frac_bits, quantize  # a runner's, only for a test bench
+
     words = quantize(_window(data, samples, 0), frac_bits(header, program.name))
     model = IntegerModel(fixed)
     expected = model.run(words)
     count = len(words["x"])
     context = {**_context(program, config, "q31", data, count, regenerate),
                "closed_loop": True,
-               "inputs": [_row(words, list(INPUT_COLUMNS), k, "q31") for k in range(count)],
+               "inputs": [_row(words, list(words), k, "q31") for k in range(count)],
                "expected": [_row(expected, list(OUTPUTS), k, "q31")[:-1]
                             + f", {int(expected['status'][k])}u}}" for k in range(count)]}
     return _render(program.name, context)
@@ -144,7 +148,7 @@ def float_vectors(model: StepModel, program: StepProgram, config: Config, target
     context = {**_context(program, config, target, data, count, regenerate),
                "closed_loop": False, "states": names, "jumps": list(jumps),
                "tolerance": tolerance, "first_state": names[0],
-               "inputs": [_row(inputs, list(INPUT_COLUMNS), k, target) for k in range(count)],
+               "inputs": [_row(inputs, list(inputs), k, target) for k in range(count)],
                "expected": ["{" + ", ".join(_double(expected[f][k]) for f in OUTPUTS)
                             + f", {int(ref.status[k, 0])}u}}" for k in range(count)],
                "states_rows": [_row(states, state_fields(header, program.name), k, target)
