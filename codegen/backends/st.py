@@ -33,7 +33,6 @@ from codegen.program import StepProgram, is_boolean
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
-from firmware_sim.scenarios import PAPER_SCENARIOS
 
 #: Samples of the test bench (at fs): the first second of the paper's trapezoid scenario
 #: at 2 kHz, which starts a move under a rising load.
@@ -198,6 +197,8 @@ def function_block(program: StepProgram, config: Config, st_type: StType
 @lru_cache(maxsize=4)
 def _testbench_scenario(config: Config) -> Scenario:
     """The bench's scenario, simulated once for both estimators and both types."""
+    from firmware_sim.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
+
     duration = TESTBENCH_SAMPLES / config.fs
     return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
 
