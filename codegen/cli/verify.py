@@ -1,5 +1,7 @@
 """`smo-codegen verify`: a directory of generated C against the references, on a recording,
-on the host or an emulated Cortex-M; exit 0 when equal, 1 when not, 2 on bad input."""
+a duty cycle or a built-in scenario, on the host or an emulated Cortex-M, and on the machine's
+own data with the true load against [accuracy]; exit 0 when equal (and accurate), 1 when
+not, 2 on bad input."""
 
 from __future__ import annotations
 
@@ -19,8 +21,10 @@ DESCRIPTION = ("Compile the estimators found in DIR as they are, run them on a r
                "compare: q31 with the integer model, every output, status bit and state word "
                "exactly; float64 and float32 with the float64 reference one step at a time from "
                "its own state, within the per-step tolerance, and against the true load where "
-               "the recording has it. First checks that DIR was generated from the "
-               "configuration. Exit status 0 when equal, 1 when not, 2 on bad input.")
+               "the recording has it. On a recording with the true load or a duty cycle, each "
+               "estimate is also held to the configuration's [accuracy], reported apart. "
+               "First checks that DIR was generated from the configuration. Exit status 0 "
+               "when equal and accurate, 1 when not, 2 on bad input.")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -34,6 +38,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     source.add_argument("--recording", metavar="CSV",
                         help="columns t, x, p_r, p_l and, when known, F, v, a, f (a recording "
                         "of your machine, or firmware_sim.recording.save_csv's)")
+    source.add_argument("--duty-cycle", metavar="FILE",
+                        help="the machine's response to this duty cycle (CSV t, x, F or TOML "
+                        "segments), simulated with the configuration's plant, friction and "
+                        "sensors, with the exact truth")
     source.add_argument("--scenario", choices=list(SCENARIOS), default="trapezoid",
                         help="a simulated scenario instead (default: trapezoid, 20 s)")
     p.add_argument("--core", choices=CORES, default="host",
@@ -46,8 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     config = load_config(args.config)
-    data = recording(config, args.recording, args.scenario)
-    result = verify(config, Path(args.generated), args.target, data, args.core)
+    data = recording(config, args.recording, args.scenario, args.duty_cycle)
+    machine_data = args.recording is not None or args.duty_cycle is not None
+    result = verify(config, Path(args.generated), args.target, data, args.core, machine_data)
     seconds = time.perf_counter() - start
     if args.junit:
         write_files({Path(args.junit): junit(result, seconds)})

@@ -110,3 +110,17 @@ def objective(score: ForceScore, accuracy: AccuracyConfig) -> float:
         scale = (accuracy.force_rms or accuracy.holding_rms) / accuracy.holding_rms
         value = max(value, score.holding * scale)
     return value if np.isfinite(value) else float("inf")
+
+
+def required(accuracy: AccuracyConfig) -> str:
+    """The requirements [accuracy] sets, in words ("force_rms <= 175 N, holding_rms <= 175
+    N"); "" when it sets none."""
+    return ", ".join(f"{key} <= {getattr(accuracy, key):g} N"
+                     for key in ("force_rms", "force_max", "holding_rms")
+                     if getattr(accuracy, key) is not None)
+
+
+def verdict(accuracy: AccuracyConfig, misses: list[str]) -> str:
+    """unmet()'s result in words, for one line of a report: "meets [accuracy] (force_rms <=
+    175 N)", or the missed requirements."""
+    return "; ".join(misses) if misses else f"meets [accuracy] ({required(accuracy)})"

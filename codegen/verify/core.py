@@ -32,6 +32,9 @@ class CoreRunner:
     def quantize(self, inputs: Columns) -> Columns:
         return self.lib.quantize(inputs) if self.lib.frac_bits else inputs
 
+    def values(self, outputs: Columns) -> Columns:
+        return self.lib.to_float(outputs) if self.lib.frac_bits else outputs
+
     def _records(self, dtype: np.dtype, columns: dict[str, Columns], count: int) -> np.ndarray:
         records = np.zeros(count, dtype=dtype)
         for part, values in columns.items():

@@ -59,6 +59,9 @@ class HostRunner:
     def quantize(self, inputs: Columns) -> Columns:
         return self.lib.quantize(inputs) if self.lib.frac_bits else inputs
 
+    def values(self, outputs: Columns) -> Columns:
+        return self.lib.to_float(outputs) if self.lib.frac_bits else outputs
+
     def one_step(self, states: Columns, inputs: Columns) -> tuple[Columns, Columns]:
         return self.lib.one_step(states, inputs)
 

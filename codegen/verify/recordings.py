@@ -1,5 +1,6 @@
-"""The data a check runs on: a CSV recording at the configuration's rate, or a simulated
-scenario (the paper's two at 20 s, or one of the envelope scenarios at its own length)."""
+"""The data a check runs on: a CSV recording at the configuration's rate, the simulated
+response of the machine to a duty cycle, or a simulated scenario (the paper's two at 20 s, or
+one of the envelope scenarios at its own length)."""
 
 from __future__ import annotations
 
@@ -8,20 +9,38 @@ import numpy as np
 from codegen.backends.c_common import INPUT_UNITS
 from codegen.config import Config
 from codegen.errors import UserError
+from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
 from firmware_sim.recording import declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.plant import simulate_duty_cycle
 
 SCENARIOS = (*PAPER_SCENARIOS, *ENVELOPE_SCENARIOS)
 PAPER_DURATION = 20.0  # s
 
 
-def recording(config: Config, csv: str | None, scenario: str) -> Scenario:
-    """The CSV when given (its rate must be sampling.fs), else the named scenario."""
+def recording(config: Config, csv: str | None, scenario: str,
+              duty: str | None = None) -> Scenario:
+    """The CSV when given (its rate must be sampling.fs), else the machine's response to the
+    duty cycle `duty` when given, else the named scenario."""
     if csv is not None:
         return load_csv(csv, fs=config.fs, ranges=declared_ranges(config))
+    if duty is not None:
+        return duty_cycle(config, duty)
     return built_in(config, scenario)
+
+
+def duty_cycle(config: Config, path: str) -> Scenario:
+    """The configuration's plant, friction and sensors driven through the duty cycle in
+    `path`, with the exact truth; refused, as a built-in scenario is, when the sensed inputs
+    leave the declared ranges (the pressures follow from the plant, not from the file)."""
+    data = simulate_duty_cycle(config, load_duty_cycle(path, config))
+    problem = outside_ranges(config, data)
+    if problem is not None:
+        raise UserError(f"--duty-cycle {path}: the machine's simulated response: {problem}; "
+                        "declare ranges that hold it in the configuration's [ranges]")
+    return data
 
 
 def built_in(config: Config, name: str, duration: float | None = None) -> Scenario:

@@ -10,6 +10,9 @@ step instead of a sample-by-sample Python loop.
 float64 and float32: the float64 reference (`codegen/reference/`), one step at a time from
 the reference's own state, within `tolerance.per_step_tolerance`; and, where the recording
 has the true load, the closed-loop estimate's RMS error against it.
+
+Where the recording has the true load, every check also hands back the C's closed-loop force
+estimate, in N, for the figures against the user's requirement (codegen/verify/run.py).
 """
 
 from __future__ import annotations
@@ -44,6 +47,18 @@ class Runner(Protocol):
     def quantize(self, inputs: Columns) -> Columns:
         """The recording's values as the inputs the C takes."""
 
+    def values(self, outputs: Columns) -> Columns:
+        """The C's outputs as values (q31 words scaled by their formats)."""
+
+
+@dataclass(frozen=True)
+class Checked:
+    """One estimator's rows, and its closed-loop force estimate in N when the data have the
+    true load (else None)."""
+
+    rows: list[Row]
+    force: np.ndarray | None
+
 
 @dataclass(frozen=True)
 class Q31Reference:
@@ -52,7 +67,7 @@ class Q31Reference:
     name: str
     fixed: FixedProgram
 
-    def check(self, runner: Runner, data: Scenario) -> list[Row]:
+    def check(self, runner: Runner, data: Scenario) -> Checked:
         words = runner.quantize(data.inputs())
         outputs, states = runner.trace(words)
         model = IntegerModel(self.fixed)
@@ -76,7 +91,8 @@ class Q31Reference:
             # row 0 is the state after init: it belongs to the first sample, as the step after
             rows.append(compare(self.name, f"state {field}", "LSB", actual, expected, 0.0,
                                 np.concatenate([[0], index]), data.t, "exact"))
-        return rows
+        force = runner.values(outputs)["force"] if data.truth is not None else None
+        return Checked(rows, force)
 
 
 @dataclass(frozen=True)
@@ -87,7 +103,7 @@ class FloatReference:
     target: str
     model: StepModel
 
-    def check(self, runner: Runner, data: Scenario) -> list[Row]:
+    def check(self, runner: Runner, data: Scenario) -> Checked:
         inputs = data.inputs()
         ref = run_reference(self.model, inputs, record_states=True)
         states = {n: v[:, 0] for n, v in ref.states.items()}
@@ -104,9 +120,10 @@ class FloatReference:
         for field, values in states.items():  # the next state of step k is the state of k + 1
             rows.append(compare(self.name, f"state {field}", "", after[field][:-1], values[1:],
                                 allowed[field][:-1], index[:-1], data.t, limit))
-        if data.truth is not None:
-            closed, _ = runner.trace(inputs)
-            rows.append(accuracy_row(self.name, closed["force"], expected["force"],
-                                     data.truth["F"], data.t))
-        return rows
+        if data.truth is None:
+            return Checked(rows, None)
+        closed, _ = runner.trace(inputs)
+        rows.append(accuracy_row(self.name, closed["force"], expected["force"],
+                                 data.truth["F"], data.t))
+        return Checked(rows, closed["force"])
 

@@ -1,6 +1,7 @@
 """A verification as a table, as JSON, and as the JUnit XML that GitLab, Jenkins and GitHub's
 test reporters read (one test suite per estimator, one test case per output, status word and
-state field)."""
+state field, and one for the requirement [accuracy] where it is checked). The accuracy result
+has lines and test cases of its own, apart from the equivalence result."""
 
 from __future__ import annotations
 
@@ -8,8 +9,13 @@ import xml.etree.ElementTree as ET
 from dataclasses import asdict
 from typing import Any
 
+from codegen.config import AccuracyConfig
+from codegen.design.score import required, verdict
 from codegen.verify.compare import Row
-from codegen.verify.run import Verification
+from codegen.verify.run import Accuracy, Verification
+
+#: The JUnit test case of the requirement, in each estimator's suite.
+ACCURACY_CASE = "accuracy against [accuracy]"
 
 
 def _where(row: Row) -> str:
@@ -34,28 +40,51 @@ def text(result: Verification, seconds: float) -> str:
     lines.append("PASS: every field equal within its limit" if not failed else
                  f"FAIL: {len(failed)} field(s) differ, first: {failed[0].estimator} "
                  f"{failed[0].field} at {_where(failed[0])}")
+    lines += [accuracy_line(a, result.requirement) for a in result.accuracy]
+    if result.unchecked is not None and result.requirement.required:
+        lines.append(f"accuracy: {result.unchecked}")
     return "\n".join(lines)
+
+
+def accuracy_line(accuracy: Accuracy, requirement: AccuracyConfig) -> str:
+    """One estimate against the true load: PASS or FAIL against [accuracy] when checked
+    (with the missed requirements), the figures alone when not."""
+    figures = accuracy.score.text()
+    if not accuracy.checked:
+        return f"accuracy of {accuracy.estimator} against the true load: {figures}"
+    said = verdict(requirement, accuracy.misses)
+    return (f"ACCURACY {'PASS' if accuracy.passed else 'FAIL'}: {accuracy.estimator}: "
+            f"{said}; figures: {figures}")
 
 
 def figures(result: Verification, seconds: float) -> dict[str, Any]:
     """The verification as JSON-ready values."""
     return {"target": result.target, "core": result.core, "directory": str(result.directory),
             "recording": result.recording, "samples": result.samples, "seconds": seconds,
-            "passed": result.passed,
-            "rows": [{**asdict(r), "passed": r.passed} for r in result.rows]}
+            "passed": result.passed, "equivalent": result.equivalent,
+            "rows": [{**asdict(r), "passed": r.passed} for r in result.rows],
+            "accuracy": {"requirement": required(result.requirement) or None,
+                         "unchecked": result.unchecked, "passed": result.accurate,
+                         "estimators": [{"estimator": a.estimator, "figures": a.score.as_dict(),
+                                         "checked": a.checked, "passed": a.passed,
+                                         "misses": a.misses} for a in result.accuracy]}}
 
 
 def junit(result: Verification, seconds: float) -> str:
     """JUnit XML: <testsuites> of one <testsuite> per estimator."""
+    checked = [a for a in result.accuracy if a.checked]
     suites = ET.Element("testsuites", name=f"smo-codegen verify {result.target}",
-                        tests=str(len(result.rows)),
-                        failures=str(sum(not r.passed for r in result.rows)),
+                        tests=str(len(result.rows) + len(checked)),
+                        failures=str(sum(not r.passed for r in result.rows)
+                                     + sum(not a.passed for a in checked)),
                         time=f"{seconds:.3f}")
     for estimator in dict.fromkeys(r.estimator for r in result.rows):
         rows = [r for r in result.rows if r.estimator == estimator]
+        mine = [a for a in checked if a.estimator == estimator]
         suite = ET.SubElement(suites, "testsuite", name=f"{estimator}.{result.target}."
-                              f"{result.core}", tests=str(len(rows)),
-                              failures=str(sum(not r.passed for r in rows)))
+                              f"{result.core}", tests=str(len(rows) + len(mine)),
+                              failures=str(sum(not r.passed for r in rows)
+                                           + sum(not a.passed for a in mine)))
         for r in rows:
             case = ET.SubElement(suite, "testcase", classname=f"{estimator}.{result.target}",
                                  name=r.field)
@@ -66,5 +95,13 @@ def junit(result: Verification, seconds: float) -> str:
                 failure.text = (f"max abs diff {r.max_diff:.6g}, RMS {r.rms_diff:.6g} {r.unit}"
                                 f", allowed: {r.limit}, over {r.samples} samples of "
                                 f"{result.recording}")
+        for a in mine:
+            case = ET.SubElement(suite, "testcase", classname=f"{estimator}.{result.target}",
+                                 name=ACCURACY_CASE)
+            if not a.passed:
+                failure = ET.SubElement(case, "failure", message="; ".join(a.misses),
+                                        type="accuracy")
+                failure.text = (f"{a.score.text()}; required: {required(result.requirement)}; "
+                                f"on {result.recording}")
     ET.indent(suites)
     return ET.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
