@@ -1,5 +1,6 @@
-"""`smo-codegen simulate`: an estimator on a scenario or a recording, through the Python
-reference or compiled generated targets, with a metrics table and the paper's plots."""
+"""`smo-codegen simulate`: an estimator on a scenario, a recording or a duty cycle, through the
+Python reference or compiled generated targets, with a metrics table, the force figures
+against the true load (and against [accuracy]) and the paper's plots."""
 
 from __future__ import annotations
 
@@ -13,8 +14,9 @@ from typing import Any
 import numpy as np
 
 from codegen.cli.common import dump_json
-from codegen.config import Config, load_config
+from codegen.config import AccuracyConfig, Config, load_config
 from codegen.design.l_search import reference_derivative
+from codegen.design.score import force_score, unmet, verdict
 from codegen.errors import UserError
 from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
@@ -22,7 +24,7 @@ from codegen.output import check_writable, write_files
 from codegen.printers.st import ST_TYPES
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
-from codegen.verify.recordings import built_in
+from codegen.verify.recordings import built_in, duty_cycle
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics
 from firmware_sim.recording import csv_text, declared_ranges, load_csv
@@ -32,10 +34,12 @@ from firmware_sim.variants_check import paper_semantics
 
 SUMMARY = "run an estimator on a scenario or recording: metrics and plots"
 DESCRIPTION = ("Run an estimator, the float64 Python reference or generated C targets "
-               "compiled here, on a paper scenario or a CSV recording. Writes metrics.csv "
-               "(RMS, bias, max and 99th percentile of the force and velocity errors, against "
-               "the truth where the recording has it) and velocity.png, force.png and "
-               "force_error.png with every target overlaid.")
+               "compiled here, on a paper scenario, a CSV recording or the machine's response "
+               "to a duty cycle. Writes metrics.csv (RMS, bias, max and 99th percentile of the "
+               "force and velocity errors, against the truth where the recording has it) and "
+               "velocity.png, force.png and force_error.png with every target overlaid; with "
+               "the truth, prints each target's force figures and whether they meet "
+               "[accuracy] (a report: the exit status stays 0).")
 RUNNERS = ("reference", *TARGETS)
 
 
@@ -45,6 +49,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         help="a simulated paper experiment (default: trapezoid)")
     source.add_argument("--recording", metavar="CSV",
                         help="a recording: columns t, x, p_r, p_l and, when known, F, v, a, f")
+    source.add_argument("--duty-cycle", metavar="FILE",
+                        help="the machine's response to this duty cycle (CSV t, x, F or TOML "
+                        "segments), simulated with the configuration's plant, friction and "
+                        "sensors, with the exact truth")
     p.add_argument("--duration", type=float, default=20.0, metavar="S",
                    help="length of a simulated scenario in seconds (default: 20)")
     p.add_argument("--config", metavar="FILE",
@@ -75,6 +83,8 @@ def _data(args: argparse.Namespace, config: Config) -> Scenario:
             raise UserError("--save-recording writes a simulated scenario; with --recording "
                             "the recording is already a file")
         return load_csv(args.recording, fs=config.fs, ranges=declared_ranges(config))
+    if args.duty_cycle:
+        return duty_cycle(config, args.duty_cycle)
     if not 0.01 <= args.duration <= 3600.0:
         raise UserError(f"--duration {args.duration:g}: allowed: 0.01 to 3600 s")
     return built_in(config, args.scenario, args.duration)
@@ -98,9 +108,12 @@ def estimate(config: Config, estimator: str, runner: str, data: Scenario,
     return lib.run(data.inputs())
 
 
-def metrics(data: Scenario, outputs: dict[str, np.ndarray]) -> dict[str, Any]:
+def metrics(data: Scenario, outputs: dict[str, np.ndarray], accuracy: AccuracyConfig
+            ) -> dict[str, Any]:
     """Force and velocity errors against the truth (velocity: against filtered differences
-    of x when there is no truth; force: none without a measured load)."""
+    of x when there is no truth; force: none without a measured load); with the truth also
+    the force figures (codegen/design/score.py) and, when [accuracy] requires anything, the
+    requirements they miss."""
     if data.truth is not None:
         velocity_reference = data.truth["v"]
     else:
@@ -116,6 +129,13 @@ def metrics(data: Scenario, outputs: dict[str, np.ndarray]) -> dict[str, Any]:
         result["peak_load"] = peak
         result["force_rms_percent_of_peak"] = (  # free motion has no load to compare with
             100.0 * result["force_error"]["rms"] / peak if peak > 0.0 else None)
+        score = force_score(outputs["force"], data)
+        result["force_score"] = score.as_dict()
+        result["force_score_text"] = score.text()
+        if accuracy.required:
+            misses = unmet(accuracy, score)
+            result["accuracy"] = {"met": not misses, "misses": misses,
+                                  "verdict": verdict(accuracy, misses)}
     return result
 
 
@@ -133,6 +153,7 @@ def _metrics_csv(table: dict[str, dict[str, Any]]) -> str:
 
 
 def _text(table: dict[str, dict[str, Any]], name: str, estimator: str) -> str:
+    """The metrics table, then per target its force figures and [accuracy]'s verdict."""
     lines = [f"{estimator.upper()} on {name}",
              "| target | quantity | RMS | bias | max | p99 |", "|---|---|---|---|---|---|"]
     for runner, figures in table.items():
@@ -142,6 +163,13 @@ def _text(table: dict[str, dict[str, Any]], name: str, estimator: str) -> str:
                 lines.append(f"| {runner} | {quantity} | {m['rms']:.4g} {unit} | "
                              f"{m['bias']:+.3g} {unit} | {m['max']:.4g} {unit} | "
                              f"{m['p99']:.4g} {unit} |")
+    for runner, figures in table.items():
+        if "force_score_text" in figures:
+            lines.append(f"{runner}: force error after the start-up: "
+                         f"{figures['force_score_text']}")
+    for runner, figures in table.items():
+        if "accuracy" in figures:
+            lines.append(f"{runner}: {figures['accuracy']['verdict']}")
     return "\n".join(lines)
 
 
@@ -165,10 +193,10 @@ def run(args: argparse.Namespace) -> int:
         if paper is not None:
             outputs |= {f"{r} (paper)": estimate(paper, args.estimator, r, data,
                                                  Path(work) / "paper") for r in runners}
-    table = {r: metrics(data, o) for r, o in outputs.items()}
+    table = {r: metrics(data, o, config.accuracy) for r, o in outputs.items()}
     truth = data.truth
     velocity_reference = (truth["v"] if truth is not None else reference_derivative(data, 1)[0])
-    simulated = not args.recording
+    simulated = not args.recording  # a scenario's or a duty cycle's simulated truth
     label = ("true v (simulated)" if simulated else "v column of the recording"
              ) if truth is not None else "filtered differences of x"
     load_label = "true load (simulated)" if simulated else "F column of the recording"

@@ -122,5 +122,7 @@ def required(accuracy: AccuracyConfig) -> str:
 
 def verdict(accuracy: AccuracyConfig, misses: list[str]) -> str:
     """unmet()'s result in words, for one line of a report: "meets [accuracy] (force_rms <=
-    175 N)", or the missed requirements."""
-    return "; ".join(misses) if misses else f"meets [accuracy] ({required(accuracy)})"
+    175 N)", or "misses [accuracy]: " and the missed requirements."""
+    if misses:
+        return "misses [accuracy]: " + "; ".join(misses)
+    return f"meets [accuracy] ({required(accuracy)})"
