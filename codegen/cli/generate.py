@@ -49,6 +49,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     source = bench.add_mutually_exclusive_group()
     source.add_argument("--recording", metavar="CSV",
                         help="the test bench's samples come from this recording")
+    source.add_argument("--duty-cycle", metavar="FILE",
+                        help="... or from the machine's response to this duty cycle (CSV t, "
+                        "x, F or TOML segments), simulated with the configuration's plant, "
+                        "friction and sensors")
     source.add_argument("--scenario", choices=list(SCENARIOS), default=None,
                         help="... or from this simulated scenario (default: trapezoid)")
     bench.add_argument("--samples", type=int, metavar="N",
@@ -65,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
     if args.testbench:
         written, total = _generate_with_testbench(args, config, targets)
     else:
-        if args.recording or args.scenario or args.samples is not None:
-            raise UserError("--recording, --scenario and --samples choose the test bench's "
-                            "samples: use them with --testbench")
+        if args.recording or args.duty_cycle or args.scenario or args.samples is not None:
+            raise UserError("--recording, --duty-cycle, --scenario and --samples choose the "
+                            "test bench's samples: use them with --testbench")
         files = render_all(config, targets, args.estimator, lowered=lowered)
         written = write_files({Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
@@ -113,8 +117,9 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
     if not c_targets:
         raise UserError(f"--testbench writes C test benches; allowed with --target "
                         f"{', '.join(C_TARGETS)} or all")
-    data = recording(config, args.recording, args.scenario or "trapezoid")
+    data = recording(config, args.recording, args.scenario or "trapezoid", args.duty_cycle)
     source = (f"--recording {args.recording}" if args.recording
+              else f"--duty-cycle {args.duty_cycle}" if args.duty_cycle
               else f"--scenario {args.scenario or 'trapezoid'}")
     samples = sample_count(data, c_targets, args.samples, source)
     regenerate = regenerate_command(selecting(config, args.estimator), args.target,

@@ -3,11 +3,12 @@ its vectors NAME_vectors.h/.c, and a CMakeLists.txt that builds the estimators a
 and registers each test bench with CTest. Plain C99 and the standard library, so it runs on
 a host, under an emulator or on a board with semihosting.
 
-The vectors are the first `samples` samples of the recording. q31: the inputs as q31 words
-and what the integer model outputs in closed loop from the first sample. float64 and float32:
-the inputs, the float64 reference's state before each step (and after the last), its outputs
-and status, and the per-step tolerance (codegen/verify/tolerance.py) as a constant per field,
-plus for float32 the effect of e's rounding per sample.
+The vectors are the first `samples` samples of the data: a recording, a duty cycle's simulated
+response or a built-in scenario. q31: the inputs as q31 words and what the integer model
+outputs in closed loop from the first sample. float64 and float32: the inputs, the float64
+reference's state before each step (and after the last), its outputs and status, and the
+per-step tolerance (codegen/verify/tolerance.py) as a constant per field, plus for float32
+the effect of e's rounding per sample.
 """
 
 from __future__ import annotations
