@@ -96,7 +96,11 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
          f"{kind} {signal.name}: {signal.fmt}, range [{signal.interval.low:.6g}, "
          f"{signal.interval.high:.6g}], LSB {signal.fmt.lsb:.3g}, from {signal.source}"
          + (f"; one-step error <= {fixed.step_errors[budget[kind] + signal.name]:.3g}"
-            if kind in budget else ""))
+            if kind in budget else "")
+         + (f"; at a constant load F, within {fixed.steady_force[0]:.3g} N + "
+            f"{fixed.steady_force[1]:.3g} |F| of float64 after the transient (the filter's "
+            "coefficients as quantised, its rounding through the recursion)"
+            if kind == "output" and signal.name == "force" and fixed.steady_force else ""))
         for kind, group in (("input", fixed.inputs), ("output", fixed.outputs),
                             ("state", fixed.states))
         for signal in group

@@ -19,7 +19,8 @@ from codegen.fixed.intervals import Interval, UnboundedError, UnsupportedError
 from codegen.fixed.lowering import Lowering
 from codegen.fixed.ops import KINDS, Op, Operand
 from codegen.fixed.program import FixedProgram, Signal
-from codegen.fixed.refusal import FormatError, refuse_imprecise
+from codegen.fixed.refusal import FormatError, refuse_imprecise, refuse_unsteady
+from codegen.fixed.steady_state import NonlinearPathError, steady_bound
 from codegen.program import StepProgram
 
 __all__ = ["FixedProgram", "FormatError", "Op", "Signal", "lower_program"]
@@ -44,6 +45,14 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
         raise FormatError(f"{program.name}: range analysis cannot bound a signal: {err}; "
                           "narrow the declared [ranges]") from None
     refuse_imprecise(program, fixed)
+    try:
+        bound = steady_bound(program, fixed)
+    except NonlinearPathError as err:
+        raise FormatError(f"{program.name}: the force's filter cannot be bounded at a constant "
+                          f"load ({err}); use a float target") from None
+    if bound is not None:
+        fixed.steady_force = (bound.absolute, bound.relative)
+        refuse_unsteady(program.name, fixed, bound)
     return fixed
 
 

@@ -62,6 +62,9 @@ class FixedProgram:
     #: valid when every decision comes out as in float64 arithmetic
     step_errors: dict[str, float] = field(default_factory=dict)
     decisions: list[Decision] = field(default_factory=list)
+    #: (absolute, relative): the force output within absolute + relative |F| of float64 at
+    #: a constant load F, through its filters (`steady_state.py`); None without a filter
+    steady_force: tuple[float, float] | None = None
 
     def op_count(self) -> dict[str, int]:
         counts: dict[str, int] = {}

@@ -8,6 +8,7 @@ import math
 import sympy as sp
 
 from codegen.fixed.program import FixedProgram
+from codegen.fixed.steady_state import SteadyBound
 from codegen.program import StepProgram
 
 #: The coarsest force output accepted: 1/16 N, sixteen times finer than the 1 N RMS that the
@@ -16,6 +17,10 @@ FORCE_LSB_LIMIT = 2.0**-4
 #: A state that tracks an input (initialised from it, as x1_hat tracks x) must resolve the
 #: input's declared range to this many bits, or e = x - x1_hat loses its meaning.
 TRACKING_BITS = 20
+#: The largest steady-state error of the force at a constant load, against float64, as a
+#: fraction of the force output's range: what the filter's quantised DC gain and its
+#: rounding through the recursion may cost (`steady_state.py`).
+STEADY_FRACTION = 1e-3
 #: The top differentiator state must resolve its per-step change in the sliding mode
 #: (Ts k2 for STA, Ts k_N L for HOSM) to this many bits, or the injection loses its effect.
 STEP_CHANGE_BITS = 8
@@ -61,3 +66,21 @@ def refuse_imprecise(program: StepProgram, fixed: FixedProgram) -> None:
             f"{force.interval.high:.4g}] N, which needs {needed} bits at an LSB of "
             f"{FORCE_LSB_LIMIT:g} N but gets {force.fmt} (LSB {force.fmt.lsb:g} N) in 32; "
             "declare narrower pressure [ranges] (p_r, p_l), or a narrower ranges.F")
+
+
+def refuse_unsteady(name: str, fixed: FixedProgram, bound: SteadyBound) -> None:
+    """Raise FormatError where the force's filters, as quantised, can settle further from
+    float64 at a constant load than STEADY_FRACTION of the force output's range."""
+    force = next(s for s in fixed.outputs if s.name == "force")
+    full = force.interval.magnitude
+    worst = bound.absolute + bound.relative * full
+    if worst > STEADY_FRACTION * full:
+        gains = ", ".join(f"{f.name}'s DC gain {f.relative:.2g} off float64's and its rounding "
+                          f"amplified {f.amplification:.3g} times" for f in bound.filters)
+        raise FormatError(
+            f"{name}: at a constant load the q31 force can settle up to {worst:.3g} N from "
+            f"float64 ({gains}), more than {STEADY_FRACTION:.1%} of its range "
+            f"{full:.4g} N: the filter's poles are too close to z = 1 for 32-bit words at "
+            "this sampling rate (the rounding grows as 1 / (1 + a1 + ... + an), about fs^2 "
+            "for a second order); allowed: a lower sampling.fs, a filter cut-off nearer the "
+            "sampling rate, or a float target")

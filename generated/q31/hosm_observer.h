@@ -46,7 +46,7 @@ extern "C" {
 #define HOSM_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define HOSM_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define HOSM_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
-#define HOSM_OBSERVER_FORCE_FRAC_BITS 14 /* output force: s32.14, range [-90547.9, 104035], LSB 6.1e-05, from interval analysis; one-step error <= 0.000393 */
+#define HOSM_OBSERVER_FORCE_FRAC_BITS 14 /* output force: s32.14, range [-90547.9, 104035], LSB 6.1e-05, from interval analysis; one-step error <= 0.000393; at a constant load F, within 0.157 N + 2.19e-07 |F| of float64 after the transient (the filter's coefficients as quantised, its rounding through the recursion) */
 #define HOSM_OBSERVER_VELOCITY_FRAC_BITS 30 /* output velocity: s32.30, range [-1.50147, 1.50147], LSB 9.31e-10, from state z2_hat; one-step error <= 4.66e-10 */
 #define HOSM_OBSERVER_ACCELERATION_FRAC_BITS 27 /* output acceleration: s32.27, range [-15.0158, 15.0158], LSB 7.45e-09, from state z3_hat; one-step error <= 3.73e-09 */
 #define HOSM_OBSERVER_FRICTION_FRAC_BITS 18 /* output friction: s32.18, range [-5189.55, 5189.55], LSB 3.81e-06, from state fr_f; one-step error <= 1.91e-06 */

@@ -43,7 +43,7 @@ extern "C" {
 #define STA_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define STA_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
 #define STA_OBSERVER_P_L_FRAC_BITS 6 /* input p_l: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
-#define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-24224.2, 37711.7], LSB 3.05e-05, from interval analysis; one-step error <= 0.000152 */
+#define STA_OBSERVER_FORCE_FRAC_BITS 15 /* output force: s32.15, range [-24224.2, 37711.7], LSB 3.05e-05, from interval analysis; one-step error <= 0.000152; at a constant load F, within 0.000169 N + 3.16e-07 |F| of float64 after the transient (the filter's coefficients as quantised, its rounding through the recursion) */
 #define STA_OBSERVER_VELOCITY_FRAC_BITS 30 /* output velocity: s32.30, range [-1.50317, 1.50317], LSB 9.31e-10, from state x2_hat; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_ACCELERATION_FRAC_BITS 27 /* output acceleration: s32.27, range [-10.7099, 10.7099], LSB 7.45e-09, from interval analysis; one-step error <= 2.46e-08 */
 #define STA_OBSERVER_FRICTION_FRAC_BITS 18 /* output friction: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from state fr_f; one-step error <= 1.91e-06 */
