@@ -446,12 +446,17 @@ def _check_cross_rules(config: Config, where: str) -> None:
             f"{where}: friction.Fs = {fr.Fs:g} is below friction.Fc = {fr.Fc:g}; "
             "allowed: Fs >= Fc (stiction is at least the Coulomb level)"
         )
-    if config.Ts >= 2.0 * fr.tau:
+    if config.Ts > fr.tau:
+        ratio = config.Ts / fr.tau
+        gain = ratio / (1.0 - abs(1.0 - ratio))
         raise UserError(
-            f"{where}: sampling.fs = {config.fs:g} gives Ts = {config.Ts:g} s >= 2*friction.tau "
-            f"= {2 * fr.tau:g} s, where the forward-Euler frictional lag is unstable; "
-            f"allowed: fs > {1 / (2 * fr.tau):g} Hz or a larger tau"
-        )
+            f"{where}: sampling.fs = {config.fs:g} gives Ts = {config.Ts:g} s > friction.tau = "
+            f"{fr.tau:g} s: the forward-Euler frictional lag f += (Ts/tau) (target - f) has "
+            f"its pole 1 - Ts/tau = {1.0 - ratio:.3g} below 0, so f overshoots its target "
+            "every step with the sign alternating, and errors pass through it amplified "
+            + (f"{gain:.3g} times (its l1 gain (Ts/tau) / (2 - Ts/tau), 1 for Ts <= tau)"
+               if ratio < 2.0 else "without bound (unstable: Ts >= 2 tau)")
+            + f"; allowed: fs >= 1/tau = {1.0 / fr.tau:g} Hz, or tau >= Ts")
     cutoff = config.hosm.pressure_cutoff
     if config.hosm.pressure_filter_order and not cutoff < math.pi * config.fs:
         raise UserError(f"{where}: hosm.pressure_cutoff = {cutoff:g} rad/s is not below the "

@@ -46,7 +46,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "s": Key("number", 150.0, "1/m", "presliding scaling", positive=True, limits=(1e-3, 1e7)),
         "sigma": Key("number", 350.0, "N*s/m", "viscous coefficient", limits=(1e-6, 1e8)),
         "alpha": Key("number", 3.0, "N*s", "presliding damping", limits=(1e-6, 1e6)),
-        "tau": Key("number", 0.005, "s", "frictional lag", positive=True, limits=(1e-6, 100.0)),
+        "tau": Key("number", 0.005, "s", "frictional lag; at least Ts = 1/sampling.fs, where "
+                   "its forward-Euler step stays monotone", positive=True, limits=(1e-6, 100.0)),
         "standstill": Key("choice", "paper", "-", "the friction machine at rest: the paper's "
                           "semantics, or hold it (direction, presliding, the stiction "
                           "level) while the measured stroke rests, with the direction "

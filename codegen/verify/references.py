@@ -24,7 +24,7 @@ from codegen.fixed.lower import FixedProgram
 from codegen.model.blocks import StepModel
 from codegen.reference import run_reference
 from codegen.verify.compare import Row, accuracy_row, compare
-from codegen.verify.tolerance import ULPS, per_step_tolerance
+from codegen.verify.tolerance import LAG_STATE, ULPS, per_step_tolerance
 from firmware_sim.scenarios import Scenario
 
 OUTPUT_UNITS = {"force": "N", "velocity": "m/s", "acceleration": "m/s^2", "friction": "N"}
@@ -103,7 +103,8 @@ class FloatReference:
                             0, 0.0, index, data.t, "exact"))
         for field, values in states.items():  # the next state of step k is the state of k + 1
             rows.append(compare(self.name, f"state {field}", "", after[field][:-1], values[1:],
-                                allowed[field][:-1], index[:-1], data.t, limit))
+                                allowed[field][:-1], index[:-1], data.t,
+                                f"{limit} + |alpha|/tau z's" if field == LAG_STATE else limit))
         if data.truth is not None:
             closed, _ = runner.trace(inputs)
             rows.append(accuracy_row(self.name, closed["force"], expected["force"],

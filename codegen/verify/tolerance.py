@@ -6,7 +6,10 @@ order of sums and in sqrt chains against `**`). float32: 16 float32 ULP of the m
 the terms (for the force, the pressure terms u = A (p_r - n p_l) are larger than the result),
 plus the exact effect of float32's rounding of e = x - x1_hat (and so of sign e) on the
 injection terms: near e = 0, |e|^(k/N) is steep and sign e may flip, and the fields the
-injections feed move by the difference of those terms for the two values of e.
+injections feed move by the difference of those terms for the two values of e. The
+frictional lag's next state f + (Ts/tau) (... + alpha (z - z_prev)/Ts - f) takes the
+presliding state z's error times |alpha| / tau, which a short lag makes large (tau = Ts:
+6000 N per unit of z with the paper's alpha): f is allowed that on top of z's own allowance.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ import numpy as np
 from codegen.model.blocks import StepModel
 
 ULPS = {"float64": 64.0, "float32": 16.0}
+#: The frictional lag's state and the presliding state whose next value (z) it takes.
+LAG_STATE, PRESLIDING_STATE = "fr_f", "fr_z_prev"
 EPS = {"float64": float(np.finfo(np.float64).eps), "float32": float(np.finfo(np.float32).eps)}
 
 
@@ -67,4 +72,7 @@ def per_step_tolerance(target: str, model: StepModel, inputs: dict[str, np.ndarr
             scale += float(np.max(p["A"] * (np.abs(inputs["p_r"])
                                             + p["n"] * np.abs(inputs["p_l"]))))
         allowed[field] = unit * scale + jumps.get(field, np.zeros(count))
+    if LAG_STATE in allowed and PRESLIDING_STATE in allowed and {"alpha", "tau"} <= p.keys():
+        allowed[LAG_STATE] = (allowed[LAG_STATE]
+                              + abs(p["alpha"]) / p["tau"] * allowed[PRESLIDING_STATE])
     return allowed
