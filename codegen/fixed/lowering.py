@@ -381,8 +381,20 @@ class Lowering(OneSignalBounds):
                          interval, error=operand.error, own=operand.own)
 
     def _bounded_frac(self, operand: Operand, most: int) -> Operand:
-        """The operand with at most `most` (and at least 0) fractional bits, for a kernel."""
+        """The operand with at most `most` (and at least 0) fractional bits, for a kernel: an
+        argument beyond a word with 0 fractional bits (2^31) is refused, naming it."""
         frac = min(max(operand.fmt.frac_bits, 0), most)
+        if frac > operand.fmt.frac_bits and not QFormat(frac).holds(
+                operand.reached.low, operand.reached.high):
+            reached = operand.reached
+            raise FormatError(
+                f"{self.context}: the argument of a root, exp or log reaches "
+                f"[{reached.low:.4g}, {reached.high:.4g}], beyond the +-2^31 that the q31 "
+                "kernels take: this configuration's values are too large for 32-bit words "
+                "there; allowed: values that keep it smaller (for a differentiator's root of "
+                "|e|: a smaller L, a higher sampling.fs or narrower [ranges]; for the Stribeck "
+                "curve's exp: a friction.V nearer the velocity range or a smaller delta), or "
+                "a float target")
         return self.to_format(operand, QFormat(frac)) if frac != operand.fmt.frac_bits else operand
 
     def finish(self, operand: Operand, fmt: QFormat, target: str | None,

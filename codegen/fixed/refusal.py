@@ -17,6 +17,10 @@ FORCE_LSB_LIMIT = 2.0**-4
 #: A state that tracks an input (initialised from it, as x1_hat tracks x) must resolve the
 #: input's declared range to this many bits, or e = x - x1_hat loses its meaning.
 TRACKING_BITS = 20
+#: The frictional lag's state, and the share of the force range above which the refusal of a
+#: coarse force names the friction bound first (rather than the pressure ranges).
+FRICTION_STATE = "fr_f"
+FRICTION_SHARE = 0.25
 #: The largest steady-state error of the force at a constant load, against float64, as a
 #: fraction of the force output's range: what the filter's quantised DC gain and its
 #: rounding through the recursion may cost (`steady_state.py`).
@@ -61,11 +65,17 @@ def refuse_imprecise(program: StepProgram, fixed: FixedProgram) -> None:
     force = next(s for s in fixed.outputs if s.name == "force")
     if force.fmt.lsb > FORCE_LSB_LIMIT:
         needed = math.ceil(math.log2(force.interval.magnitude / FORCE_LSB_LIMIT)) + 1
+        lag = next((s for s in fixed.states if s.name == FRICTION_STATE), None)
+        advice = ("declare narrower pressure [ranges] (p_r, p_l), or a narrower ranges.F")
+        if lag is not None and lag.interval.magnitude > FRICTION_SHARE * force.interval.magnitude:
+            advice = (f"the friction bound alone is +-{lag.interval.magnitude:.4g} N ({lag.source}"
+                      "): lower it (friction.Fs, sigma, alpha or s, a narrower ranges.v, a "
+                      f"longer friction.tau), or {advice}")
         raise FormatError(
             f"{program.name}: the force output spans [{force.interval.low:.4g}, "
             f"{force.interval.high:.4g}] N, which needs {needed} bits at an LSB of "
             f"{FORCE_LSB_LIMIT:g} N but gets {force.fmt} (LSB {force.fmt.lsb:g} N) in 32; "
-            "declare narrower pressure [ranges] (p_r, p_l), or a narrower ranges.F")
+            + advice)
 
 
 def refuse_unsteady(name: str, fixed: FixedProgram, bound: SteadyBound) -> None:

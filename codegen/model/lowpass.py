@@ -67,7 +67,10 @@ def check_dc_gain(filt: FilterConfig, Ts: float, target: str) -> None:
 
 
 def lowpass(filt: FilterConfig, Ts: float, name: str, input_expr: sp.Expr) -> LinearFilter:
-    """The discretised G applied to `input_expr`; its output is the signal `name`."""
+    """The discretised G applied to `input_expr`; its output is the signal `name`. A filter
+    whose float64 coefficients already miss its DC gain is refused here, for every target
+    (before its l1 gain or the q31 ranges are computed from poles at z = 1)."""
+    check_dc_gain(filt, Ts, "float64")
     b, a = discretise(filt, Ts)
     return LinearFilter(
         name=name,

@@ -8,6 +8,7 @@ the printed code uses so that the template includes exactly those.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,12 +31,14 @@ class FloatType:
 
     def literal(self, value: float) -> str:
         """The shortest literal that reads back as exactly this value in the type."""
-        finite = np.isfinite(value) and abs(value) <= np.finfo(self.numpy).max
-        number = self.numpy(value) if finite else None  # no numpy overflow warning
-        if number is None:
+        with np.errstate(over="ignore"):  # an overflow is the error below, not a warning
+            number = self.numpy(value)
+        if not (math.isfinite(value) and np.isfinite(number)):
             raise UserError(
                 f"the constant {value!r} of the generated code does not fit a C {self.c_name}; "
-                "change the configuration values that produce it"
+                f"allowed: configuration values whose folded constants (products and powers "
+                f"of parameters, such as (1/friction.V)^delta) stay within "
+                f"{float(np.finfo(self.numpy).max):.3g}"
             )
         if number == 0 or 1e-4 <= abs(number) < 1e16:
             text = np.format_float_positional(number, unique=True, trim="0")

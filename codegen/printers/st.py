@@ -13,6 +13,7 @@ roots), and anything else is refused with a message naming the node.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from decimal import ROUND_FLOOR, Decimal
 
@@ -39,11 +40,14 @@ class StType:
     def number(self, value: float) -> str:
         """The shortest decimal that reads back as exactly this value in the type, in ST's
         real-literal syntax (a digit on both sides of the point, exponent with E)."""
-        number = self.numpy(value)
-        if not np.isfinite(number):
+        with np.errstate(over="ignore"):  # an overflow is the error below, not a warning
+            number = self.numpy(value)
+        if not (math.isfinite(value) and np.isfinite(number)):
             raise UserError(
                 f"the constant {value!r} of the generated code does not fit an ST {self.name}; "
-                "change the configuration values that produce it"
+                "allowed: configuration values whose folded constants (products and powers "
+                "of parameters, such as (1/friction.V)^delta) stay within "
+                f"{float(np.finfo(self.numpy).max):.3g}"
             )
         if number == 0 or 1e-4 <= abs(number) < 1e16:
             text = np.format_float_positional(number, unique=True, trim="0")
