@@ -1,15 +1,60 @@
 """Writing files all or nothing (generated code, plots, tables, a tuned configuration): a
-failure leaves the previous output as it was, and no temporary behind."""
+failure or an interrupt leaves the previous output as it was, and no temporary behind; no
+output may be one of the command's inputs."""
 
 from __future__ import annotations
 
 import os
+import re
+import signal
 import stat
+import threading
+from collections.abc import Sequence
 from contextlib import suppress
 from functools import partial
 from pathlib import Path
+from types import FrameType, TracebackType
 
 from codegen.errors import UserError
+
+#: The signals that would stop a run between two renames; held while files are replaced.
+HELD_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, name))
+#: The temporaries and backups write_files makes beside a file: .NAME.tmp-PID, .NAME.old-PID
+_OWN_TEMPORARY = re.compile(r"\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>[0-9]+)")
+
+
+def check_not_inputs(inputs: Sequence[str | Path | None],
+                     outputs: Sequence[str | Path | None]) -> None:
+    """Refuse an output that is one of the inputs, or two outputs that are one file.
+
+    "The same file" is the same device and inode (so through symlinks and hard links too)
+    for files that exist, the same resolved path for those that do not yet. Entries that
+    are None (an option not given) are skipped. Every command calls this before its work
+    with all the files it reads and all it writes.
+    """
+    seen: dict[tuple[int, int] | str, str] = {}
+    for given in inputs:
+        if given is not None and (key := _identity(Path(given))) is not None:
+            seen.setdefault(key, f"the input {given}")
+    for given in outputs:
+        if given is None:
+            continue
+        key = _identity(Path(given))
+        if key is None:
+            key = os.path.realpath(given)
+        if key in seen:
+            raise UserError(f"cannot write {given}: it is {seen[key]} (the same file); "
+                            "give another output path; nothing was changed")
+        seen[key] = f"already the output {given}"
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    try:
+        status = path.stat()
+    except (OSError, ValueError):
+        return None
+    return status.st_dev, status.st_ino
 
 
 def check_writable(paths: list[Path]) -> None:
@@ -43,35 +88,135 @@ def write_files(files: dict[Path, str | bytes]) -> list[Path]:
     Files whose content is unchanged are not touched. Returns the paths actually written.
     Either every changed file is replaced or none is: an existing file is first moved to a
     backup beside it, and any failure puts every backup back, removes every temporary and
-    the directories made for them, and raises one UserError.
+    the directories made for them, and raises one UserError. SIGINT, SIGTERM and SIGHUP are
+    held meanwhile: one that comes while temporaries are written undoes them, one that comes
+    during the renames waits for the last; either is then acted on as it would have been.
+    Temporaries that a killed run left in these directories are cleaned up first.
     """
-    changed = {p: text for p, text in files.items() if not _same_content(p, text)}
-    check_writable(list(changed))
-    made_dirs: list[Path] = []
-    temporaries: dict[Path, Path] = {}
-    backups: dict[Path, Path] = {}
-    placed: list[Path] = []
-    try:
-        for path, text in changed.items():
-            _make_parents(path.parent, made_dirs)
-            temp = _beside(path, "tmp")
-            with open(temp, "wb") as handle:
-                temporaries[path] = temp  # it exists from here on
-                handle.write(text if isinstance(text, bytes) else text.encode("utf-8"))
-        for path in changed:
-            if path.exists():
-                backup = _beside(path, "old")
-                os.replace(path, backup)
-                backups[path] = backup
-        for path, temp in temporaries.items():
-            os.replace(temp, path)
-            placed.append(path)
-    except OSError as err:
-        _roll_back(placed, backups, temporaries, made_dirs)
-        raise _refusal(Path(err.filename) if err.filename else None, err) from None
-    for backup in backups.values():
-        backup.unlink(missing_ok=True)
+    with _HeldSignals() as held:
+        _clean_up_after_dead_runs({path.parent for path in files})
+        changed = {p: text for p, text in files.items() if not _same_content(p, text)}
+        check_writable(list(changed))
+        made_dirs: list[Path] = []
+        temporaries: dict[Path, Path] = {}
+        backups: dict[Path, Path] = {}
+        placed: list[Path] = []
+        stopped = False
+        try:
+            for path, text in changed.items():
+                if held.pending:  # nothing is replaced yet: stop here
+                    raise _SignalledError
+                _make_parents(path.parent, made_dirs)
+                temp = _beside(path, "tmp")
+                with open(temp, "wb") as handle:
+                    temporaries[path] = temp  # it exists from here on
+                    handle.write(text if isinstance(text, bytes) else text.encode("utf-8"))
+            for path in changed:
+                if path.exists():
+                    backup = _beside(path, "old")
+                    os.replace(path, backup)
+                    backups[path] = backup
+            for path, temp in temporaries.items():
+                os.replace(temp, path)
+                placed.append(path)
+        except _SignalledError:
+            _roll_back(placed, backups, temporaries, made_dirs)
+            stopped = True
+        except OSError as err:
+            _roll_back(placed, backups, temporaries, made_dirs)
+            raise _refusal(Path(err.filename) if err.filename else None, err) from None
+        for backup in backups.values():
+            backup.unlink(missing_ok=True)
+    if stopped:  # the signal's handler did not end the run: say that nothing was written
+        raise UserError(f"interrupted by {signal.Signals(held.pending[0]).name} while "
+                        "writing; nothing was changed")
     return list(changed)
+
+
+class _SignalledError(Exception):
+    """A held signal came before the first rename."""
+
+
+class _HeldSignals:
+    """While entered, SIGINT, SIGTERM and SIGHUP are recorded instead of acted on (unless
+    ignored); on exit the previous handlers come back and each recorded signal is raised
+    again, so that a Ctrl-C still stops the command, after the files are consistent.
+    `pending` lists the signals recorded so far. Only the main thread can hold signals;
+    elsewhere nothing is held."""
+
+    def __init__(self) -> None:
+        self.pending: list[int] = []
+        self._previous: dict[int, signal.Handlers | object] = {}
+
+    def __enter__(self) -> _HeldSignals:
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        try:
+            for number in HELD_SIGNALS:
+                previous = signal.getsignal(number)
+                if previous is None or previous == signal.SIG_IGN:
+                    continue  # a handler not set from Python, or ignored: left as it is
+                self._previous[number] = previous
+                signal.signal(number, self._hold)
+        except BaseException:
+            self._restore()
+            raise
+        return self
+
+    def _hold(self, number: int, frame: FrameType | None) -> None:
+        self.pending.append(number)
+
+    def _restore(self) -> None:
+        for number, previous in self._previous.items():
+            signal.signal(number, previous)  # type: ignore[arg-type]
+        self._previous = {}
+
+    def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        self._restore()
+        for number in dict.fromkeys(self.pending):
+            signal.raise_signal(number)  # its handler runs now; a KeyboardInterrupt leaves
+
+
+def _clean_up_after_dead_runs(directories: set[Path]) -> None:
+    """Remove the temporaries (.NAME.tmp-PID) of runs that no longer exist, and put back a
+    backup (.NAME.old-PID) whose file is missing, or remove it when the file is there: what
+    a run killed without warning (SIGKILL, power loss) leaves. Files of a live process and
+    every other name are left alone."""
+    for directory in directories:
+        try:
+            entries = list(directory.iterdir())
+        except OSError:
+            continue  # not there yet, or unreadable: write_files reports what matters
+        for entry in entries:
+            own = _OWN_TEMPORARY.fullmatch(entry.name)
+            if own is None or _alive(int(own["pid"])) or not _regular(entry):
+                continue
+            original = entry.with_name(own["name"])
+            with suppress(OSError):
+                if own["kind"] == "old" and not original.exists():
+                    os.replace(entry, original)
+                else:
+                    entry.unlink()
+
+
+def _regular(path: Path) -> bool:
+    try:
+        return stat.S_ISREG(path.lstat().st_mode)
+    except OSError:
+        return False
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
 
 
 def _beside(path: Path, kind: str) -> Path:

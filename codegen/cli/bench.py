@@ -54,7 +54,7 @@ from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower import lower_program
 from codegen.generate import TARGETS, fixed_programs, generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
-from codegen.output import check_writable, write_files
+from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.program import build_program
 from codegen.reference import run_reference
 from firmware_sim.budget import check_budget
@@ -500,6 +500,7 @@ def _lines(prefix: str, value: object) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if args.out:
+        check_not_inputs([args.config], [args.out])
         check_writable([Path(args.out)])  # now, not after the whole bench
     if args.variants:
         report = variants(config)

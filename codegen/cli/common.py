@@ -1,5 +1,6 @@
-"""What every command shares: one error message and exit status 2 for bad input, JSON and
-text output of figures, and a progress bar only on a terminal."""
+"""What every command shares: one error message and exit status 2 for bad input, one line
+and exit status 128 + N for an interrupt by signal N, JSON and text output of figures, and a
+progress bar only on a terminal."""
 
 from __future__ import annotations
 
@@ -7,8 +8,12 @@ import argparse
 import json
 import math
 import re
+import signal
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from types import FrameType
 from typing import Any, NoReturn
 
 import numpy as np
@@ -46,12 +51,50 @@ def option_error(message: str) -> str:
 
 def report_errors(command: str, run: Callable[[argparse.Namespace], int],
                   args: argparse.Namespace) -> int:
-    """Run a command; a UserError becomes one line on stderr and exit status 2."""
+    """Run a command; a UserError becomes one line on stderr and exit status 2, an
+    interrupt (Ctrl-C, SIGTERM, SIGHUP) one line and 128 + the signal's number. Files are
+    written by codegen.output.write_files, which finishes or undoes a write before an
+    interrupt stops the command, so the line can say that none is half-written."""
     try:
-        return run(args)
+        with _signals_as_interrupts():
+            return run(args)
     except UserError as err:
         print(f"{command}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as stop:
+        number = stop.signal if isinstance(stop, Interrupted) else signal.SIGINT
+        print(f"{command}: interrupted by {signal.Signals(number).name}; every output "
+              "file is as it was or completely written", file=sys.stderr)
+        return 128 + number
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised as Ctrl-C's KeyboardInterrupt is, with its number."""
+
+    def __init__(self, number: int) -> None:
+        super().__init__(number)
+        self.signal = number
+
+
+def _interrupt(number: int, frame: FrameType | None) -> None:
+    raise Interrupted(number)
+
+
+@contextmanager
+def _signals_as_interrupts() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise Interrupted while a command runs (unless ignored), so that
+    they stop it the way Ctrl-C does; the previous handlers come back afterwards."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for name in ("SIGTERM", "SIGHUP"):
+            number = getattr(signal, name, None)
+            if number is not None and signal.getsignal(number) == signal.SIG_DFL:
+                previous[number] = signal.signal(number, _interrupt)
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def plain(value: Any) -> Any:

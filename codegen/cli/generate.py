@@ -14,7 +14,7 @@ from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_
 from codegen.fixed.explain import explain
 from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all, selecting
 from codegen.model.estimators import build_models
-from codegen.output import write_files
+from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
 from codegen.verify.recordings import SCENARIOS, outside_ranges, recording
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--recording, --scenario and --samples choose the test bench's "
                             "samples: use them with --testbench")
         files = render_all(config, targets, args.estimator, lowered=lowered)
-        written = write_files({Path(args.out) / rel: text for rel, text in files.items()})
+        written = _write(args, {Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
     if args.explain:
         if not lowered:  # the test bench's path renders on its own
@@ -126,7 +126,14 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
                               regenerate)
     out = Path(args.out)
     files = {out / rel: text for rel, text in {**rendered, **benches}.items()}
-    return write_files(files), len(files)
+    return _write(args, files), len(files)
+
+
+def _write(args: argparse.Namespace, files: dict[Path, str]) -> list[Path]:
+    """write_files, after refusing a file of the run that is its configuration or
+    recording."""
+    check_not_inputs([args.config, args.recording], list(files))
+    return write_files(files)
 
 
 def main(argv: list[str] | None = None) -> int:

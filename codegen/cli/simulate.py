@@ -18,7 +18,7 @@ from codegen.design.l_search import reference_derivative
 from codegen.errors import UserError
 from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
-from codegen.output import check_writable, write_files
+from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.printers.st import ST_TYPES
 from codegen.reference import run_reference
 from codegen.verify.recordings import built_in
@@ -150,8 +150,10 @@ def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     out = Path(args.out)
     names = ["metrics.csv", "velocity.png", "force.png", "force_error.png"]
-    check_writable([*(out / n for n in names),
-                    *([Path(args.save_recording)] if args.save_recording else [])])
+    outputs = [*(out / n for n in names),
+               *([Path(args.save_recording)] if args.save_recording else [])]
+    check_not_inputs([args.config, args.recording], outputs)
+    check_writable(outputs)
     data = _data(args, config)
     runners = list(dict.fromkeys(args.target))
     paper = paper_semantics(config) if args.paper else None

@@ -21,7 +21,7 @@ from codegen.design.l_search import EXPECTED_SEARCH_STEPS, LSearch, search_L
 from codegen.design.lowpass import butterworth, gain_at
 from codegen.design.placement import placement_report
 from codegen.errors import UserError
-from codegen.output import check_writable, write_files
+from codegen.output import check_not_inputs, check_writable, write_files
 from firmware_sim.recording import declared_ranges, load_csv
 from firmware_sim.scenarios import Scenario
 
@@ -221,8 +221,11 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--plot and --curve show the L search: give --recording CSV")
     estimators = ["sta", "hosm"] if args.estimator == "both" else [args.estimator]
     several = args.estimator == "both"
-    check_writable([*(_output_path(p, e, several) for p in (args.plot, args.curve) if p
-                      for e in estimators), *([Path(args.write)] if args.write else [])])
+    shown = [_output_path(p, e, several) for p in (args.plot, args.curve) if p
+             for e in estimators]
+    check_not_inputs([args.config, args.recording], shown)
+    check_not_inputs([args.recording], [*shown, args.write])  # --write may update --config
+    check_writable([*shown, *([Path(args.write)] if args.write else [])])
     searched: dict[str, LSearch] = {}
     if args.recording:
         recording = shortened(load_csv(args.recording, fs=config.fs,

@@ -9,7 +9,8 @@ from pathlib import Path
 
 from codegen.cli.common import dump_json
 from codegen.config import load_config
-from codegen.output import write_files
+from codegen.output import check_not_inputs, write_files
+from codegen.verify.directory import target_directory
 from codegen.verify.recordings import SCENARIOS, recording
 from codegen.verify.report import figures, junit, text
 from codegen.verify.run import CORES, TARGETS, verify
@@ -45,6 +46,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
+    directory = target_directory(Path(args.generated), args.target)
+    check_not_inputs([args.config, args.recording, *sorted(directory.iterdir())], [args.junit])
     config = load_config(args.config)
     data = recording(config, args.recording, args.scenario)
     result = verify(config, Path(args.generated), args.target, data, args.core)
