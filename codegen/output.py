@@ -104,13 +104,13 @@ def write_files(files: dict[Path, str | bytes]) -> list[Path]:
         stopped = False
         try:
             for path, text in changed.items():
-                if held.pending:  # nothing is replaced yet: stop here
-                    raise _SignalledError
+                _stop_if_signalled(held)
                 _make_parents(path.parent, made_dirs)
                 temp = _beside(path, "tmp")
                 with open(temp, "wb") as handle:
                     temporaries[path] = temp  # it exists from here on
                     handle.write(text if isinstance(text, bytes) else text.encode("utf-8"))
+            _stop_if_signalled(held)  # the last moment at which nothing is replaced yet
             for path in changed:
                 if path.exists():
                     backup = _beside(path, "old")
@@ -135,6 +135,11 @@ def write_files(files: dict[Path, str | bytes]) -> list[Path]:
 
 class _SignalledError(Exception):
     """A held signal came before the first rename."""
+
+
+def _stop_if_signalled(held: _HeldSignals) -> None:
+    if held.pending:
+        raise _SignalledError
 
 
 class _HeldSignals:
