@@ -8,6 +8,8 @@ from pathlib import Path
 
 import jinja2
 
+from codegen import quoting
+
 
 def templates_dir() -> Path:
     """The `codegen.templates` package data of an install, or templates/ of a checkout."""
@@ -22,7 +24,9 @@ def templates_dir() -> Path:
 
 @cache
 def environment() -> jinja2.Environment:
-    return jinja2.Environment(
+    """The templates' environment; text from outside goes through the filter of its file's
+    language (codegen/quoting.py)."""
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(templates_dir()),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -30,6 +34,9 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    env.filters.update(c_comment=quoting.c_comment, cmake_comment=quoting.cmake_comment,
+                       xml_text=quoting.xml_text)
+    return env
 
 
 def render(template: str, **context: object) -> str:

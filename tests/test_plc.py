@@ -416,7 +416,8 @@ def test_readme_figures_are_the_generated_blocks():
 
 def test_a_comment_cannot_close_itself():
     """A meaning or preamble text with `*)` in it would end the ST comment early."""
-    from codegen.backends.st import StVariable, comment_text
+    from codegen.backends.st import StVariable
+    from codegen.quoting import st_comment
 
-    assert comment_text("s*(x) (*note*)") == "s*(x) ( *note* )"
+    assert st_comment("s*(x) (*note*)") == "s*(x) ( *note* )"
     assert StVariable("v", "REAL", "a *) b").comment == "a * ) b"

@@ -61,13 +61,17 @@ def test_the_default_configuration_keeps_its_line_and_the_test_bench_names_its_d
         "--samples 100"}
 
 
-def test_a_path_that_would_close_the_comment_is_refused(tmp_path):
+def test_a_path_that_would_close_the_comment_is_quoted_and_still_runs(tmp_path):
+    """`*/` in the path is split by an empty pair of quotes (codegen/quoting.py), so that no
+    comment ends early and the line, run by a shell, gives the same files."""
     (tmp_path / "a*").mkdir()
     (tmp_path / "heavy.toml").write_text(HEAVY)
-    result = run(tmp_path, ["generate", "--target", "float64", "--config", "a*/../heavy.toml",
-                            "--out", "o"])
-    assert result.returncode == 2
-    assert result.stderr.splitlines() == [
-        "generate: error: --config 'a*/../heavy.toml': the path goes into the generated "
-        "files' comments; allowed: printable ASCII without */, (* or *)"]
-    assert not (tmp_path / "o").exists()
+    made = run(tmp_path, ["generate", "--target", "float64", "--config", "a*/../heavy.toml",
+                          "--out", "o"])
+    assert made.returncode == 0, made.stderr
+    command = "generate --target float64 --config 'a*''/../heavy.toml'"
+    assert regenerate_lines(tmp_path / "o") == {command}
+    assert shlex.split(command) == ["generate", "--target", "float64", "--config",
+                                    "a*/../heavy.toml"]
+    assert run(tmp_path, shlex.split(command)).returncode == 0
+    assert tree(tmp_path / "generated") == tree(tmp_path / "o")

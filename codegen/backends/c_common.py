@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import re
-import shlex
 from dataclasses import dataclass
 
 from codegen import __version__
 from codegen.config import Config
-from codegen.errors import UserError
 from codegen.program import StepProgram
+from codegen.quoting import shell_word
 
 INPUT_UNITS = {"x": ("m", "piston stroke"), "p_r": ("Pa", "full-side chamber pressure"),
                "p_l": ("Pa", "rod-side chamber pressure")}
@@ -53,23 +51,15 @@ class Field:
     comment: str
 
 
-#: what a path may hold to stand in a comment of every target: printable ASCII that closes
-#: no C (*/), Structured Text ((* *)) or CMake (a line) comment
-_COMMENT_SAFE = re.compile(r"[ -~]*")
-_COMMENT_CLOSERS = ("*/", "(*", "*)")
-
-
 def regenerate_command(config: Config, target: str, *extra: str) -> str:
     """The command that regenerates these files: the target, the configuration file as the
-    user named it and the estimator selection when not all, then `extra` options. The one
-    definition every target's preamble uses; the same request gives the same bytes."""
+    user named it (a shell word, codegen/quoting.py) and the estimator selection when not
+    all, then `extra` options. The one definition every target's preamble uses; the same
+    request gives the same bytes."""
     words = ["generate", "--target", target]
     path = config.provenance.path
     if path is not None:
-        if not _COMMENT_SAFE.fullmatch(path) or any(c in path for c in _COMMENT_CLOSERS):
-            raise UserError(f"--config {path!r}: the path goes into the generated files' "
-                            "comments; allowed: printable ASCII without */, (* or *)")
-        words += ["--config", shlex.quote(path)]
+        words += ["--config", shell_word(path)]
     if config.provenance.estimator != "all":
         words += ["--estimator", config.provenance.estimator]
     return " ".join([*words, *extra])

@@ -30,6 +30,7 @@ from codegen.model.blocks import StepModel, non_finite_bit
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
+from codegen.quoting import st_comment
 from codegen.reference import run_reference
 from codegen.rendering import render
 from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
@@ -42,11 +43,6 @@ RESET = "reset"
 INITIALISED = "initialised"
 
 
-def comment_text(text: str) -> str:
-    """Text that cannot end or nest an ST comment `(* ... *)`."""
-    return text.replace("(*", "( *").replace("*)", "* )")
-
-
 @dataclass(frozen=True)
 class StVariable:
     name: str
@@ -56,7 +52,7 @@ class StVariable:
     elements: tuple[str, ...] | None = None  # the initial values of an ARRAY
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "comment", comment_text(self.comment))
+        object.__setattr__(self, "comment", st_comment(self.comment))
 
 
 @dataclass(frozen=True)
@@ -442,14 +438,14 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
              "reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each "
              "output, and the status word equal; absolute tolerances are fractions of each "
              "output's peak over the bench.", *window_notes(bench_windows)]
-    head = [comment_text(line) for line in head]
+    head = [st_comment(line) for line in head]
     fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
                      notes=[f"Standard functions used: only SQRT, EXP, LN and ABS; "
                             "non-finite inputs are detected as ABS(v) > the largest "
                             f"{st_type.name} (IEEE 754 comparison)."])
     tb_text = render("estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
-                     blocks=tb_blocks, body=tb_body, notes=[comment_text(n) for n in notes])
+                     blocks=tb_blocks, body=tb_body, notes=[st_comment(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,
              "body": "\n".join(fb_body), "documentation": program.description},
             {"name": tb_name, "type": "program", "blocks": tb_blocks,

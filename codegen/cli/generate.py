@@ -16,6 +16,7 @@ from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all, se
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
+from codegen.quoting import shell_word
 from codegen.verify.recordings import SCENARIOS, outside_ranges, recording
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 from firmware_sim.scenarios import PAPER_SCENARIOS
@@ -114,7 +115,7 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
         raise UserError(f"--testbench writes C test benches; allowed with --target "
                         f"{', '.join(C_TARGETS)} or all")
     data = recording(config, args.recording, args.scenario or "trapezoid")
-    source = (f"--recording {args.recording}" if args.recording
+    source = (f"--recording {shell_word(args.recording)}" if args.recording
               else f"--scenario {args.scenario or 'trapezoid'}")
     samples = sample_count(data, c_targets, args.samples, source)
     regenerate = regenerate_command(selecting(config, args.estimator), args.target,

@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import asdict
 from typing import Any
 
+from codegen.quoting import printable
 from codegen.verify.compare import Row
 from codegen.verify.run import Verification
 
@@ -65,6 +66,6 @@ def junit(result: Verification, seconds: float) -> str:
                                         type="mismatch")
                 failure.text = (f"max abs diff {r.max_diff:.6g}, RMS {r.rms_diff:.6g} {r.unit}"
                                 f", allowed: {r.limit}, over {r.samples} samples of "
-                                f"{result.recording}")
+                                f"{printable(result.recording)}")
     ET.indent(suites)
     return ET.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
