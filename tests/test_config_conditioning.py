@@ -37,7 +37,7 @@ def test_the_bound_is_tau_equal_to_ts():
     """Ts = tau (the lag reaches its target in one step, monotone) is accepted; any shorter
     tau is not."""
     config_from_dict({"friction": {"tau": 0.0005}})
-    with pytest.raises(UserError, match="friction.tau"):
+    with pytest.raises(UserError, match=r"friction\.tau"):
         config_from_dict({"friction": {"tau": 0.0005 * (1 - 1e-9)}})
 
 

@@ -14,8 +14,9 @@ from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_
 from codegen.fixed.explain import explain
 from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all, selecting
 from codegen.model.estimators import build_models
-from codegen.output import write_files
+from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
+from codegen.quoting import shell_word
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--recording, --duty-cycle, --scenario and --samples choose the "
                             "test bench's samples: use them with --testbench")
         files = render_all(config, targets, args.estimator, lowered=lowered)
-        written = write_files({Path(args.out) / rel: text for rel, text in files.items()})
+        written = _write(args, {Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
     if args.explain:
         if not lowered:  # the test bench's path renders on its own
@@ -123,8 +124,8 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
         raise UserError(f"--testbench writes C test benches; allowed with --target "
                         f"{', '.join(C_TARGETS)} or all")
     data = recording(config, args.recording, args.scenario or "trapezoid", args.duty_cycle)
-    source = (f"--recording {args.recording}" if args.recording
-              else f"--duty-cycle {args.duty_cycle}" if args.duty_cycle
+    source = (f"--recording {shell_word(args.recording)}" if args.recording
+              else f"--duty-cycle {shell_word(args.duty_cycle)}" if args.duty_cycle
               else f"--scenario {args.scenario or 'trapezoid'}")
     samples = sample_count(data, c_targets, args.samples, source)
     regenerate = regenerate_command(selecting(config, args.estimator), args.target,
@@ -136,7 +137,14 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
                               regenerate)
     out = Path(args.out)
     files = {out / rel: text for rel, text in {**rendered, **benches}.items()}
-    return write_files(files), len(files)
+    return _write(args, files), len(files)
+
+
+def _write(args: argparse.Namespace, files: dict[Path, str]) -> list[Path]:
+    """write_files, after refusing a file of the run that is its configuration or
+    recording."""
+    check_not_inputs([args.config, args.recording], list(files))
+    return write_files(files)
 
 
 def main(argv: list[str] | None = None) -> int:

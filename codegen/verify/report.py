@@ -11,6 +11,7 @@ from typing import Any
 
 from codegen.config import AccuracyConfig
 from codegen.design.score import required, verdict
+from codegen.quoting import printable
 from codegen.verify.compare import Row
 from codegen.verify.run import Accuracy, Verification
 
@@ -94,7 +95,7 @@ def junit(result: Verification, seconds: float) -> str:
                                         type="mismatch")
                 failure.text = (f"max abs diff {r.max_diff:.6g}, RMS {r.rms_diff:.6g} {r.unit}"
                                 f", allowed: {r.limit}, over {r.samples} samples of "
-                                f"{result.recording}")
+                                f"{printable(result.recording)}")
         for a in mine:
             case = ET.SubElement(suite, "testcase", classname=f"{estimator}.{result.target}",
                                  name=ACCURACY_CASE)
@@ -102,6 +103,6 @@ def junit(result: Verification, seconds: float) -> str:
                 failure = ET.SubElement(case, "failure", message="; ".join(a.misses),
                                         type="accuracy")
                 failure.text = (f"{a.score.text()}; required: {required(result.requirement)}; "
-                                f"on {result.recording}")
+                                f"on {printable(result.recording)}")
     ET.indent(suites)
     return ET.tostring(suites, encoding="unicode", xml_declaration=True) + "\n"
