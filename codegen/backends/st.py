@@ -30,9 +30,10 @@ from codegen.model.blocks import StepModel, non_finite_bit
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
+from codegen.quoting import st_comment
+from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
-from firmware_sim.scenarios import PAPER_SCENARIOS, Scenario
 
 #: Samples of the test bench (at fs): the first second of the paper's trapezoid scenario
 #: at 2 kHz, which starts a move under a rising load.
@@ -40,11 +41,6 @@ TESTBENCH_SAMPLES = 2000
 TESTBENCH_SCENARIO = "trapezoid"
 RESET = "reset"
 INITIALISED = "initialised"
-
-
-def comment_text(text: str) -> str:
-    """Text that cannot end or nest an ST comment `(* ... *)`."""
-    return text.replace("(*", "( *").replace("*)", "* )")
 
 
 @dataclass(frozen=True)
@@ -56,7 +52,7 @@ class StVariable:
     elements: tuple[str, ...] | None = None  # the initial values of an ARRAY
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "comment", comment_text(self.comment))
+        object.__setattr__(self, "comment", st_comment(self.comment))
 
 
 @dataclass(frozen=True)
@@ -197,6 +193,8 @@ def function_block(program: StepProgram, config: Config, st_type: StType
 @lru_cache(maxsize=4)
 def _testbench_scenario(config: Config) -> Scenario:
     """The bench's scenario, simulated once for both estimators and both types."""
+    from firmware_sim.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
+
     duration = TESTBENCH_SAMPLES / config.fs
     return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
 
@@ -442,14 +440,14 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
              "reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each "
              "output, and the status word equal; absolute tolerances are fractions of each "
              "output's peak over the bench.", *window_notes(bench_windows)]
-    head = [comment_text(line) for line in head]
+    head = [st_comment(line) for line in head]
     fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
                      notes=[f"Standard functions used: only SQRT, EXP, LN and ABS; "
                             "non-finite inputs are detected as ABS(v) > the largest "
                             f"{st_type.name} (IEEE 754 comparison)."])
     tb_text = render("estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
-                     blocks=tb_blocks, body=tb_body, notes=[comment_text(n) for n in notes])
+                     blocks=tb_blocks, body=tb_body, notes=[st_comment(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,
              "body": "\n".join(fb_body), "documentation": program.description},
             {"name": tb_name, "type": "program", "blocks": tb_blocks,

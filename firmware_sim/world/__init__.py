@@ -1,1 +1,1 @@
-"""The simulated world the estimators run in: what the machine's sensors are and do."""
+"""The simulated world: machines, sensors and duty cycles with exact ground truth."""
