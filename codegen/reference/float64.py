@@ -107,9 +107,10 @@ def _depends_on(expr: sp.Basic, names: set[str]) -> bool:
 
 def run_variants(models: list[StepModel], inputs: dict[str, np.ndarray]) -> ReferenceResult:
     """Run models that differ only in their parameter values and filter coefficients (one
-    model built from each of several configurations of the same structure) on the same
-    inputs [T], in one batch: column b of the result is models[b]'s run, as run_reference
-    would give it alone."""
+    model built from each of several configurations of the same structure) in one batch, on
+    the same inputs [T] or on inputs [T, B] with column b for models[b] (a model may be
+    listed once per run it makes): column b of the result is models[b]'s run, as
+    run_reference would give it alone."""
     first = models[0]
     shape = _structure(first)
     for other in models[1:]:
@@ -121,8 +122,13 @@ def run_variants(models: list[StepModel], inputs: dict[str, np.ndarray]) -> Refe
                                      and s.name == step.name) for m in models]
                     for step in first.steps if isinstance(step, LinearFilter)}
     batch = len(models)
-    wide = {k: np.broadcast_to(np.asarray(v, dtype=np.float64)[:, None], (len(v), batch))
-            for k, v in inputs.items()}
+    wide = {}
+    for name, values in inputs.items():
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim == 2 and values.shape[1] != batch:
+            raise ValueError(f"input {name}: {values.shape[1]} columns for {batch} models")
+        wide[name] = (values if values.ndim == 2
+                      else np.broadcast_to(values[:, None], (len(values), batch)))
     return run_reference(replace(first, parameters=parameters), wide,
                          _filters_by_column=coefficients)
 
