@@ -93,13 +93,18 @@ def test_defaults_are_the_papers_and_leave_the_digest_alone():
     assert _config("inertia").digest() != default.digest()
 
 
+#: The default stroke sensor's reading error, RMS: 0.3 um noise on 1 um steps ([sensors]).
+X_ERROR = (0.3e-6**2 + 1e-6**2 / 12.0) ** 0.5
+
+
 def test_the_band_is_derived_per_estimator_and_overridable():
-    """STA: 2.5 k2 Ts; HOSM N = 4: 5 Ts k2 L^(1/2) eps^(1/2), eps = 0.25 m / 2^18; each at
-    most the Stribeck velocity V = 6 mm/s."""
+    """STA: 2.5 k2 Ts; HOSM N = 4: 5 Ts k2 L^(1/2) eps^(1/2), eps = sqrt(12) times the
+    stroke reading's RMS error (sensors.x_noise, x_resolution); each at most the Stribeck
+    velocity V = 6 mm/s."""
     config = _config("hold")
     assert standstill_band(config, "sta") == pytest.approx(2.5 * 1.1 * 3.1 / 2000.0)
     assert standstill_band(config, "hosm") == pytest.approx(
-        5.0 / 2000.0 * 6.3 * 1040.0**0.5 * (0.25 / 2**18) ** 0.5)
+        5.0 / 2000.0 * 6.3 * 1040.0**0.5 * (12.0**0.5 * X_ERROR) ** 0.5)
     given = config_from_dict({"friction": {"standstill": "hold", "standstill_band": 0.01}})
     assert standstill_band(given, "sta") == standstill_band(given, "hosm") == 0.01
     faster = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": 4000.0}})
@@ -127,18 +132,19 @@ def test_bad_values_are_refused_by_name(raw, message):
 
 
 def test_the_rest_window_covers_the_travel_at_the_finer_band():
-    """travel = 4 steps of an 18-bit sensor over the stroke, window = ceil(travel / (b Ts))
-    samples (at least 2) with b HOSM's band, the finer: 16 at 2 kHz, 97 at 5 kHz, 2 at
-    500 Hz; friction.standstill_travel overrides the travel."""
-    travel = 4 * 0.25 / 2**18
+    """travel = 10 times the stroke reading's RMS error through the detector's low-pass
+    (x_bar += r (x - x_bar), r = 1/4: sqrt(r / (2 - r)) of it), window = ceil(3 travel /
+    (b Ts)) samples (at least 2) with b HOSM's band, the finer: 16 at 2 kHz, 97 at 5 kHz, 2
+    at 500 Hz; friction.standstill_travel overrides the travel."""
+    travel = 10.0 * X_ERROR * (0.25 / 1.75) ** 0.5
     for fs, window in ((2000.0, 16), (5000.0, 97), (500.0, 2)):
         config = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": fs}})
         detector = rest_detector(config)
         assert detector.travel == pytest.approx(travel)
         assert detector.window == window
-        assert travel / (detector.window / fs) <= standstill_band(config, "hosm")
+        assert travel / (detector.window / fs) <= standstill_band(config, "hosm") / 3.0
     given = config_from_dict({"friction": {"standstill": "hold", "standstill_travel": 1e-5}})
-    assert rest_detector(given).travel == 1e-5 and rest_detector(given).window == 41
+    assert rest_detector(given).travel == 1e-5 and rest_detector(given).window == 99
 
 
 # --- the wiring, checked without the model's filters ---------------------------------------
@@ -284,16 +290,26 @@ def test_sta_holds_within_twice_its_moving_error_after_hard_stops():
     assert rms(error, parts["holding"]) <= 2.0 * rms(error, parts["moving"])
 
 
+def _smoothed(x: np.ndarray) -> np.ndarray:
+    """The detector's low-pass of the measured stroke from README's words: x_bar += r (x -
+    x_bar) with r = 1/4 each sample, x_bar starting at the first sample."""
+    out, x_bar = np.empty(len(x)), float(x[0])
+    for k, value in enumerate(x.tolist()):
+        x_bar = 0.75 * x_bar + 0.25 * value
+        out[k] = x_bar
+    return out
+
+
 def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rest detector written again from README's words, before each step: the count of
-    samples since x last moved by more than `travel` from where it last moved, or turned
-    (capped at the window), the way it last went (it turns once it is back by more than
-    `travel` from its extreme since the last turn) and where it last turned (the anchor and
-    the extreme start at the stroke's low end)."""
+    samples since x_bar (`_smoothed`) last moved by more than `travel` from where it last
+    moved, or turned (capped at the window), the way it last went (it turns once it is
+    back by more than `travel` from its extreme since the last turn) and where it last
+    turned (the anchor and the extreme start at the stroke's low end)."""
     anchor, count, heading, extreme, turn = low, 0, 0.0, low, low
     counts, headings, turns = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
-    for k, value in enumerate(x.tolist()):
+    for k, value in enumerate(_smoothed(x).tolist()):
         counts[k], headings[k], turns[k] = count, heading, turn
         turned = heading != 0.0 and heading * (value - extreme) < -travel
         first = heading == 0.0 and abs(value - anchor) > travel
@@ -313,9 +329,9 @@ def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
 def test_the_rest_detector_is_the_one_readme_describes(estimator):
     """The model's detector states on the short and long strokes equal the hand-written
-    detector's on the measured x, the machine's direction is the way x last went, its
-    presliding coordinate s (x - x where it last turned), and at rest the direction and the
-    presliding coordinate hold."""
+    detector's on the smoothed stroke x_bar, the machine's direction is the way x_bar last
+    went, its presliding coordinate s (x_bar - x_bar where it last turned), and at rest the
+    direction and the presliding coordinate hold."""
     data = _scenario("short_long")
     config = _config("hold")
     detector = rest_detector(config)
@@ -329,8 +345,8 @@ def test_the_rest_detector_is_the_one_readme_describes(estimator):
     resting = counts[1:] >= detector.window
     moving = ~resting
     p = states["fr_p"][:, 0]
-    np.testing.assert_allclose(p[1:][moving], config.friction.s * (data.x[:-1] - turns[1:])
-                               [moving], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(p[1:][moving], config.friction.s
+                               * (_smoothed(data.x)[:-1] - turns[1:])[moving], rtol=0, atol=1e-12)
     assert resting.mean() > 0.5
     np.testing.assert_array_equal(p[1:][resting], p[:-1][resting])
     np.testing.assert_array_equal(headings[1:][resting], headings[:-1][resting])

@@ -56,16 +56,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "standstill_band": Key("optional_number", None, "m/s", "velocity band of standstill = "
                                "\"hold\", for both estimators (it sizes the rest window); "
                                "default per estimator: STA "
-                               "2.5 k2 Ts, HOSM 5 Ts k2 L^(2/N) eps^((N-2)/N) with eps the "
-                               "stroke range / 2^18, each at most friction.V",
+                               "2.5 k2 Ts, HOSM 5 Ts k2 L^(2/N) eps^((N-2)/N) with eps = "
+                               "sqrt(12) e, e the stroke reading's RMS error from [sensors] "
+                               "(e^2 = x_noise^2 + x_resolution^2 / 12), each at most "
+                               "friction.V",
                                positive=True, limits=(1e-9, 10.0)),
         "standstill_travel": Key("optional_number", None, "m", "standstill = \"hold\": the "
-                                 "piston rests once the measured x stays within this travel "
-                                 "for travel / (b Ts) samples (at least 2), b the finer band "
-                                 "of the two estimators; default 4 eps, eps the stroke range / "
-                                 "2^18; the stroke turns (a reversal) once back by more than "
-                                 "it from its extreme; keep it above the stroke sensor's "
-                                 "noise",
+                                 "piston rests once the smoothed stroke x_bar (x_bar += "
+                                 "(x - x_bar) / 4) stays within this travel for 3 travel / "
+                                 "(b Ts) samples (at least 2), b the finer band of the two "
+                                 "estimators; default 10 e sqrt(1/7), e as for the band: ten "
+                                 "times the RMS error left in x_bar; the stroke turns (a "
+                                 "reversal) once back by more than it from its extreme; keep "
+                                 "it above the stroke sensor's noise",
                                  positive=True, limits=(1e-9, 1e3)),
     },
     "sensors": {

@@ -29,6 +29,7 @@ from codegen.model.friction import (
     PaperFriction,
     RestDetector,
     Standstill,
+    smoothed_error,
 )
 from codegen.model.lowpass import lowpass
 from codegen.model.plant import hydraulic_force, load_force
@@ -98,33 +99,44 @@ def standstill_band(config: Config, estimator: str) -> float:
     return min(BAND_STEPS[estimator] * step, config.friction.V)
 
 
-#: The rest travel's margin over the stroke sensor's noise, in noise RMS: the range (peak to
-#: peak) of 10^4 samples of Gaussian noise, a 5 s hold at 2 kHz, exceeds 10 RMS once in
-#: about 250 holds (and of 10^5 samples once in 11), and quantising adds at most one step.
-REST_TRAVEL_NOISE = 10.0
+#: The rest travel over the RMS of the smoothed stroke's error: the range (peak to peak) of
+#: 10^4 samples of Gaussian noise, white or through the detector's low-pass (a 5 s hold at
+#: 2 kHz), exceeds 10 RMS about once in 10^4 holds, of 10^5 samples once in 200. A
+#: quantised reading with noise of a quarter step spans about 1.25 steps over a long hold,
+#: against a travel of 1.44.
+REST_TRAVEL_RMS = 10.0
 #: The shortest rest window, samples: one quiet sample is no rest (at 500 Hz the band's
 #: window is 1 sample, and 2 measured better on creep and after the strokes; bench, unseen).
 REST_WINDOW_MIN = 2
+#: The rest window over the time in which the finer band covers the travel: only motion
+#: slower than a third of the band is taken for rest. A reversal that decelerates at a stays
+#: within the travel c of its turning point for 2 sqrt(2 c / a), longer than c / b once the
+#: stroke sensor is coarse, and a rest seen there holds the friction machine while the true
+#: friction swings through its presliding (`smo-codegen bench`, section standstill_sensors:
+#: a 12-bit sensor's creep).
+REST_WINDOW_BANDS = 3.0
 
 
 def rest_travel(config: Config) -> float:
-    """friction.standstill_travel, else one step of the stroke sensor plus REST_TRAVEL_NOISE
-    times its noise: more than its reading spans at rest over a long hold, so that the noise
-    never moves the resting piston nor turns it."""
+    """friction.standstill_travel, else REST_TRAVEL_RMS times the RMS of the stroke
+    reading's error (noise and quantisation) after the detector's low-pass: more than the
+    smoothed reading spans at rest over a long hold, so that the sensor never moves the
+    resting piston nor turns it. (A noiseless quantiser's reading does not move at rest;
+    10 x 0.38 x step / sqrt(12) = 1.09 steps still exceeds the one step it can flip.)"""
     if config.standstill.travel is not None:
         return config.standstill.travel
-    sensors = config.sensors
-    return sensors.x_resolution + REST_TRAVEL_NOISE * sensors.x_noise
+    return REST_TRAVEL_RMS * smoothed_error(config.sensors.x_error)
 
 
 def rest_detector(config: Config) -> RestDetector:
     """The rest detector of standstill = "hold" (README, "The load at standstill"): the travel
-    `rest_travel`; the window the samples in which a speed of the finer band of the two
-    estimators covers the travel, so that motion faster than either band is never taken for
-    rest."""
+    `rest_travel`; the window REST_WINDOW_BANDS times the samples in which a speed of the
+    finer band of the two estimators covers the travel, so that motion faster than a third
+    of either band is never taken for rest."""
     travel = rest_travel(config)
     band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
-    return RestDetector(travel, max(REST_WINDOW_MIN, math.ceil(travel / (band * config.Ts))))
+    return RestDetector(travel, max(REST_WINDOW_MIN,
+                                    math.ceil(REST_WINDOW_BANDS * travel / (band * config.Ts))))
 
 
 def _default_friction(config: Config, estimator: str) -> PaperFriction:

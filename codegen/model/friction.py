@@ -14,7 +14,7 @@ from typing import Protocol
 import sympy as sp
 
 from codegen.config import FrictionParams
-from codegen.model.blocks import Block, signal
+from codegen.model.blocks import INPUT_NAMES, Block, signal
 
 #: The velocity symbol a user's static friction law is written in.
 v = signal("v")
@@ -113,16 +113,31 @@ class Standstill:
             raise ValueError(f"a rest detector is part of the hold rule, not of {self.rule!r}")
 
 
+#: The weight of each new sample in the rest detector's low-pass on the measured stroke,
+#: x_bar += r (x - x_bar): a white reading error falls to sqrt(r / (2 - r)) = 0.38 of its RMS,
+#: for a lag of (1 - r) / r = 3 samples. The travel the noise needs shrinks with it, and so
+#: does the time to see a turn: with a 12-bit stroke sensor the unfiltered travel sees a slow
+#: reversal too late to move as well as the paper's machine (`smo-codegen bench`, section
+#: standstill_sensors, creep).
+STROKE_SMOOTHING = 0.25
+
+
+def smoothed_error(rms: float) -> float:
+    """The RMS of a white reading error of RMS `rms` after the detector's low-pass."""
+    return rms * math.sqrt(STROKE_SMOOTHING / (2.0 - STROKE_SMOOTHING))
+
+
 @dataclass(frozen=True)
 class RestDetector:
-    """Rest, direction and presliding seen on the measured stroke x.
+    """Rest, direction and presliding seen on the measured stroke x, through a first-order
+    low-pass (x_bar, STROKE_SMOOTHING) that thins the sensor's noise.
 
-    Rest: the piston rests once x has stayed within `travel` (m) of where it last moved for
-    `window` samples, so that its speed over the window is at most travel / (window dt).
-    Direction: x turns once it has come back by more than `travel` from its extreme since
+    Rest: the piston rests once x_bar has stayed within `travel` (m) of where it last moved
+    for `window` samples, so that its speed over the window is at most travel / (window dt).
+    Direction: x_bar turns once it has come back by more than `travel` from its extreme since
     the last turn (a hysteresis of the travel, so the stroke sensor's noise never turns it);
-    the friction machine's direction d is the way x last went, and its presliding
-    coordinate is s (x - x where it last turned).
+    the friction machine's direction d is the way x_bar last went, and its presliding
+    coordinate is s (x_bar - x_bar where it last turned).
 
     Why: after a hard stop a differentiator's velocity estimate rings for tens of
     milliseconds (HOSM's by up to 6 mm/s after a stop from 0.47 m/s), far outside any band,
@@ -211,7 +226,7 @@ class PaperFriction:
         band = (blk.parameter(f"{pre}band", rule.band)
                 if rule is not None and detector is None else None)
         if detector is not None:
-            rest, d_new, x_turn = self._rest(blk, detector, d, stroke, motion)
+            rest, d_new, x_turn, stroke = self._rest(blk, detector, d, stroke, motion)
             vel = blk.define(f"{pre}v", sp.Piecewise((0, rest), (velocity, True)))
         else:
             vel = blk.define(f"{pre}v", _inside(velocity, band, 0) if kind == "deadband"
@@ -224,7 +239,7 @@ class PaperFriction:
         reversal = sp.Ne(d_new, d)
         z_r_new = blk.define(f"{pre}z_r_new", sp.Piecewise((z_prev, reversal), (z_r, True)))
         if detector is not None:
-            # the measured displacement since x turned, held at rest with the rest of the machine
+            # the displacement since the (smoothed) stroke turned, held at rest with the machine
             p_new = blk.define(f"{pre}p_new",
                                sp.Piecewise((p, rest), (s * (stroke - x_turn), True)))
         elif kind == "position":
@@ -256,42 +271,51 @@ class PaperFriction:
         return blk
 
     def _rest(self, blk: Block, detector: RestDetector, d: sp.Symbol, stroke: sp.Expr | None,
-              motion: MotionBounds | None) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+              motion: MotionBounds | None) -> tuple[sp.Expr, sp.Expr, sp.Expr, sp.Expr]:
         """The rest detector's states and signals: whether the piston rests, the direction
-        the measured stroke last went (the machine's d of this step, 0 before it first
-        moves) and where it last turned."""
+        the smoothed stroke last went (the machine's d of this step, 0 before it first
+        moves), where it last turned, and the smoothed stroke of this step."""
         if stroke is None or motion is None or motion.stroke is None:
             raise ValueError("the rest detector needs the measured stroke and its range")
-        pre, low = self.prefix, motion.stroke[0]
+        pre, (low, high) = self.prefix, motion.stroke
         travel = blk.parameter(f"{pre}rest_travel", detector.travel)
         window = blk.parameter(f"{pre}rest_window", float(detector.window))
-        anchor = blk.state(f"{pre}x_anchor", low, "measured stroke where it last moved, m",
+        weight = blk.parameter(f"{pre}x_smoothing", STROKE_SMOOTHING)
+        first = signal(INPUT_NAMES[0])  # the first sample, clamped like the estimator's input
+        smooth = blk.state(f"{pre}x_bar", sp.Piecewise((low, first < low), (high, first > high),
+                                                       (first, True)),
+                           "measured stroke through the detector's low-pass, m", motion.stroke,
+                           "a weighted mean of the clamped stroke")
+        x_bar = blk.define(f"{pre}x_bar_new", (1 - weight) * smooth + weight * stroke)
+        anchor = blk.state(f"{pre}x_anchor", low, "smoothed stroke where it last moved, m",
                            motion.stroke, "the declared stroke")
-        count = blk.state(f"{pre}rest_count", 0, "samples since the measured stroke moved",
+        count = blk.state(f"{pre}rest_count", 0, "samples since the smoothed stroke moved",
                           (0.0, float(detector.window)), "counts up to the window")
-        extreme = blk.state(f"{pre}x_extreme", low, "measured stroke's extreme since it "
+        extreme = blk.state(f"{pre}x_extreme", low, "smoothed stroke's extreme since it "
                             "last turned, m", motion.stroke, "the declared stroke")
-        turn = blk.state(f"{pre}x_turn", low, "measured stroke where it last turned, m",
+        turn = blk.state(f"{pre}x_turn", low, "smoothed stroke where it last turned, m",
                          motion.stroke, "the declared stroke")
-        offset = blk.define(f"{pre}x_moved", stroke - anchor)
+        offset = blk.define(f"{pre}x_moved", x_bar - anchor)
         far = sp.Abs(offset) > travel
-        beyond = blk.define(f"{pre}x_beyond", stroke - extreme)
+        beyond = blk.define(f"{pre}x_beyond", x_bar - extreme)
         # back by more than the travel from the extreme of the way it went: it turned
         turned = sp.Or(sp.And(d > 0, beyond < -travel), sp.And(d < 0, beyond > travel))
-        first = sp.And(far, sp.Eq(d, 0))
+        first_move = sp.And(far, sp.Eq(d, 0))
         moved = sp.Or(far, turned)
         count_new = blk.define(f"{pre}rest_count_new", sp.Piecewise(
             (0, moved), (window, count >= window - 1), (count + 1, True)))
-        heading = blk.define(f"{pre}d_new", sp.Piecewise((-d, turned), (sp.sign(offset), first),
+        heading = blk.define(f"{pre}d_new", sp.Piecewise((-d, turned),
+                                                         (sp.sign(offset), first_move),
                                                          (d, True)))
         turn_new = blk.define(f"{pre}x_turn_new", sp.Piecewise(
-            (extreme, turned), (stroke, first), (turn, True)))
+            (extreme, turned), (x_bar, first_move), (turn, True)))
         further = sp.Or(sp.And(heading > 0, beyond > 0), sp.And(heading < 0, beyond < 0))
-        blk.updates |= {anchor: sp.Piecewise((stroke, moved), (anchor, True)),
+        blk.updates |= {smooth: x_bar,
+                        anchor: sp.Piecewise((x_bar, moved), (anchor, True)),
                         count: count_new, turn: turn_new,
-                        extreme: sp.Piecewise((stroke, sp.Or(turned, first, further)),
+                        extreme: sp.Piecewise((x_bar, sp.Or(turned, first_move, further)),
                                               (extreme, True))}
-        return count_new >= window, heading, turn_new
+        return count_new >= window, heading, turn_new, x_bar
 
 
 @dataclass(frozen=True)
