@@ -29,7 +29,7 @@ HOLD_START = (0.05, 0.2)
 
 
 @dataclass(frozen=True)
-class Duty:
+class Workload:
     """How heavy a machine's work is: the scenarios' loads are scaled by `load_scale`, and
     the chamber pressures sit around `bias_pressure` (Pa), high enough that the rod side stays
     positive at the peak load."""
@@ -39,10 +39,10 @@ class Duty:
 
 
 #: The paper's rig (loads to 4.5 kN), what the scenarios were built for.
-PAPER_RIG = Duty()
+PAPER_RIG = Workload()
 #: examples/press/machine.toml's 80 kg press: the press's loads from 7.8 to 35 kN, the rod
 #: side at 4 MPa at the peak (63/36 mm, 12.5 MPa bias).
-HEAVY_PRESS = Duty(load_scale=35.0e3 / 4.5e3, bias_pressure=12.5e6)
+HEAVY_PRESS = Workload(load_scale=35.0e3 / 4.5e3, bias_pressure=12.5e6)
 
 
 @dataclass(frozen=True)
@@ -151,24 +151,24 @@ def _hold_load(motion: MoveAndHold | HardStops, low: float, high: float
 
 
 def press_scenario(config: Config, duration: float = 15.0, seed: int = 31,
-                   sensors: SensorConfig | None = None, duty: Duty = PAPER_RIG) -> Scenario:
+                   sensors: SensorConfig | None = None, workload: Workload = PAPER_RIG) -> Scenario:
     """A press: 40 mm strokes in 0.4 s and 1.1 s holds (the piston still 73 % of the time),
-    the load 1 kN while moving and up to 4.5 kN during each hold (times `duty.load_scale`)."""
+    the load 1 kN while moving and up to 4.5 kN during each hold (times `workload.load_scale`)."""
     motion = MoveAndHold(positions=(0.08, 0.12), move_time=0.4, hold_time=1.1)
-    load = _hold_load(motion, 1000.0 * duty.load_scale, 4500.0 * duty.load_scale)
+    load = _hold_load(motion, 1000.0 * workload.load_scale, 4500.0 * workload.load_scale)
     return simulate(config, "press", motion, load, duration, seed, sensors,
-                    bias_pressure=duty.bias_pressure)
+                    bias_pressure=workload.bias_pressure)
 
 
 def long_holds_scenario(config: Config, duration: float = 17.0, seed: int = 32,
-                        sensors: SensorConfig | None = None, duty: Duty = PAPER_RIG
+                        sensors: SensorConfig | None = None, workload: Workload = PAPER_RIG
                         ) -> Scenario:
     """80 mm strokes in 0.8 s, then 4 s holds in which the load swings from 0.5 to 3 kN and
-    back (a crane holding a load that is being changed; times `duty.load_scale`)."""
+    back (a crane holding a load that is being changed; times `workload.load_scale`)."""
     motion = MoveAndHold(positions=(0.06, 0.14), move_time=0.8, hold_time=4.0)
-    load = _hold_load(motion, 500.0 * duty.load_scale, 3000.0 * duty.load_scale)
+    load = _hold_load(motion, 500.0 * workload.load_scale, 3000.0 * workload.load_scale)
     return simulate(config, "long_holds_changing", motion, load, duration, seed, sensors,
-                    bias_pressure=duty.bias_pressure)
+                    bias_pressure=workload.bias_pressure)
 
 
 def short_long_scenario(config: Config, duration: float = 16.0, seed: int = 33) -> Scenario:
@@ -188,16 +188,16 @@ def hard_stop_scenario(config: Config, duration: float = 12.0, seed: int = 35) -
 
 
 def creep_scenario(config: Config, speed: float, duration: float = 8.0, seed: int = 34,
-                   sensors: SensorConfig | None = None, duty: Duty = PAPER_RIG) -> Scenario:
+                   sensors: SensorConfig | None = None, workload: Workload = PAPER_RIG) -> Scenario:
     """Creep at `speed` (m/s) up and down in 2 s legs under a slowly varying 1.5 kN load
-    (times `duty.load_scale`)."""
+    (times `workload.load_scale`)."""
     motion = Creep(start=0.1, speed=speed, leg_time=1.8)
 
     def load(t: np.ndarray) -> np.ndarray:
-        return duty.load_scale * (1500.0 + 500.0 * np.sin(2.0 * np.pi * 0.3 * t))
+        return workload.load_scale * (1500.0 + 500.0 * np.sin(2.0 * np.pi * 0.3 * t))
 
     return simulate(config, f"creep_{speed * 1e3:.3g}mm_s", motion, load, duration, seed,
-                    sensors, bias_pressure=duty.bias_pressure)
+                    sensors, bias_pressure=workload.bias_pressure)
 
 
 def segments(scenario: Scenario) -> dict[str, np.ndarray]:

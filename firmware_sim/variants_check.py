@@ -11,21 +11,23 @@ the paper").
   pressure sensors (with and without the pressure low-pass).
 - q31: each variant's integer model against its float64 reference, both against the truth.
 - Sensors: the paper's semantics and "hold" on stroke sensors of 12 to 18 bits
-  (`firmware_sim.world.sensors`), the band and travel derived from each, on a press duty
-  cycle (`standstill_sensors`).
+  (`firmware_sim.world.sensors`), the band and travel derived from each, on a machine's
+  duty cycle, long holds and creep (`standstill_sensors`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.signal import lfilter
 
-from codegen.config import Config, SensorConfig
+from codegen.config import Config, SensorConfig, load_config
 from codegen.design.placement import PRESSURE_CUTOFFS
+from codegen.design.score import ForceScore, force_score
 from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs
 from codegen.model.estimators import (
@@ -39,17 +41,17 @@ from codegen.model.friction import (
     PaperFriction,
     Standstill,
 )
-from codegen.model.blocks import StepModel
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
+from codegen.records.duty_cycle import DutyCycle, load_duty_cycle
 from codegen.records.scenario import Scenario
-from codegen.reference import run_reference
+from codegen.reference import run_reference, run_variants
 from firmware_sim.harness import quantize
 from firmware_sim.scenarios import saw_scenario, trapezoid_scenario
 from firmware_sim.standstill_scenarios import (
+    HEAVY_PRESS,
     HOLD_START,
-    PAPER_RIG,
-    Duty,
+    Workload,
     creep_scenario,
     hard_stop_scenario,
     long_holds_scenario,
@@ -57,6 +59,7 @@ from firmware_sim.standstill_scenarios import (
     segments,
     short_long_scenario,
 )
+from firmware_sim.world.plant import simulate_duty_cycle
 from firmware_sim.world.sensors import GRADES, with_grade
 
 BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
@@ -297,65 +300,86 @@ def paper_semantics(config: Config) -> Config:
                   pressure_cutoff=None)
 
 
-def run_batch(models: list[StepModel], runs: list[list[Scenario]]) -> list[list[np.ndarray]]:
-    """The force estimate of each model over each of its runs (all of one length), as one
-    batch of the reference: the models may differ in their parameters' values only (what the
-    sensors change), which become one value per batch column."""
-    first = models[0]
-    for model in models[1:]:
-        if (model.steps, model.updates, model.outputs) != (first.steps, first.updates,
-                                                           first.outputs):
-            raise ValueError("run_batch: the models differ in more than their parameters")
-    per_model = len(runs[0])
-    columns = [scenario.inputs() for scenario_list in runs for scenario in scenario_list]
-    inputs = {name: np.stack([c[name] for c in columns], axis=1) for name in columns[0]}
-    batched = replace(first, parameters={
-        symbol: np.repeat([m.parameters[symbol] for m in models], per_model)
-        for symbol in first.parameters})
-    force = run_reference(batched, inputs).outputs["force"]
-    return [[force[:, i * per_model + j] for j in range(per_model)] for i in range(len(models))]
+#: How long each run of the sensor check lasts, s: the creep's 2 s legs and its load's
+#: 0.3 Hz swing meet again every 20 s, so that the scored runs (after the first second) cover
+#: whole periods of both; over a shorter run the swing correlates with the direction, and
+#: eq. (29)'s G-lag on it with any friction error (8 s of the press's creep: the paper's
+#: friction beat the true friction there).
+SENSOR_RUN_SECONDS = 21.0
+#: The semantics the sensor check compares.
+SENSOR_SEMANTICS = ("paper", "hold")
+#: The machine the sensor check runs on by default: README's worked example, an 80 kg press.
+PRESS_EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "press"
 
 
-def sensor_scenarios(config: Config, duty: Duty, duration: float) -> dict[str, Scenario]:
-    """A press duty cycle with `config`'s sensors, each run `duration` long: the press, the
-    long holds and the creep at twice the finer of the two estimators' bands (the speed
-    above which the rest detector may never see rest)."""
-    band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
-    return {"press": press_scenario(config, duration, duty=duty),
-            "long_holds": long_holds_scenario(config, duration, duty=duty),
-            "creep_2x_band": creep_scenario(config, 2.0 * band, duration, duty=duty)}
+def press_example() -> tuple[Config, DutyCycle]:
+    """examples/press: its machine.toml and its duty cycle (duty_cycle.toml)."""
+    config = load_config(PRESS_EXAMPLE / "machine.toml")
+    return config, load_duty_cycle(PRESS_EXAMPLE / "duty_cycle.toml", config)
 
 
-def standstill_sensors(config: Config, duty: Duty = PAPER_RIG, grades: tuple[int, ...] = GRADES,
-                       duration: float = 10.0) -> dict[str, Any]:
-    """Per stroke-sensor grade (bits, matching noise), estimator (STA, HOSM with eq. 29 and
-    with "inertia") and semantics (the paper's, "hold" with the band and travel derived from
-    the grade): RMS of F_hat - F over all, holding and moving samples of each run of
-    `sensor_scenarios`, and over the peak load; and each grade's derived band and rest
-    detector."""
+def sensor_runs(config: Config, duty_cycle: DutyCycle, estimator: str,
+                workload: Workload = HEAVY_PRESS, duration: float = SENSOR_RUN_SECONDS
+                ) -> dict[str, Scenario]:
+    """What `config`'s sensors record of the machine's work, each run `duration` long: the
+    duty cycle (its first `duration`), the long holds and the creep at twice the band of
+    `estimator` ("sta" or "hosm"), the last two with the workload's loads."""
+    band = standstill_band(varied(config, "hold"), estimator)
+    samples = round(duration * config.fs)  # as many as the scenarios' runs
+    cut = replace(duty_cycle, duration=(samples - 0.5) * config.Ts)
+    return {"duty_cycle": simulate_duty_cycle(config, cut),
+            "long_holds": long_holds_scenario(config, duration, workload=workload),
+            "creep_2x_band": creep_scenario(config, 2.0 * band, duration, workload=workload)}
+
+
+def sensor_scores(config: Config, duty_cycle: DutyCycle, grades: tuple[int, ...] = GRADES,
+                  workload: Workload = HEAVY_PRESS, duration: float = SENSOR_RUN_SECONDS
+                  ) -> dict[tuple[int, str, str, str], ForceScore]:
+    """(bits, estimator, semantics, run) -> the force score of the float64 reference, for
+    each stroke-sensor grade (bits over ranges.x, matching noise), estimator ("sta",
+    "hosm", "hosm_inertia"), semantics (the paper's, "hold" with the band and travel
+    derived from the grade's sensors) and run of `sensor_runs`. One batch of the reference
+    per estimator and semantics: a column per grade and run."""
     graded = {bits: with_grade(config, bits) for bits in grades}
-    runs = {bits: sensor_scenarios(c, duty, duration) for bits, c in graded.items()}
+    runs = {(bits, kind): sensor_runs(c, duty_cycle, kind, workload, duration)
+            for bits, c in graded.items() for kind in BUILDERS}
+    scores: dict[tuple[int, str, str, str], ForceScore] = {}
+    for label in _estimators(config):
+        kind = "sta" if label == "sta" else "hosm"
+        columns = [(bits, name, scenario) for bits in grades
+                   for name, scenario in runs[bits, kind].items()]
+        inputs = {key: np.stack([s.inputs()[key] for _, _, s in columns], axis=1)
+                  for key in ("x", "p_r", "p_l")}
+        for semantics in SENSOR_SEMANTICS:
+            models = {}
+            for bits in grades:
+                builder, base = _estimators(graded[bits])[label]
+                models[bits] = builder(varied(base, semantics))
+            force = run_variants([models[bits] for bits, _, _ in columns],
+                                 inputs).outputs["force"]
+            for b, (bits, name, scenario) in enumerate(columns):
+                scores[bits, label, semantics, name] = force_score(force[:, b], scenario)
+    return scores
+
+
+def standstill_sensors(config: Config, duty_cycle: DutyCycle, grades: tuple[int, ...] = GRADES,
+                       workload: Workload = HEAVY_PRESS, duration: float = SENSOR_RUN_SECONDS
+                       ) -> dict[str, Any]:
+    """The figures of `sensor_scores` (RMS, its share of the peak load, holding and moving
+    RMS, N), and each grade's sensor and what "hold" derives from it (bands, rest travel
+    and window)."""
     table: dict[str, Any] = {}
-    for bits, changed in graded.items():
-        hold = varied(changed, "hold")
+    for bits in grades:
+        hold = varied(with_grade(config, bits), "hold")
         detector = rest_detector(hold)
         table[f"{bits}bit/derived"] = {
-            "x_resolution_m": changed.sensors.x_resolution, "x_noise_m": changed.sensors.x_noise,
+            "x_resolution_m": hold.sensors.x_resolution, "x_noise_m": hold.sensors.x_noise,
             "band_sta_m_per_s": standstill_band(hold, "sta"),
             "band_hosm_m_per_s": standstill_band(hold, "hosm"),
             "travel_m": detector.travel, "window_samples": detector.window}
-    for label, (builder, _) in _estimators(config).items():
-        for semantics in ("paper", "hold"):
-            models = []
-            for changed in graded.values():
-                base = _estimators(changed)[label][1]
-                models.append(builder(varied(base, semantics)))
-            forces = run_batch(models, [list(r.values()) for r in runs.values()])
-            for bits, per_run in zip(grades, forces, strict=True):
-                for (name, scenario), force in zip(runs[bits].items(), per_run, strict=True):
-                    figures = segment_rms(force, scenario)
-                    peak = float(np.max(np.abs(scenario.truth["F"])))
-                    table[f"{bits}bit/{label}/{semantics}/{name}"] = {
-                        "all": figures["all"], "holding": figures["holding"],
-                        "moving": figures["moving"], "all_over_peak": figures["all"] / peak}
+    for (bits, label, semantics, name), score in sensor_scores(
+            config, duty_cycle, grades, workload, duration).items():
+        table[f"{bits}bit/{label}/{semantics}/{name}"] = {
+            "rms": score.rms, "rms_percent_of_peak": score.percent_of_peak,
+            "holding_rms": score.holding, "moving_rms": score.moving}
     return table

@@ -24,7 +24,10 @@ STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's
 Variants (issue 14; alone with --variants): `standstill`, every standstill rule against the
 paper's friction machine, RMS by holding, moving and reversing samples of the scenarios of
 firmware_sim/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
-no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass); `hosm_filter`,
+no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass);
+`standstill_sensors`, the paper's semantics and "hold" on stroke sensors of 12 to 18 bits
+with matching noise on examples/press (not --config; its duty cycle, long holds and the
+creep at twice the band: RMS, its share of the peak, holding and moving); `hosm_filter`,
 HOSM with eq. (29)
 against "inertia" and STA, and the pressure low-pass on noisier pressure sensors;
 `variants_q31`, each variant's q31 integer model against its float64 (firmware_sim/
@@ -66,7 +69,9 @@ from firmware_sim.metrics import error_metrics
 from firmware_sim.scenarios import PAPER_SCENARIOS
 from firmware_sim.variants_check import (
     hosm_filter,
+    press_example,
     standstill,
+    standstill_sensors,
     standstill_unseen,
     variants_q31,
 )
@@ -405,8 +410,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "Cortex-M or envelope)")
     p.add_argument("--variants", action="store_true",
                    help="only the figures of the standstill and HOSM filter variants "
-                   "(sections standstill, standstill_unseen, hosm_filter, "
-                   "variants_q31)")
+                   "(sections standstill, standstill_unseen, standstill_sensors, "
+                   "hosm_filter, variants_q31)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
@@ -483,8 +488,10 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
 
 
 def variants(config: Config) -> dict:
-    """The sections of the variants of issue 14 (firmware_sim/variants_check.py)."""
+    """The sections of the variants of issue 14 (firmware_sim/variants_check.py); the
+    sensor grades on examples/press, whatever the configuration."""
     return {"standstill": standstill(config), "standstill_unseen": standstill_unseen(config),
+            "standstill_sensors": standstill_sensors(*press_example()),
             "hosm_filter": hosm_filter(config), "variants_q31": variants_q31(config)}
 
 
