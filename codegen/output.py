@@ -1,6 +1,7 @@
-"""Writing files all or nothing (generated code, plots, tables, a tuned configuration): a
-failure or an interrupt leaves the previous output as it was, and no temporary behind; no
-output may be one of the command's inputs."""
+"""Files in and out. Writing all or nothing (generated code, plots, tables, a tuned
+configuration): a failure or an interrupt leaves the previous output as it was, and no
+temporary behind; no output may be one of the command's inputs. Reading only regular files,
+so that a FIFO or a device cannot block a command or feed it without end."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from contextlib import suppress
 from functools import partial
 from pathlib import Path
 from types import FrameType, TracebackType
+from typing import TextIO
 
 from codegen.errors import UserError
 
@@ -22,6 +24,25 @@ HELD_SIGNALS = tuple(getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SI
                      if hasattr(signal, name))
 #: The temporaries and backups write_files makes beside a file: .NAME.tmp-PID, .NAME.old-PID
 _OWN_TEMPORARY = re.compile(r"\.(?P<name>.+)\.(?P<kind>tmp|old)-(?P<pid>[0-9]+)")
+
+
+def open_regular(path: Path, label: str, encoding: str = "utf-8",
+                 newline: str | None = None) -> TextIO:
+    """`path` opened as text, refused (one UserError naming `label`) when it is not a
+    regular file. Opened without blocking and checked on the open file, so that a FIFO
+    with no writer is refused at once and nothing can be swapped in between."""
+    try:
+        descriptor = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as err:
+        raise UserError(f"cannot read {label} {path}: {err.strerror}") from None
+    mode = os.fstat(descriptor).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(descriptor)
+        kind = ("a directory" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                else "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "not a regular file")
+        raise UserError(f"cannot read {label} {path}: it is {kind}; a regular file is needed")
+    return open(descriptor, encoding=encoding, newline=newline)
 
 
 def check_not_inputs(inputs: Sequence[str | Path | None],

@@ -20,6 +20,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.errors import UserError
+from codegen.output import open_regular
 from firmware_sim.scenarios import INPUT_COLUMNS, TRUTH_COLUMNS, Scenario
 
 #: Relative tolerance on the sampling period of a recording, on top of the rounding of the
@@ -74,7 +75,7 @@ def load_csv(path: str | Path, fs: float | None = None,
     """
     path = Path(path)
     try:
-        with open(path, newline="", encoding="utf-8-sig") as handle:
+        with open_regular(path, "recording", encoding="utf-8-sig", newline="") as handle:
             header, values = _read(path, handle)
     except OSError as err:
         raise UserError(f"cannot read recording {path}: {err.strerror}") from None

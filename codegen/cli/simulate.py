@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import os
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -76,7 +77,43 @@ def _data(args: argparse.Namespace, config: Config) -> Scenario:
         return load_csv(args.recording, fs=config.fs, ranges=declared_ranges(config))
     if not 0.01 <= args.duration <= 3600.0:
         raise UserError(f"--duration {args.duration:g}: allowed: 0.01 to 3600 s")
+    _check_memory(args.duration, config.fs)
     return built_in(config, args.scenario, args.duration)
+
+
+#: What a run holds per sample at its peak (the scenario and its truth, each runner's
+#: outputs, the plots' paths), rounded up from /usr/bin/time's maximum resident size.
+BYTES_PER_SAMPLE = 1200
+
+
+def _check_memory(duration: float, fs: float) -> None:
+    """Refuse, before any work, a scenario whose run would not fit in the memory available
+    (every array holds the whole run), with the longest duration that would."""
+    available = available_memory()
+    samples = duration * fs
+    if available is None or samples * BYTES_PER_SAMPLE <= available:
+        return
+    longest = available / BYTES_PER_SAMPLE / fs
+    raise UserError(f"--duration {duration:g} at sampling.fs = {fs:g} Hz: {samples:.3g} "
+                    f"samples need about {samples * BYTES_PER_SAMPLE / 2**30:.3g} GiB of "
+                    f"memory and {available / 2**30:.3g} GiB are available; allowed here: up "
+                    f"to {longest:.3g} s at this rate")
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux's MemAvailable, else the free
+    physical pages), or None when the system does not say."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def estimate(config: Config, estimator: str, runner: str, data: Scenario,

@@ -23,6 +23,7 @@ from codegen.config.names import check_name, check_pair
 from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
 from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.errors import UserError
+from codegen.output import open_regular
 
 
 @dataclass(frozen=True)
@@ -191,7 +192,8 @@ def load_config(path: str | Path | None = None) -> Config:
         return config_from_dict({}, source="built-in default (paper Table 1, docs/semantics.md)")
     given, path = str(path), Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with open_regular(path, "configuration file") as handle:
+            text = handle.read()
     except OSError as err:
         raise UserError(f"cannot read configuration file {path}: {err.strerror}") from None
     except UnicodeDecodeError:
