@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from codegen.backends.c_common import regenerate_command
-from codegen.cli.common import Parser, report_errors
+from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_hulls
@@ -17,11 +17,8 @@ from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
 from codegen.quoting import shell_word
-from codegen.verify.recordings import SCENARIOS, outside_ranges, recording
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
-from firmware_sim.scenarios import PAPER_SCENARIOS
 
-SUMMARY = "generate the C code of the estimators (the same as `generate`)"
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
                "Fridman and Pasolli (2019) into OUT/<target>/. The same configuration always "
                "gives byte-identical files; a failure leaves the previous output intact.")
@@ -50,8 +47,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     source = bench.add_mutually_exclusive_group()
     source.add_argument("--recording", metavar="CSV",
                         help="the test bench's samples come from this recording")
-    source.add_argument("--scenario", choices=list(SCENARIOS), default=None,
-                        help="... or from this simulated scenario (default: trapezoid)")
+    source.add_argument("--duty-cycle", metavar="FILE",
+                        help="... or from the machine's response to this duty cycle (CSV t, "
+                        "x, F or TOML segments), simulated with the configuration's plant, "
+                        "friction and sensors")
+    source.add_argument("--scenario", choices=LazyChoices("codegen.verify.recordings",
+                                                          "SCENARIOS"),
+                        metavar="NAME", default=None,
+                        help="... or from this simulated scenario: %(choices)s (default: "
+                        "trapezoid)")
     bench.add_argument("--samples", type=int, metavar="N",
                        help=f"the first N samples (default: {DEFAULT_SAMPLES}, or all the "
                        "data hold when fewer; more than they hold is refused)")
@@ -66,9 +70,9 @@ def run(args: argparse.Namespace) -> int:
     if args.testbench:
         written, total = _generate_with_testbench(args, config, targets)
     else:
-        if args.recording or args.scenario or args.samples is not None:
-            raise UserError("--recording, --scenario and --samples choose the test bench's "
-                            "samples: use them with --testbench")
+        if args.recording or args.duty_cycle or args.scenario or args.samples is not None:
+            raise UserError("--recording, --duty-cycle, --scenario and --samples choose the "
+                            "test bench's samples: use them with --testbench")
         files = render_all(config, targets, args.estimator, lowered=lowered)
         written = _write(args, {Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
@@ -89,6 +93,9 @@ def _paper_scenarios_fit(config: Config) -> bool:
     """Whether the paper scenarios that --explain's "simulated (paper)" column runs stay in
     the declared input ranges; when not, the column would be the hull of clamped inputs and
     says "-" instead, and one note on stderr says why."""
+    from codegen.verify.recordings import outside_ranges  # the simulated world, on demand
+    from firmware_sim.scenarios import PAPER_SCENARIOS
+
     for name, make in PAPER_SCENARIOS.items():
         problem = outside_ranges(config, make(config, duration=SIMULATED_SECONDS))
         if problem is not None:
@@ -110,12 +117,15 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
                              targets: list[str]) -> tuple[list[Path], int]:
     """The estimators and their test benches, written together (all or nothing): the files
     written and the number of files of the run."""
+    from codegen.verify.recordings import recording  # the simulated world, on demand
+
     c_targets = [t for t in targets if t in C_TARGETS]
     if not c_targets:
         raise UserError(f"--testbench writes C test benches; allowed with --target "
                         f"{', '.join(C_TARGETS)} or all")
-    data = recording(config, args.recording, args.scenario or "trapezoid")
+    data = recording(config, args.recording, args.scenario or "trapezoid", args.duty_cycle)
     source = (f"--recording {shell_word(args.recording)}" if args.recording
+              else f"--duty-cycle {shell_word(args.duty_cycle)}" if args.duty_cycle
               else f"--scenario {args.scenario or 'trapezoid'}")
     samples = sample_count(data, c_targets, args.samples, source)
     regenerate = regenerate_command(selecting(config, args.estimator), args.target,
