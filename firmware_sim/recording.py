@@ -8,6 +8,7 @@ gets one message naming its row and column.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
@@ -22,6 +23,7 @@ from codegen.config import Config
 from codegen.errors import UserError
 from codegen.output import open_regular
 from codegen.records.scenario import INPUT_COLUMNS, TRUTH_COLUMNS, Scenario
+from codegen.records.table import Header, check_cells, number, read_header
 
 #: Relative tolerance on the sampling period of a recording, on top of the rounding of the
 #: time values themselves (absolute timestamps carry only about 1e-7 s at t = 1e9 s).
@@ -76,7 +78,7 @@ def load_csv(path: str | Path, fs: float | None = None,
     path = Path(path)
     try:
         with open_regular(path, "recording", encoding="utf-8-sig", newline="") as handle:
-            header, values = _read(path, handle)
+            names, values = _read(path, handle)
     except OSError as err:
         raise UserError(f"cannot read recording {path}: {err.strerror}") from None
     except UnicodeDecodeError as err:
@@ -85,7 +87,7 @@ def load_csv(path: str | Path, fs: float | None = None,
                         "UTF-8 CSV") from None
     if len(values) < 2:
         raise UserError(f"{path}: {len(values)} sample(s); at least 2 are needed")
-    column = {name: values[:, i] for i, name in enumerate(header)}
+    column = {name: values[:, i] for i, name in enumerate(names)}
     _check_ranges(path, column, ranges or {})
     _check_time(path, column["t"], fs)
     truth = None
@@ -108,77 +110,64 @@ def _lines(path: Path, handle: TextIO) -> Iterator[str]:
         yield line
 
 
+#: The columns of a recording and the SI units they are read in.
+UNITS = {"t": "s", "x": "m", "p_r": "Pa", "p_l": "Pa", "F": "N", "v": "m/s", "a": "m/s^2",
+         "f": "N"}
+
+
 def _read(path: Path, handle: TextIO) -> tuple[list[str], np.ndarray]:
+    """The columns read (in the order of the array's columns) and their values."""
     lines = _lines(path, handle)
     first = next(lines, None)
     if first is None:
         raise UserError(f"{path}: empty file; a header t,x,p_r,p_l is needed")
-    try:
-        header = [h.strip() for h in next(csv.reader([first]))]
-    except (csv.Error, StopIteration) as err:
-        raise UserError(f"{path}: line 1 is not a CSV header ({err})") from None
-    _check_header(path, header)
+    header = read_header(first, str(path), UNITS, ("t", *INPUT_COLUMNS))
+    names = list(header.index)
     blocks: list[np.ndarray] = []
     block: list[str] = []
     first_row, blank_at = 2, None
-    for number, line in enumerate(lines, start=2):
+    for line_number, line in enumerate(lines, start=2):
         if not line.strip():
-            blank_at = blank_at or number
+            blank_at = blank_at or line_number
             continue
         if blank_at is not None:
             raise UserError(f"{path}: row {blank_at} is blank inside the recording; "
                             "allowed: blank lines at the end only")
         block.append(line)
         if len(block) == BLOCK_ROWS:
-            blocks.append(_numbers(path, header, block, first_row))
+            blocks.append(_numbers(path, header, names, block, first_row))
             first_row += len(block)
             block = []
     if block:
-        blocks.append(_numbers(path, header, block, first_row))
-    return header, (np.concatenate(blocks) if blocks else np.empty((0, len(header))))
+        blocks.append(_numbers(path, header, names, block, first_row))
+    return names, (np.concatenate(blocks) if blocks else np.empty((0, len(names))))
 
 
-def _check_header(path: Path, header: list[str]) -> None:
-    missing = [c for c in ("t", *INPUT_COLUMNS) if c not in header]
-    if missing:
-        raise UserError(f"{path}: missing column(s) {', '.join(missing)}; needed: t, x, p_r, "
-                        f"p_l (and optionally {', '.join(TRUTH_COLUMNS)})")
-    twice = sorted({h for h in header if header.count(h) > 1})
-    if twice:
-        raise UserError(f"{path}: column(s) {', '.join(twice)} appear more than once in the "
-                        "header; each column must be named once")
-
-
-def _numbers(path: Path, header: list[str], block: list[str], first_row: int) -> np.ndarray:
-    """A block of lines as float64 rows (numpy's C reader), or a message naming the first
-    bad row or cell (found again with the csv module, only when numpy refused)."""
-    try:
-        values = np.loadtxt(block, delimiter=",", dtype=np.float64, ndmin=2, quotechar='"',
-                            comments=None)
-    except ValueError:
-        values = None
-    if values is not None and values.shape[1] == len(header) and np.all(np.isfinite(values)):
+def _numbers(path: Path, header: Header, names: list[str], block: list[str],
+             first_row: int) -> np.ndarray:
+    """A block of lines as float64 rows of the columns read (numpy's C reader), or, where
+    numpy refuses it or a line may hold a quote or the wrong number of cells, the same read
+    by the csv module and codegen.records.table, which name the first bad row or cell."""
+    delimiter, width = header.delimiter, len(header.cells)
+    values = None
+    if all('"' not in line and line.count(delimiter) == width - 1 for line in block):
+        text = [line.replace(",", ".") for line in block] if header.decimal_comma else block
+        with contextlib.suppress(ValueError):
+            values = np.loadtxt(text, delimiter=delimiter, dtype=np.float64, ndmin=2,
+                                usecols=[header.index[n] for n in names], comments=None)
+    if values is not None and np.all(np.isfinite(values)):
         return values
     try:
-        rows = list(csv.reader(block))
+        rows = header.split(block)
     except csv.Error as err:
         raise UserError(f"{path}: rows {first_row} to {first_row + len(block) - 1} are not "
                         f"CSV ({err})") from None
-    for r, row in enumerate(rows, start=first_row):
-        if len(row) != len(header):
-            raise UserError(f"{path}: row {r} has {len(row)} cells, the header has "
-                            f"{len(header)}")
-        for c, cell in enumerate(row):
-            try:
-                value = float(cell)
-            except ValueError:
-                raise UserError(f"{path}: row {r}, column {header[c]}: {cell[:40]!r} is not a "
-                                "number") from None
-            if not math.isfinite(value):
-                raise UserError(f"{path}: row {r}, column {header[c]}: {cell[:40]!r} is not "
-                                "finite")
-    raise UserError(f"{path}: rows {first_row} to {first_row + len(block) - 1} cannot be read "
-                    "as numbers")
+    out = np.empty((len(rows), len(names)))
+    for r, row in enumerate(rows):
+        check_cells(header, row, str(path), first_row + r)
+        for c, name in enumerate(names):
+            out[r, c] = number(header, row[header.index[name]], str(path), first_row + r, name)
+    return out
 
 
 def _check_ranges(path: Path, column: dict[str, np.ndarray],

@@ -8,7 +8,8 @@ naming what is wrong and what is allowed:
   planned trajectory, sampled at least at the sampling rate. Between the rows x is
   interpolated by a monotone cubic (PCHIP: a hold stays exactly still, a move never
   overshoots), and v and a are its first and second derivatives; given as columns, v and a
-  are interpolated linearly instead. F is interpolated linearly.
+  are interpolated linearly instead. F is interpolated linearly. Read as recordings are
+  (`codegen.records.table`: ',', ';' or tab, units in the header, other columns ignored).
 - a TOML file of segments (`docs/duty_cycle.md`): `start` (m), optional `repeat`, and a list
   `[[segment]]`, each either a move (`move` m, `v_max` m/s, `a_max` m/s^2) or a hold (`hold`
   s), with a load: a constant (N), a ramp `[from, to]` over the segment, or a table
@@ -21,7 +22,6 @@ min(v_max, sqrt(|move| a_max / 2)).
 
 from __future__ import annotations
 
-import csv
 import difflib
 import math
 import tomllib
@@ -35,6 +35,8 @@ from scipy.interpolate import PchipInterpolator
 
 from codegen.config import Config
 from codegen.errors import UserError
+from codegen.output import open_regular
+from codegen.records.table import check_cells, number, read_header
 
 #: The longest duty cycle accepted, s (the simulated world samples it ten times finer).
 MAX_DURATION = 3600.0
@@ -43,7 +45,6 @@ MAX_SAMPLES = 4_000_000
 #: Relative slack on the sampling-rate rule for CSV rows (timestamps carry rounding).
 PERIOD_TOLERANCE = 1e-6
 CSV_REQUIRED = ("t", "x", "F")
-CSV_OPTIONAL = ("v", "a")
 TOP_KEYS = ("start", "repeat", "segment")
 MOVE_KEYS = ("move", "v_max", "a_max", "load")
 HOLD_KEYS = ("hold", "load")
@@ -69,16 +70,13 @@ class DutyCycle:
 def load_duty_cycle(path: str | Path, config: Config) -> DutyCycle:
     """Read and validate a duty cycle file: TOML (by its .toml ending) or CSV."""
     path = Path(path)
-    if not path.is_file():
-        what = "does not exist" if not path.exists() else "is not a regular file"
-        raise UserError(f"--duty-cycle {path}: {what}; a CSV (t, x, F) or TOML file of "
-                        "segments is needed")
     try:
-        text = path.read_text(encoding="utf-8")
+        with open_regular(path, "duty cycle") as handle:
+            text = handle.read()
     except OSError as err:
-        raise UserError(f"--duty-cycle {path}: cannot read it ({err.strerror})") from None
+        raise UserError(f"cannot read duty cycle {path}: {err.strerror}") from None
     except UnicodeDecodeError:
-        raise UserError(f"--duty-cycle {path}: not UTF-8 text") from None
+        raise UserError(f"duty cycle {path}: not UTF-8 text") from None
     where = f"duty cycle {path}"
     duty = (_from_toml(text, where, path.stem) if path.suffix.lower() == ".toml"
             else _from_csv(text, where, path.stem, config))
@@ -304,42 +302,25 @@ def _from_toml(text: str, where: str, name: str) -> DutyCycle:
 # --- the CSV form ------------------------------------------------------------------------
 
 
+#: The columns of a duty cycle's CSV form and the SI units they are read in.
+CSV_UNITS = {"t": "s", "x": "m", "F": "N", "v": "m/s", "a": "m/s^2"}
+
+
 def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
-    rows = csv.reader(text.splitlines())
-    try:
-        header = [h.strip() for h in next(rows)]
-    except StopIteration:
-        raise UserError(f"{where}: empty; a header t, x, F (and optionally v, a) is "
-                        "needed") from None
-    allowed = (*CSV_REQUIRED, *CSV_OPTIONAL)
-    for column in header:
-        if column not in allowed:
-            raise UserError(f"{where}: unknown column {column!r}; {_suggest(column, allowed)}")
-    missing = [c for c in CSV_REQUIRED if c not in header]
-    if missing or len(set(header)) != len(header):
-        raise UserError(f"{where}: columns {header}; needed: t, x, F once each (v and a "
-                        "optional)")
+    lines = text.splitlines()
+    if not lines:
+        raise UserError(f"{where}: empty; a header t, x, F (and optionally v, a) is needed")
+    header = read_header(lines[0], where, CSV_UNITS, CSV_REQUIRED)
     values: list[list[float]] = []
-    for row_number, row in enumerate(rows, start=2):
+    for row_number, row in enumerate(header.split(lines[1:]), start=2):
         if not row or all(not cell.strip() for cell in row):
             continue
-        if len(row) != len(header):
-            raise UserError(f"{where}: row {row_number} has {len(row)} cells; the header has "
-                            f"{len(header)}")
-        numbers = []
-        for column, cell in zip(header, row, strict=True):
-            try:
-                number = float(cell)
-            except ValueError:
-                number = math.nan
-            if "_" in cell or not math.isfinite(number):
-                raise UserError(f"{where}: row {row_number}, column {column}: {cell.strip()!r} "
-                                "is not a finite number")
-            numbers.append(number)
-        values.append(numbers)
+        check_cells(header, row, where, row_number)
+        values.append([number(header, row[i], where, row_number, column)
+                       for column, i in header.index.items()])
     if len(values) < 2:
         raise UserError(f"{where}: {len(values)} rows of data; at least 2 are needed")
-    data = dict(zip(header, np.array(values).T, strict=True))
+    data = dict(zip(header.index, np.array(values).T, strict=True))
     t = data["t"]
     steps = np.diff(t)
     if np.any(steps <= 0.0):
