@@ -52,6 +52,7 @@ def no_hang():
 
 READERS = {
     "simulate --recording": ["simulate", "--recording", "{fifo}", "--out", "{tmp}/s"],
+    "simulate --duty-cycle": ["simulate", "--duty-cycle", "{fifo}", "--out", "{tmp}/s"],
     "tune --recording": ["tune", "--recording", "{fifo}"],
     "verify --recording": ["verify", "--generated", "{tmp}/g", "--target", "float64",
                            "--recording", "{fifo}"],
@@ -74,7 +75,8 @@ def test_a_file_to_read_that_is_not_a_regular_file_is_refused_at_once(tmp_path, 
         fifo = Path("/dev/zero")  # endless
     argv = [a.format(fifo=fifo, tmp=tmp_path) for a in READERS[case]]
     line = refused(capsys, argv, tmp_path)
-    label = "configuration file" if "--config" in case else "recording"
+    label = ("configuration file" if "--config" in case else
+             "duty cycle" if "--duty-cycle" in case else "recording")
     assert line.endswith(f"cannot read {label} {fifo}: it is a {kind}; a regular file is "
                          "needed"), line
 
