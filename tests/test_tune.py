@@ -26,12 +26,19 @@ ACCELERATION_BOUND = 10 / math.sqrt(3) * 0.1 / 0.6**2
 def _tune(capsys, *args: str) -> dict:
     assert main(["tune", *args, "--json"]) == 0
     captured = capsys.readouterr()
-    assert captured.err == ""  # no progress bar when stderr is not a terminal
+    # no progress bar when stderr is not a terminal: only whole warning lines
+    assert all(line.startswith("smo-codegen tune: ") for line in captured.err.splitlines())
+    assert "\r" not in captured.err
     return json.loads(captured.out)
 
 
-def test_defaults_reproduce_the_paper(capsys):
-    r = _tune(capsys)
+def test_defaults_reproduce_the_paper(tmp_path, capsys):
+    """The paper's rig with the envelope its L = 3.1 m/s^2 assumes (without data, L comes
+    from ranges.a)."""
+    config = tmp_path / "paper.toml"
+    config.write_text("[ranges]\na = [-3.1, 3.1]\n")
+    r = _tune(capsys, "--config", str(config))
+    assert r["sta"]["L"] == 3.1
     assert round(r["sta"]["k2"], 2) == 3.41
     assert round(r["sta"]["k1"], 3) == 3.745
     assert round(r["chattering"]["omega_c"], 1) == 71.1
@@ -158,7 +165,7 @@ def test_L_search_without_truth_differentiates_x(recording, tmp_path, capsys):
 def test_write_creates_or_updates_a_valid_configuration(tmp_path, capsys):
     target = tmp_path / "tuned.toml"
     target.write_text('[plant]\nm = 2.5\n\n[sta]\nname = "my_sta"\n')
-    r = _tune(capsys, "--write", str(target))
+    r = _tune(capsys, "--config", str(target), "--write", str(target))
     raw = tomllib.loads(target.read_text())
     assert raw["plant"]["m"] == 2.5 and raw["sta"]["name"] == "my_sta"
     config = load_config(target)
@@ -171,7 +178,7 @@ def test_write_refuses_a_broken_file_and_leaves_it(tmp_path, capsys):
     target = tmp_path / "broken.toml"
     target.write_text("[sta\nL = 3")
     assert main(["tune", "--write", str(target)]) == 2
-    assert "not valid TOML" in capsys.readouterr().err
+    assert "not a configuration" in capsys.readouterr().err
     assert target.read_text() == "[sta\nL = 3"
 
 

@@ -138,9 +138,9 @@ def dump_json(figures: dict[str, Any]) -> str:
     return json.dumps(plain(figures), indent=2, sort_keys=True)
 
 
-def progress_bar(total: int, description: str) -> tqdm:
+def progress_bar(total: int, description: str, unit: str) -> tqdm:
     """A bar on stderr when it is a terminal; silent otherwise (CI logs, pipes)."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=description, unit="L", disable=not sys.stderr.isatty(),
+    return tqdm(total=total, desc=description, unit=unit, disable=not sys.stderr.isatty(),
                 leave=False)

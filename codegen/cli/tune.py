@@ -1,6 +1,12 @@
-"""`smo-codegen tune`: the paper's design procedure, from the configuration (and a recording
-for L): STA gains (eq. 10), actuator time constant and chattering frequency (18-22), HOSM
-gains for any N, a Butterworth low-pass placed relative to w_c, and the L search (11, 28)."""
+"""`smo-codegen tune`: the design for the declared machine.
+
+With data that has the true load (a duty cycle run on the configured machine, or a recording
+with truth), every design choice is searched and scored against it (codegen/design/search.py)
+and the best complete design is written. Without the load, a recording gives the L search of
+the paper (eqs. 11, 28); without data, L follows from the declared envelope
+(codegen/design/envelope.py). Always printed: the paper's procedure, STA gains (eq. 10),
+actuator time constant and chattering frequency (18-22), HOSM gains for any N and a
+Butterworth low-pass placed relative to w_c."""
 
 from __future__ import annotations
 
@@ -11,35 +17,52 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import tomli_w
+from scipy.signal import lfilter
 
 from codegen.cli.common import dump_json, progress_bar
 from codegen.config import Config, config_from_dict, load_config, read_toml
 from codegen.design.actuator import chattering
+from codegen.design.envelope import envelope_L, envelope_warnings
 from codegen.design.gains import binomial_gains, levant_gains, sta_gains
 from codegen.design.l_search import EXPECTED_SEARCH_STEPS, LSearch, search_L
 from codegen.design.lowpass import butterworth, gain_at
 from codegen.design.placement import placement_report
+from codegen.design.score import unmet
+from codegen.design.search import MIN_SECONDS, Keys, Outcome, applied, expected_candidates
+from codegen.design.search import search as design_search
 from codegen.errors import UserError
+from codegen.model.lowpass import discretise
 from codegen.output import check_not_inputs, check_writable, write_files
+from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from firmware_sim.recording import declared_ranges, load_csv
 
-SUMMARY = "derive gains, chattering frequency, low-pass and L by the paper's procedure"
-DESCRIPTION = ("Derive the estimators' parameters by the paper's procedure: the STA gains "
-               "(eq. 10), the actuator time constant and chattering frequency (eqs. 18-22), "
-               "the HOSM gains (binomial and Levant's), a Butterworth low-pass with its "
-               "continuous form beside eq. (23), and, given a recording, the L that "
-               "minimises the derivative error (eqs. 11 and 28).")
+SUMMARY = "design the estimators for the declared machine: on a duty cycle, every choice"
+DESCRIPTION = ("Design the estimators for the declared machine. With --duty-cycle (run on the "
+               "configured plant, friction and sensors) or a recording with the true load, "
+               "search every design choice (L of each estimator, the low-pass, "
+               "friction.standstill and its travel, hosm.filter and its pressure low-pass), "
+               "score each against the truth and write the best complete design, never one "
+               "that scores worse than the configuration read. With a recording without the "
+               "load: the L that minimises the derivative error (eqs. 11 and 28). Without "
+               "data: L from the declared envelope. Also printed: the paper's procedure, STA "
+               "gains (eq. 10), actuator time constant and chattering frequency (eqs. 18-22), "
+               "HOSM gains and a Butterworth low-pass beside eq. (23).")
 ESTIMATOR_CHOICES = ("sta", "hosm", "both")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", metavar="FILE",
                    help="TOML configuration (default: the built-in paper parameters)")
-    p.add_argument("--recording", metavar="CSV",
-                   help="search L on this recording (columns t, x, p_r, p_l, and v, a when "
-                   "the truth is known); without it L is the configured one")
+    data = p.add_mutually_exclusive_group()
+    data.add_argument("--duty-cycle", metavar="FILE",
+                      help="design on this duty cycle (CSV t, x, F or TOML segments: "
+                      "docs/duty_cycle.md), run on the configured machine with exact truth")
+    data.add_argument("--recording", metavar="CSV",
+                      help="design on this recording (columns t, x, p_r, p_l; with the truth "
+                      "F, v, a, f every choice is searched, without it only L)")
     p.add_argument("--estimator", choices=ESTIMATOR_CHOICES, default="both",
                    help="whose L to search (default: both)")
     p.add_argument("--plot", metavar="PNG",
@@ -48,16 +71,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--curve", metavar="CSV",
                    help="with --recording: the cost curve as data (L, cost; per estimator)")
     p.add_argument("--write", metavar="TOML",
-                   help="put the results (STA k1, k2; HOSM gains as tune.hosm_gains says; the "
-                   "designed low-pass; L when searched) into this configuration file, "
-                   "creating it or updating its keys (comments are not kept)")
+                   help="write the design: the --config file itself is updated (comments "
+                   "are not kept); a new file gets the whole configuration read with the "
+                   "tuned keys; an existing other file is refused")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
 
 
-def design(config: Config, searched: dict[str, LSearch]) -> dict[str, Any]:
-    """Every tuned value, as numbers (the JSON of `tune --json`)."""
-    sta_L = searched["sta"].L if "sta" in searched else config.sta.L
-    hosm_L = searched["hosm"].L if "hosm" in searched else config.hosm.L
+def design(config: Config, searched: dict[str, LSearch], sta_L: float, hosm_L: float
+           ) -> dict[str, Any]:
+    """The paper's procedure at the given L values, as numbers (the JSON of `tune --json`)."""
     k1, k2 = sta_gains(sta_L)
     chat = chattering(config.actuator)
     order = config.hosm.order
@@ -164,36 +186,59 @@ def _curve_csv(found: LSearch) -> str:
     return out.getvalue()
 
 
-def updated_configuration(path: Path, results: dict[str, Any], searched: set[str]) -> str:
-    """The file's TOML with the tuned keys set, checked by the configuration's own rules."""
-    raw: dict[str, Any] = {}
+def _same_file(one: Path, other: Path) -> bool:
+    try:
+        return one.samefile(other)
+    except OSError:
+        return False
+
+
+def check_write_target(path: Path, config_path: str | None) -> None:
+    """--write goes into the --config file itself (an update) or a new file; any other
+    existing file is refused, so that a design for one machine never lands in another
+    machine's configuration, and a file that is not a configuration is never overwritten."""
     check_writable([path])
-    if path.exists():
-        try:
-            raw = read_toml(path.read_text(encoding="utf-8"), f"--write {path}")
-        except (OSError, UnicodeDecodeError) as err:
-            reason = err.strerror if isinstance(err, OSError) else "not UTF-8 text"
-            raise UserError(f"--write {path}: cannot read the existing file ({reason}); "
-                            "nothing written") from None
-    for section in ("sta", "hosm", "filter"):
-        if not isinstance(raw.setdefault(section, {}), dict):
-            raise UserError(f"--write {path}: [{section}] in the existing file is "
-                            f"{raw[section]!r}, not a table of keys; nothing written")
-    sta, hosm, filt = (raw[s] for s in ("sta", "hosm", "filter"))
-    sta.update(k1=results["sta"]["k1"], k2=results["sta"]["k2"])
+    if not path.exists() or (config_path and _same_file(path, Path(config_path))):
+        return
+    try:
+        other = read_toml(path.read_text(encoding="utf-8"), f"--write {path}")
+        config_from_dict(other, source=str(path))
+    except (OSError, UnicodeDecodeError, UserError):
+        raise UserError(f"--write {path}: an existing file that is not a configuration; "
+                        "allowed: the --config file (updated) or a new file") from None
+    raise UserError(f"--write {path}: an existing configuration other than --config "
+                    f"{config_path or '(the built-in default)'}; the design is for the "
+                    f"configuration read: give --config {path} to tune that one, or name a "
+                    "new file")
+
+
+def written_configuration(path: Path, raw: dict[str, Any], keys: Keys) -> str:
+    """The TOML that --write puts into `path`: the configuration read (as its file has it)
+    with the tuned keys, checked by the configuration's own rules."""
+    try:
+        written = applied(raw, keys)
+    except UserError as err:
+        raise UserError(f"--write {path}: {err}; nothing written") from None
+    config_from_dict(written, source=str(path))
+    return tomli_w.dumps(written)
+
+
+def paper_keys(results: dict[str, Any], searched: set[str]) -> Keys:
+    """What the paper's procedure tunes: STA k1, k2 (and L when searched or from the
+    envelope); HOSM gains as tune.hosm_gains says (and L likewise); the designed low-pass."""
     gains = results["hosm"][results["hosm"]["written"]]
     if gains is None:
         raise UserError(f"--write: Levant's table has no gains for N = "
                         f"{results['hosm']['order']}; set tune.hosm_gains = \"binomial\"")
-    hosm["gains"] = gains
+    keys: Keys = {("sta", "k1"): results["sta"]["k1"], ("sta", "k2"): results["sta"]["k2"],
+                  ("hosm", "gains"): gains,
+                  ("filter", "numerator"): results["filter"]["numerator"],
+                  ("filter", "denominator"): results["filter"]["denominator"]}
     if "sta" in searched:
-        sta["L"] = results["sta"]["L"]
+        keys[("sta", "L")] = results["sta"]["L"]
     if "hosm" in searched:
-        hosm["L"] = results["hosm"]["L"]
-    filt.update(numerator=results["filter"]["numerator"],
-                denominator=results["filter"]["denominator"])
-    config_from_dict(raw, source=str(path))
-    return tomli_w.dumps(raw)
+        keys[("hosm", "L")] = results["hosm"]["L"]
+    return keys
 
 
 #: The L search runs the reference L_grid + 12 times over the recording, on all grid values
@@ -207,7 +252,7 @@ def shortened(recording: Scenario, fs: float) -> Scenario:
     keep = int(MAX_SEARCH_SECONDS * fs) + 1
     if len(recording.t) <= keep:
         return recording
-    print(f"smo-codegen tune: note: the L search uses the first {MAX_SEARCH_SECONDS:g} s "
+    print(f"smo-codegen tune: note: the search uses the first {MAX_SEARCH_SECONDS:g} s "
           f"({keep} of {len(recording.t)} samples) of {recording.name}", file=sys.stderr)
     truth = None if recording.truth is None else {k: v[:keep] for k, v in
                                                   recording.truth.items()}
@@ -215,28 +260,132 @@ def shortened(recording: Scenario, fs: float) -> Scenario:
                     recording.p_r[:keep], recording.p_l[:keep], truth)
 
 
+def _raw(path: str | None) -> dict[str, Any]:
+    """The configuration as its file has it ({} for the built-in default)."""
+    if path is None:
+        return {}
+    return read_toml(Path(path).read_text(encoding="utf-8"), path)
+
+
+def lowpass_warnings(config: Config, data: Scenario) -> list[str]:
+    """A low-pass G whose cut-off lies below the band of the data's true load, with what its
+    lag alone costs on it: RMS(F - G F)."""
+    if data.truth is None or "F" not in data.truth:
+        return []
+    load = data.truth["F"]
+    spectrum = np.abs(np.fft.rfft(load - np.mean(load))) ** 2
+    total = float(np.sum(spectrum))
+    if total == 0.0:
+        return []
+    omega = 2.0 * np.pi * np.fft.rfftfreq(len(load), 1.0 / config.fs)
+    band = float(omega[np.searchsorted(np.cumsum(spectrum) / total, LOAD_BAND_SHARE)])
+    grid = np.logspace(-3, np.log10(np.pi * config.fs), 2000)
+    gains = np.array([gain_at(config.filter.numerator, config.filter.denominator, w)
+                      for w in grid])
+    cutoff = float(grid[np.argmax(gains < 1.0 / np.sqrt(2.0))]) if np.any(
+        gains < 1.0 / np.sqrt(2.0)) else float("inf")
+    if cutoff >= band:
+        return []
+    b, a = discretise(config.filter, config.Ts)
+    lag = float(np.sqrt(np.mean((lfilter(b, a, load) - load) ** 2)))
+    return [f"the low-pass G's cut-off {cutoff:.4g} rad/s is below the band of the load "
+            f"({LOAD_BAND_SHARE:.0%} of its power below {band:.4g} rad/s): G's lag alone costs "
+            f"{lag:.4g} N RMS on {data.name}"]
+
+
+#: The share of the load's power (mean removed) that defines its band.
+LOAD_BAND_SHARE = 0.99
+
+
+def _data(args: argparse.Namespace, config: Config) -> Scenario | None:
+    if args.duty_cycle:
+        from firmware_sim.world.plant import simulate_duty_cycle
+
+        return simulate_duty_cycle(config, load_duty_cycle(args.duty_cycle, config))
+    if args.recording:
+        data = shortened(load_csv(args.recording, fs=config.fs,
+                                  ranges=declared_ranges(config)), config.fs)
+        seconds = float(data.t[-1] - data.t[0])
+        if seconds < MIN_SECONDS:
+            raise UserError(f"--recording {args.recording}: {len(data.t)} samples, {seconds:g} "
+                            f"s; tune needs at least {MIN_SECONDS:g} s of data")
+        return data
+    return None
+
+
+def _outcome_lines(outcome: Outcome, config: Config) -> list[str]:
+    lines = ["design search against the true load (after the first second):"]
+    for estimator in ("sta", "hosm"):
+        lines.append(f"  {estimator.upper()} before: {outcome.before[estimator].text()}")
+        lines.append(f"  {estimator.upper()} after:  {outcome.after[estimator].text()}")
+    if outcome.choices:
+        lines.append("  chosen: " + ", ".join(f"{k} {v}" for k, v in outcome.choices.items()))
+    lines += [f"  note: {n}" for n in outcome.notes]
+    if config.accuracy.required:
+        for estimator in ("sta", "hosm"):
+            misses = unmet(config.accuracy, outcome.after[estimator])
+            lines.append(f"  [accuracy] {estimator.upper()}: "
+                         + ("; ".join(misses) if misses else "met"))
+    return lines
+
+
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if (args.plot or args.curve) and not args.recording:
-        raise UserError("--plot and --curve show the L search: give --recording CSV")
+        raise UserError("--plot and --curve show the L search of a recording: give "
+                        "--recording CSV")
     estimators = ["sta", "hosm"] if args.estimator == "both" else [args.estimator]
     several = args.estimator == "both"
     shown = [_output_path(p, e, several) for p in (args.plot, args.curve) if p
              for e in estimators]
-    check_not_inputs([args.config, args.recording], shown)
-    check_not_inputs([args.recording], [*shown, args.write])  # --write may update --config
-    check_writable([*shown, *([Path(args.write)] if args.write else [])])
+    check_not_inputs([args.config, args.recording, args.duty_cycle], shown)
+    # --write may update --config
+    check_not_inputs([args.recording, args.duty_cycle], [*shown, args.write])
+    check_writable(shown)
+    if args.write:
+        check_write_target(Path(args.write), args.config)
+    raw = _raw(args.config)
+    data = _data(args, config)  # refused before any warning: a refusal is one line
+    for line in envelope_warnings(config):
+        print(f"smo-codegen tune: warning: {line}", file=sys.stderr)
+    for line in lowpass_warnings(config, data) if data is not None else []:
+        print(f"smo-codegen tune: warning: {line}", file=sys.stderr)
     searched: dict[str, LSearch] = {}
-    if args.recording:
-        recording = shortened(load_csv(args.recording, fs=config.fs,
-                                       ranges=declared_ranges(config)), config.fs)
+    outcome: Outcome | None = None
+    truth = data is not None and data.truth is not None and "F" in data.truth
+    if data is not None and (not truth or args.plot or args.curve):
         values = config.tune.L_grid + EXPECTED_SEARCH_STEPS  # each L the reference runs
-        with progress_bar(values * len(estimators), "L search") as bar:
+        with progress_bar(values * len(estimators), "L search", "L") as bar:
             for estimator in estimators:
-                searched[estimator] = search_L(recording, estimator, config, bar.update)
-    results = design(config, searched)
-    if args.recording and "hosm" in estimators:
-        results["hosm_filter_placement"] = placement_report(config, recording)
+                searched[estimator] = search_L(data, estimator, config, bar.update)
+    if data is not None and truth:
+        with progress_bar(expected_candidates(config, estimators), "design search",
+                          "design") as bar:
+            outcome = design_search(raw, config, data, estimators, bar.update)
+        tuned = config_from_dict(applied(raw, outcome.keys), config.source)
+        for line in envelope_warnings(tuned) if outcome.keys else []:
+            print(f"smo-codegen tune: warning: the tuned design: {line} (the data asked no "
+                  "more; narrow ranges.a to what the machine does, or keep the larger L)",
+                  file=sys.stderr)
+        results = design(tuned, searched, tuned.sta.L, tuned.hosm.L)
+        results["search"] = {"keys": {f"{s}.{k}": v for (s, k), v in outcome.keys.items()},
+                             "choices": outcome.choices, "notes": outcome.notes,
+                             "before": {e: v.as_dict() for e, v in outcome.before.items()},
+                             "after": {e: v.as_dict() for e, v in outcome.after.items()}}
+        keys = outcome.keys
+    elif data is not None:
+        results = design(config, searched,
+                         searched["sta"].L if "sta" in searched else config.sta.L,
+                         searched["hosm"].L if "hosm" in searched else config.hosm.L)
+        keys = paper_keys(results, set(searched))
+    else:
+        envelope = {e: envelope_L(config, e) for e in estimators}
+        results = design(config, {}, envelope.get("sta", config.sta.L),
+                         envelope.get("hosm", config.hosm.L))
+        results["envelope_L"] = envelope
+        keys = paper_keys(results, set(envelope))
+    if data is not None and "hosm" in estimators and outcome is None:
+        results["hosm_filter_placement"] = placement_report(config, data)
     files: dict[Path, str | bytes] = {}
     for estimator, found in searched.items():
         if args.plot:
@@ -245,9 +394,13 @@ def run(args: argparse.Namespace) -> int:
         if args.curve:
             files[_output_path(args.curve, estimator, several)] = _curve_csv(found)
     if args.write:
-        files[Path(args.write)] = updated_configuration(Path(args.write), results,
-                                                        set(searched))
+        files[Path(args.write)] = written_configuration(Path(args.write), raw, keys)
     if files:
         write_files(files)
-    print(dump_json(results) if args.json else text_report(results))
+    if args.json:
+        print(dump_json(results))
+    else:
+        print(text_report(results))
+        if outcome is not None:
+            print("\n".join(_outcome_lines(outcome, config)))
     return 0

@@ -13,11 +13,12 @@ configuration that is scored is the one that is written. The choices:
   derived from the sensors).
 
 The search goes by coordinates, each round one batch per model structure (codegen.reference
-.run_variants), the batches spread over the cores: L and G at the configured semantics;
-then the standstill rule and HOSM's filter placement at the best L and G; then L again,
-finer, around the best. The winner and the configuration read are then scored exactly, one
-run each, and the winner is kept only where no estimator scores worse than it did; the
-choices shared by both estimators go to the lower sum of their objectives.
+.run_variants: a batch's columns cost little more than one, its rows the whole time), the
+batches spread over the cores: L and G at the configured semantics; then the standstill rule
+and HOSM's filter placement at the best G, each with L again, finer, around the best. The
+winner is then scored exactly as it will be written (unless a column already was), and
+kept only where no estimator scores worse than with the configuration read; the choices
+shared by both estimators go to the lower sum of their objectives.
 """
 
 from __future__ import annotations
@@ -246,9 +247,9 @@ def expected_candidates(config: Config, estimators: list[str]) -> int:
     """How many scorings the search makes (for the progress bar's total)."""
     lowpasses = len(lowpass_keys(config))
     rules = len(TRAVEL_FACTORS) + 1
-    per = {"sta": (L_POINTS + 1) * lowpasses + rules + L_REFINE_POINTS,
+    per = {"sta": (L_POINTS + 1) * lowpasses + rules * L_REFINE_POINTS,
            "hosm": (L_POINTS + 1) * lowpasses + rules * len(placements(config))
-           + L_REFINE_POINTS}
+           * L_REFINE_POINTS}
     return sum(per[e] for e in estimators) + 2 * len(ESTIMATORS)
 
 
@@ -262,6 +263,14 @@ def _grid(config: Config, estimator: str) -> np.ndarray:
     centre = math.log10(envelope_L(config, estimator))
     grid = np.logspace(centre - L_DECADES / 2, centre + L_DECADES / 2, L_POINTS)
     return np.unique(np.append(grid, _L_of(config, estimator)))
+
+
+def _rule_text(keys: Keys) -> str:
+    """A standstill candidate as the keys it writes."""
+    mode, travel = keys[("friction", "standstill")], keys[("friction", "standstill_travel")]
+    if mode == "paper":
+        return "paper"
+    return f"hold, standstill_travel {'derived' if travel is None else f'{travel:.3g} m'}"
 
 
 def _estimator_L_keys(estimator: str, L: float) -> Keys:
@@ -317,44 +326,38 @@ def search(raw: dict[str, Any], config: Config, data: Scenario, estimators: list
     for estimator in estimators:
         chosen.update(_estimator_L_keys(estimator, _L_of(best[(estimator, shared)][1].config,
                                                           estimator)))
-    # Round 2: the standstill rule (shared) and HOSM's filter placement, at that L and G.
+    # Round 2: the standstill rule (shared) and HOSM's filter placement at that G, each with
+    # L again, finer, between the first round's neighbours of the best L.
     rules = standstill_keys(config)
+    step = 10 ** (L_DECADES / (L_POINTS - 1))
     jobs = []
     for estimator in estimators:
+        here = _L_of(best[(estimator, shared)][1].config, estimator)
         names = placements(config) if estimator == "hosm" else [""]
         jobs += [(estimator, c) for rule, keys in rules.items() for name in names
+                 for L in np.geomspace(here / step, here * step, L_REFINE_POINTS)
                  if (c := make(f"{rule}|{name}",
-                               {**chosen, **keys, **(hosm_placement_keys(name) if name else {})}))]
+                               {**chosen, **keys, **(hosm_placement_keys(name) if name else {}),
+                                **_estimator_L_keys(estimator, float(L))}))]
     values = run(jobs)
-    per_rule: dict[tuple[str, str], tuple[float, str]] = {}
-    for (estimator, cand), value in zip(jobs, values, strict=True):
-        rule, name = cand.label.split("|")
-        if value < per_rule.get((estimator, rule), (math.inf, ""))[0]:
-            per_rule[(estimator, rule)] = (value, name)
-    rule = min(rules, key=lambda r: sum(per_rule.get((e, r), (math.inf, ""))[0]
+    per_rule: dict[tuple[str, str], tuple[float, Candidate, ForceScore]] = {}
+    for (estimator, cand), value, score in zip(jobs, values, scored, strict=True):
+        rule = cand.label.split("|")[0]
+        if value < per_rule.get((estimator, rule), (math.inf,))[0]:
+            per_rule[(estimator, rule)] = (value, cand, score)
+    rule = min(rules, key=lambda r: sum(per_rule.get((e, r), (math.inf,))[0]
                                         for e in estimators))
     chosen.update(rules[rule])
-    choices["friction.standstill"] = rule
-    if "hosm" in estimators:
-        placement = per_rule[("hosm", rule)][1]
-        chosen.update(hosm_placement_keys(placement))
-        choices["hosm.filter"] = placement
-    # Round 3: L again, finer, between the first round's neighbours of the best.
-    now = make("now", chosen)
-    jobs = []
-    for estimator in estimators:
-        here = _L_of(now.config if now else config, estimator)
-        step = 10 ** (L_DECADES / (L_POINTS - 1))
-        jobs += [(estimator, c) for L in np.geomspace(here / step, here * step, L_REFINE_POINTS)
-                 if (c := make("", {**chosen, **_estimator_L_keys(estimator, float(L))}))]
-    values = run(jobs)
+    choices["friction.standstill"] = _rule_text(rules[rule])
     winners: dict[str, tuple[Config, ForceScore]] = {}
     for estimator in estimators:
-        mine = [(v, c, s) for (e, c), v, s in zip(jobs, values, scored, strict=True)
-                if e == estimator]
-        _, winner, score = min(mine, key=lambda vcs: vcs[0])
+        _, winner, score = per_rule[(estimator, rule)]
         winners[estimator] = (winner.config, score)
         chosen.update(_estimator_L_keys(estimator, _L_of(winner.config, estimator)))
+        if estimator == "hosm":
+            placement = winner.label.split("|")[1]
+            chosen.update(hosm_placement_keys(placement))
+            choices["hosm.filter"] = placement
     # The winner scored exactly as it will be written (a column already run whose model is
     # the same is not run again); kept only if no estimator scores worse than before.
     tuned = make("tuned", chosen)
@@ -365,6 +368,8 @@ def search(raw: dict[str, Any], config: Config, data: Scenario, estimators: list
         rest = [e for e in ESTIMATORS if e not in known]
         after = {**known, **dict(zip(rest, scorer.score([(e, tuned) for e in rest]),
                                      strict=True))}
+        if progress:
+            progress(len(known))  # counted in the total, not run again
     worse = [e for e in ESTIMATORS if tuned is None or
              objective(after[e], accuracy) > objective(before[e], accuracy)]
     if worse:

@@ -10,6 +10,7 @@ velocity band and the rest detector on the measured stroke).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import sympy as sp
@@ -34,7 +35,10 @@ from codegen.model.lowpass import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
 
+@functools.lru_cache(maxsize=64)
 def _clamp(value: sp.Expr, low: float, high: float) -> sp.Expr:
+    """value clamped to [low, high]; cached, since building a Piecewise is sympy's slow part
+    and every model of one machine clamps the same inputs."""
     return sp.Piecewise((sp.Float(low), value < low), (sp.Float(high), value > high), (value, True))
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -35,8 +36,10 @@ def transfer_function(numerator: tuple[float, ...], denominator: tuple[float, ..
     return poly(numerator) / poly(denominator)
 
 
+@functools.lru_cache(maxsize=256)
 def discretise(filt: FilterConfig, Ts: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(b, a) of G(z) with a[0] == 1 and len(b) == len(a): Tustin without prewarping, or ZOH."""
+    """(b, a) of G(z) with a[0] == 1 and len(b) == len(a): Tustin without prewarping, or ZOH.
+    Cached: a design search builds many models of the same filter."""
     system = (list(filt.numerator), list(filt.denominator))
     with warnings.catch_warnings():
         # scipy warns of tiny leading coefficients and ill-conditioned solves; what matters

@@ -77,6 +77,30 @@ class _PowerPrinter(NumPyPrinter):
             return super()._print_Pow(expr, rational=rational)
         return f"power({self._print(expr.base)}, {self._print(expr.exp)})"
 
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        """Nested where, the first true condition winning as in select; a last branch whose
+        condition is True is the default itself (select's lists cost more on small arrays)."""
+        *rest, (last, last_cond) = expr.args
+        result = self._print(last) if last_cond == sp.true else (
+            f"where({self._print(last_cond)}, {self._print(last)}, nan)")
+        for value, cond in reversed(rest):
+            result = f"where({self._print(cond)}, {self._print(value)}, {result})"
+        return result
+
+    def _print_And(self, expr: sp.And) -> str:
+        return self._binary_chain("logical_and", expr.args)
+
+    def _print_Or(self, expr: sp.Or) -> str:
+        return self._binary_chain("logical_or", expr.args)
+
+    def _binary_chain(self, name: str, args: tuple) -> str:
+        """a op (b op c): no tuple of arrays to stack, as name.reduce((a, b, c)) builds."""
+        *head, tail = (self._print(a) for a in sorted(args, key=sp.default_sort_key))
+        result = tail
+        for arg in reversed(head):
+            result = f"{name}({arg}, {result})"
+        return result
+
 
 #: numpy's exp, log and pow: fast on batches, but where the CPU has AVX-512 numpy uses SIMD
 #: kernels of its own whose last bit differs from the C library's; the portable set takes
@@ -271,7 +295,52 @@ def _fuse_step(model: StepModel, loop_defs: list[tuple[sp.Symbol, sp.Basic]],
     (lambdify prints them as assignments), returning the next states and recorded signals."""
     args = [*_sorted(model.parameters), *model.inputs, *(s.symbol for s in model.states)]
     results = [model.updates[s.symbol] for s in model.states] + [sp.Tuple(*recorded)]
-    return _lambdify(args, results, portable, cse=lambda exprs: (loop_defs, exprs))
+    defs, results = _shared_conditions(loop_defs, results)
+    return _lambdify(args, results, portable, cse=lambda exprs: (defs, exprs))
+
+
+_BOOLEAN = (sp.core.relational.Relational, sp.And, sp.Or, sp.Not)
+
+
+def _shared_conditions(defs: list[tuple[sp.Symbol, sp.Basic]], results: list[sp.Basic]
+                       ) -> tuple[list[tuple[sp.Symbol, sp.Basic]], list[sp.Basic]]:
+    """The step with each condition that occurs more than once computed once, as a
+    definition of its own placed before its first use. Only comparisons and their logic are
+    shared: they are exact, so no value changes, while a rest detector repeats the same
+    turn test in several Piecewise (half the work of a step in numpy)."""
+    counts: dict[sp.Basic, int] = {}
+    for expr in [e for _, e in defs] + results:
+        for node in sp.preorder_traversal(expr):
+            if isinstance(node, _BOOLEAN):
+                counts[node] = counts.get(node, 0) + 1
+    shared = sorted((n for n, c in counts.items() if c > 1), key=sp.count_ops)
+    names: dict[sp.Basic, sp.Symbol] = {}
+    for i, node in enumerate(shared):
+        names[node] = sp.Symbol(f"_cond{i}")
+    # each shared condition's definition in terms of the smaller shared ones
+    bodies = {names[n]: n.xreplace({m: names[m] for m in shared[:i]})
+              for i, n in enumerate(shared)}
+    substitute = {n: names[n] for n in shared}
+    out: list[tuple[sp.Symbol, sp.Basic]] = []
+    placed: set[sp.Symbol] = set()
+
+    def define_before(expr: sp.Basic) -> None:
+        """The shared conditions `expr` uses, and those they use, defined (once) first."""
+        for symbol in sorted(expr.free_symbols & bodies.keys() - placed,
+                             key=lambda s: int(s.name.removeprefix("_cond"))):
+            define_before(bodies[symbol])
+            if symbol not in placed:
+                placed.add(symbol)
+                out.append((symbol, bodies[symbol]))
+
+    def place(expr: sp.Basic) -> sp.Basic:
+        reduced = expr.xreplace(substitute)
+        define_before(reduced)
+        return reduced
+
+    for symbol, expr in defs:
+        out.append((symbol, place(expr)))
+    return out, [place(r) for r in results]
 
 
 def _full(value: object, n_steps: int, batch: int) -> np.ndarray:
