@@ -23,18 +23,20 @@ def test_a_simulation_that_cannot_fit_in_memory_is_refused_up_front(tmp_path, ca
     (tmp_path / "fast.toml").write_text(FAST)
     line = refused(capsys, ["simulate", "--config", str(tmp_path / "fast.toml"),
                             "--duration", "3600", "--out", str(tmp_path / "s")], tmp_path)
-    need = 3600 * 100000 * simulate.BYTES_PER_SAMPLE / 2**30
+    need = 3600 * 100000 * (simulate.BYTES_PER_SAMPLE + simulate.BYTES_PER_RUNNER) / 2**30
     assert (f"--duration 3600 at sampling.fs = 100000 Hz: 3.6e+08 samples need about "
-            f"{need:.3g} GiB of memory") in line, line
+            f"{need:.3g} GiB of memory for 1 run(s)") in line, line
     assert "allowed here: up to" in line
 
 
 def test_the_memory_estimate_follows_what_is_available(monkeypatch):
     """Refused exactly when the estimate exceeds what the system says is available."""
-    monkeypatch.setattr(simulate, "available_memory", lambda: 2000 * 20 * 1200)
-    simulate._check_memory(20.0, 2000.0)
+    monkeypatch.setattr(simulate, "available_memory", lambda: 2000 * 20 * (1000 + 3 * 100))
+    simulate._check_memory(20.0, 2000.0, 3)
     with pytest.raises(UserError, match="allowed here: up to 20 s"):
-        simulate._check_memory(20.01, 2000.0)
+        simulate._check_memory(20.01, 2000.0, 3)
+    with pytest.raises(UserError, match="for 4 run"):
+        simulate._check_memory(20.0, 2000.0, 4)
 
 
 @pytest.fixture

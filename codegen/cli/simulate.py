@@ -87,27 +87,30 @@ def _data(args: argparse.Namespace, config: Config) -> Scenario:
         return duty_cycle(config, args.duty_cycle)
     if not 0.01 <= args.duration <= 3600.0:
         raise UserError(f"--duration {args.duration:g}: allowed: 0.01 to 3600 s")
-    _check_memory(args.duration, config.fs)
+    _check_memory(args.duration, config.fs, len(args.target) * (2 if args.paper else 1))
     return built_in(config, args.scenario, args.duration)
 
 
-#: What a run holds per sample at its peak (the scenario and its truth, each runner's
-#: outputs, the plots' paths), rounded up from /usr/bin/time's maximum resident size.
-BYTES_PER_SAMPLE = 1200
+#: What a run holds per sample at its peak, rounded up from the maximum resident size: the
+#: scenario and its truth, the plots' paths, and each runner's outputs (a runner being one
+#: target, or one target's paper semantics with --paper).
+BYTES_PER_SAMPLE = 1000
+BYTES_PER_RUNNER = 100
 
 
-def _check_memory(duration: float, fs: float) -> None:
+def _check_memory(duration: float, fs: float, runners: int) -> None:
     """Refuse, before any work, a scenario whose run would not fit in the memory available
     (every array holds the whole run), with the longest duration that would."""
     available = available_memory()
     samples = duration * fs
-    if available is None or samples * BYTES_PER_SAMPLE <= available:
+    per_sample = BYTES_PER_SAMPLE + BYTES_PER_RUNNER * runners
+    if available is None or samples * per_sample <= available:
         return
-    longest = available / BYTES_PER_SAMPLE / fs
+    longest = available / per_sample / fs
     raise UserError(f"--duration {duration:g} at sampling.fs = {fs:g} Hz: {samples:.3g} "
-                    f"samples need about {samples * BYTES_PER_SAMPLE / 2**30:.3g} GiB of "
-                    f"memory and {available / 2**30:.3g} GiB are available; allowed here: up "
-                    f"to {longest:.3g} s at this rate")
+                    f"samples need about {samples * per_sample / 2**30:.3g} GiB of memory "
+                    f"for {runners} run(s) and {available / 2**30:.3g} GiB are available; "
+                    f"allowed here: up to {longest:.3g} s at this rate")
 
 
 def available_memory() -> int | None:
