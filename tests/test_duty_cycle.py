@@ -400,6 +400,12 @@ REFUSALS = {
     "empty_toml": ("empty.toml", "", ("needs start (m) and a list of [[segment]]",)),
     "hold_zero": ("hold.toml", "start = 0.1\n[[segment]]\nhold = 0\n",
                   ("segment 1.hold = 0; allowed: > 0",)),
+    "huge_integer": ("int.toml", "start = 1" + "0" * 400 + "\n[[segment]]\nhold = 1.0\n",
+                     ("start = an integer of 401 digits, beyond a double",
+                      "a finite number is needed")),
+    "endless_integer": ("long.toml", "start = 0.1\n[[segment]]\nhold = " + "9" * 5000 + "\n",
+                        ("cannot read a number in it (Exceeds the limit (4300 digits)",
+                         "a finite number is needed")),
     "v_alone": ("v.csv", "t,x,F,v\n0,0.1,0,0\n0.001,0.1,0,0\n",
                 ("columns v and a come together",)),
 }

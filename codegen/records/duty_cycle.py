@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import difflib
 import math
+import sys
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -47,6 +48,9 @@ CSV_OPTIONAL = ("v", "a")
 TOP_KEYS = ("start", "repeat", "segment")
 MOVE_KEYS = ("move", "v_max", "a_max", "load")
 HOLD_KEYS = ("hold", "load")
+
+#: The largest finite double: a TOML integer beyond it has no float value.
+_LARGEST = sys.float_info.max
 
 Motion = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -125,6 +129,9 @@ def _suggest(name: str, allowed: tuple[str, ...]) -> str:
 
 
 def _number(where: str, label: str, value: Any, positive: bool = False) -> float:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > _LARGEST:
+        raise UserError(f"{where}: {label} = an integer of {len(str(abs(value)))} digits, "
+                        "beyond a double; a finite number is needed")
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
             value):
         raise UserError(f"{where}: {label} = {value!r}; a finite number is needed")
@@ -297,6 +304,9 @@ def _from_toml(text: str, where: str, name: str) -> DutyCycle:
         raise UserError(f"{where}: not valid TOML: {err}") from None
     except RecursionError:
         raise UserError(f"{where}: values nested too deeply to read") from None
+    except ValueError as err:  # an integer longer than Python converts (int_max_str_digits)
+        raise UserError(f"{where}: cannot read a number in it ({str(err).split(':')[0]}); "
+                        "a finite number is needed") from None
     segments, duration = _segments(raw, where)
     return DutyCycle(name, duration, _segment_motion(segments), _segment_load(segments))
 
