@@ -406,6 +406,11 @@ REFUSALS = {
     "endless_integer": ("long.toml", "start = 0.1\n[[segment]]\nhold = " + "9" * 5000 + "\n",
                         ("cannot read a number in it (Exceeds the limit (4300 digits)",
                          "a finite number is needed")),
+    "field_too_long": ("field.csv", 't,x,F\n0,"' + "1" * 200000 + '",0\n',
+                       ("line 2 is not a CSV row (field larger than field limit",
+                        "allowed: numbers separated by commas")),
+    "long_cell": ("cell.csv", "t,x,F\n0," + "a" * 100000 + ",0\n0.001,0.1,0\n",
+                  ("row 2, column x: 'aaaa", "... (100000 chars) is not a finite number")),
     "v_alone": ("v.csv", "t,x,F,v\n0,0.1,0,0\n0.001,0.1,0,0\n",
                 ("columns v and a come together",)),
 }
@@ -421,6 +426,7 @@ def _check_refusal(name: str, line: str, where: Path) -> None:
     assert line.startswith(f"smo-codegen simulate: error: duty cycle {file}: "), line
     for part in needed:
         assert part in line, line
+    assert len(line) < 300, line
     assert sorted(p.name for p in where.iterdir()) == [file]
 
 

@@ -26,7 +26,7 @@ import difflib
 import math
 import sys
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -314,10 +314,34 @@ def _from_toml(text: str, where: str, name: str) -> DutyCycle:
 # --- the CSV form ------------------------------------------------------------------------
 
 
+#: The most characters of a bad cell a message quotes.
+EXCERPT = 40
+
+
+def _excerpt(cell: str) -> str:
+    """The cell quoted, cut to EXCERPT characters (a message stays one short line)."""
+    return repr(cell) if len(cell) <= EXCERPT else f"{cell[:EXCERPT]!r}... ({len(cell)} chars)"
+
+
+def _csv_rows(text: str, where: str) -> Iterator[tuple[int, list[str]]]:
+    """The rows with their line numbers; what the csv module cannot split (a field longer
+    than its limit) is one line naming the line."""
+    reader = csv.reader(text.splitlines())
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as err:
+            raise UserError(f"{where}: line {reader.line_num} is not a CSV row ({err}); "
+                            "allowed: numbers separated by commas") from None
+        yield reader.line_num, row
+
+
 def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
-    rows = csv.reader(text.splitlines())
+    rows = _csv_rows(text, where)
     try:
-        header = [h.strip() for h in next(rows)]
+        header = [h.strip() for h in next(rows)[1]]
     except StopIteration:
         raise UserError(f"{where}: empty; a header t, x, F (and optionally v, a) is "
                         "needed") from None
@@ -330,7 +354,7 @@ def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
         raise UserError(f"{where}: columns {header}; needed: t, x, F once each (v and a "
                         "optional)")
     values: list[list[float]] = []
-    for row_number, row in enumerate(rows, start=2):
+    for row_number, row in rows:
         if not row or all(not cell.strip() for cell in row):
             continue
         if len(row) != len(header):
@@ -343,8 +367,8 @@ def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
             except ValueError:
                 number = math.nan
             if "_" in cell or not math.isfinite(number):
-                raise UserError(f"{where}: row {row_number}, column {column}: {cell.strip()!r} "
-                                "is not a finite number")
+                raise UserError(f"{where}: row {row_number}, column {column}: "
+                                f"{_excerpt(cell.strip())} is not a finite number")
             numbers.append(number)
         values.append(numbers)
     if len(values) < 2:
