@@ -324,6 +324,19 @@ def test_csv_v_and_a_columns_are_used(tmp_path, press):
                                                      strict=True))
 
 
+def test_a_byte_order_mark_is_accepted(tmp_path, press):
+    """Spreadsheets save UTF-8 with a byte-order mark (as the recordings accept it)."""
+    text = "t,x,F\n0,0.1,0\n0.001,0.1,5\n"
+    (tmp_path / "plain.csv").write_text(text, encoding="utf-8")
+    (tmp_path / "marked.csv").write_text(text, encoding="utf-8-sig")
+    plain, marked = (load_duty_cycle(tmp_path / f, press) for f in ("plain.csv", "marked.csv"))
+    t = np.linspace(0.0, 0.001, 11)
+    assert np.array_equal(marked.load(t), plain.load(t))
+    (tmp_path / "marked.toml").write_text("start = 0.1\n[[segment]]\nhold = 1.0\n",
+                                          encoding="utf-8-sig")
+    assert load_duty_cycle(tmp_path / "marked.toml", press).duration == 1.0
+
+
 # --- the simulated world's recording ------------------------------------------------------
 
 

@@ -78,7 +78,7 @@ def load_duty_cycle(path: str | Path, config: Config) -> DutyCycle:
         raise UserError(f"--duty-cycle {path}: {what}; a CSV (t, x, F) or TOML file of "
                         "segments is needed")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a spreadsheet's byte-order mark too
     except OSError as err:
         raise UserError(f"--duty-cycle {path}: cannot read it ({err.strerror})") from None
     except UnicodeDecodeError:
