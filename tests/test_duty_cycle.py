@@ -395,6 +395,10 @@ REFUSALS = {
                     "allowed: a trajectory at least at the sampling rate")),
     "time_back": ("back.csv", "t,x,F\n0,0.1,0\n0.001,0.1,0\n0.001,0.1,0\n",
                   ("t does not increase at row 4", "allowed: strictly increasing time")),
+    "time_back_after_blank": ("blank.csv", "t,x,F\n0,0.1,0\n\n0.001,0.1,0\n0.001,0.1,0\n",
+                              ("t does not increase at row 5 (0.001 s after 0.001 s)",)),
+    "too_coarse_after_blank": ("gap.csv", "t,x,F\n0,0.1,0\n\n\n0.002,0.1,0\n",
+                               ("rows 2 and 5 are 0.002 s apart",)),
     "unknown_key": ("key.toml", "start = 0.1\n[[segment]]\nmove = 0.1\nvmax = 0.1\n"
                     "a_max = 1.0\n",
                     ("segment 1: unknown key 'vmax' for a move",

@@ -354,9 +354,11 @@ def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
         raise UserError(f"{where}: columns {header}; needed: t, x, F once each (v and a "
                         "optional)")
     values: list[list[float]] = []
+    numbers_of_rows: list[int] = []  # each data row's line (blank lines are skipped)
     for row_number, row in rows:
         if not row or all(not cell.strip() for cell in row):
             continue
+        numbers_of_rows.append(row_number)
         if len(row) != len(header):
             raise UserError(f"{where}: row {row_number} has {len(row)} cells; the header has "
                             f"{len(header)}")
@@ -378,13 +380,14 @@ def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
     steps = np.diff(t)
     if np.any(steps <= 0.0):
         k = int(np.argmax(steps <= 0.0))
-        raise UserError(f"{where}: t does not increase at row {k + 3} ({t[k + 1]:g} s after "
-                        f"{t[k]:g} s); allowed: strictly increasing time")
+        raise UserError(f"{where}: t does not increase at row {numbers_of_rows[k + 1]} "
+                        f"({t[k + 1]:g} s after {t[k]:g} s); allowed: strictly increasing time")
     if steps.max() > config.Ts * (1.0 + PERIOD_TOLERANCE):
         k = int(np.argmax(steps))
-        raise UserError(f"{where}: rows {k + 2} and {k + 3} are {steps[k]:g} s apart, coarser "
-                        f"than the sampling period {config.Ts:g} s; allowed: a trajectory at "
-                        "least at the sampling rate (sampling.fs)")
+        raise UserError(f"{where}: rows {numbers_of_rows[k]} and {numbers_of_rows[k + 1]} "
+                        f"are {steps[k]:g} s apart, coarser than the sampling period "
+                        f"{config.Ts:g} s; allowed: a trajectory at least at the sampling rate "
+                        "(sampling.fs)")
     t0 = t - t[0]
     if "v" in data and "a" in data:
         position = PchipInterpolator(t0, data["x"])
