@@ -13,6 +13,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -187,6 +188,45 @@ def test_repeat_repeats_with_the_period(tmp_path, press):
     assert v[0] == 0.0 and a[0] == 0.0
     once = _toml(tmp_path, press, MIXED.replace("repeat = 3", ""), "once.toml")
     assert once.duration == pytest.approx(MIXED_PERIOD, rel=1e-12)
+
+
+#: A quarter of an hour of short strokes: 1350 periods of four segments, 0.6657 s each (two
+#: 10 mm moves at 1 m/s^2 that never reach their 0.1 m/s, sqrt(8 * 0.01 / 1) s each, and two
+#: 0.05 s holds).
+LONG = """
+start = 0.1
+repeat = 1350
+[[segment]]
+move = 0.01
+v_max = 0.1
+a_max = 1.0
+load = [0.0, 1000.0]
+[[segment]]
+hold = 0.05
+[[segment]]
+move = -0.01
+v_max = 0.1
+a_max = 1.0
+[[segment]]
+hold = 0.05
+"""
+LONG_PERIOD = 2 * math.sqrt(8 * 0.01 / 1.0) + 0.1
+
+
+def test_a_long_repeat_is_read_and_checked_in_linear_time(tmp_path, press):
+    """900 s at 1 kHz (5400 segments): evaluating every segment over every sample took 17 s
+    here; located per sample it takes well under a second."""
+    began = time.perf_counter()
+    duty = _toml(tmp_path, press, LONG)
+    assert time.perf_counter() - began < 5.0
+    assert duty.duration == pytest.approx(1350 * LONG_PERIOD, rel=1e-12)
+    t = np.linspace(0.0, LONG_PERIOD, 2001)
+    first, last = duty.evaluate(t), duty.evaluate(t + 1349 * LONG_PERIOD)
+    for p, q in zip(first, last, strict=True):
+        _near(q, p, 1e-9)
+    _near(duty.load(t + 1349 * LONG_PERIOD), duty.load(t), 1e-6)
+    x, _, _ = duty.evaluate(np.arange(1351) * LONG_PERIOD)
+    _near(x, 0.1, 1e-12)
 
 
 def test_a_hold_stays_exactly_still(tmp_path, press):

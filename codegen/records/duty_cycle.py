@@ -41,6 +41,8 @@ from codegen.errors import UserError
 MAX_DURATION = 3600.0
 #: The most samples at the sampling rate a duty cycle may give.
 MAX_SAMPLES = 4_000_000
+#: Samples evaluated at a time (the temporaries of a long duty cycle stay in tens of MB).
+CHUNK = 1 << 18
 #: Relative slack on the sampling-rate rule for CSV rows (timestamps carry rounding).
 PERIOD_TOLERANCE = 1e-6
 CSV_REQUIRED = ("t", "x", "F")
@@ -145,9 +147,9 @@ def _number(where: str, label: str, value: Any, positive: bool = False) -> float
 
 @dataclass(frozen=True)
 class _Segment:
-    start_time: float
+    start_time: float  # from the period's start
     duration: float
-    start_x: float
+    offset: float  # x at its start, from the period's start position
     #: a move's signed distance, peak speed and acceleration time (0 for a hold)
     distance: float
     peak: float
@@ -182,13 +184,15 @@ def _load_of(where: str, label: str, value: Any, duration: float
                     "or a table {t = [...], F = [...]}")
 
 
-def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float]:
+def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float, int]:
+    """One period's segments, the start position and the number of periods (the periods
+    are not listed out: a long repeat costs nothing until it is evaluated)."""
     for key in raw:
         if key not in TOP_KEYS:
             raise UserError(f"{where}: unknown key {key!r}; {_suggest(key, TOP_KEYS)}")
     if "start" not in raw or "segment" not in raw:
         raise UserError(f"{where}: needs start (m) and a list of [[segment]]")
-    x = _number(where, "start", raw["start"])
+    start = _number(where, "start", raw["start"])
     repeat = raw.get("repeat", 1)
     if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= 100000:
         raise UserError(f"{where}: repeat = {repeat!r}; allowed: an integer from 1 to 100000")
@@ -197,104 +201,136 @@ def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float]:
                                                              for s in listed):
         raise UserError(f"{where}: segment must be a list of tables ([[segment]])")
     out: list[_Segment] = []
-    t = 0.0
-    for _ in range(repeat):
-        for i, seg in enumerate(listed):
-            label = f"segment {i + 1}"
-            kind = "move" if "move" in seg else "hold" if "hold" in seg else None
-            if kind is None:
-                raise UserError(f"{where}: {label} has neither move (m) nor hold (s)")
-            allowed = MOVE_KEYS if kind == "move" else HOLD_KEYS
-            for key in seg:
-                if key not in allowed:
-                    raise UserError(f"{where}: {label}: unknown key {key!r} for a {kind}; "
-                                    f"{_suggest(key, allowed)}")
-            if kind == "hold":
-                duration = _number(where, f"{label}.hold", seg["hold"], positive=True)
-                distance = peak = ramp = 0.0
-            else:
-                missing = [k for k in ("v_max", "a_max") if k not in seg]
-                if missing:
-                    raise UserError(f"{where}: {label} (a move) needs {' and '.join(missing)}")
-                distance = _number(where, f"{label}.move", seg["move"])
-                if distance == 0.0:
-                    raise UserError(f"{where}: {label}.move = 0; a move needs a distance "
-                                    "(a pause is a hold)")
-                v_max = _number(where, f"{label}.v_max", seg["v_max"], positive=True)
-                a_max = _number(where, f"{label}.a_max", seg["a_max"], positive=True)
-                peak = min(v_max, math.sqrt(abs(distance) * a_max / 2.0))
-                ramp = 2.0 * peak / a_max
-                duration = 2.0 * ramp + (abs(distance) - peak * ramp) / peak
-            load = (_load_of(where, f"{label}.load", seg["load"], duration) if "load" in seg
-                    else _load_of(where, f"{label}.load", 0.0, duration))
-            out.append(_Segment(t, duration, x, distance, peak, ramp, load))
-            t += duration
-            x += distance
-    return out, t
+    t = x = 0.0
+    for i, seg in enumerate(listed):
+        label = f"segment {i + 1}"
+        kind = "move" if "move" in seg else "hold" if "hold" in seg else None
+        if kind is None:
+            raise UserError(f"{where}: {label} has neither move (m) nor hold (s)")
+        allowed = MOVE_KEYS if kind == "move" else HOLD_KEYS
+        for key in seg:
+            if key not in allowed:
+                raise UserError(f"{where}: {label}: unknown key {key!r} for a {kind}; "
+                                f"{_suggest(key, allowed)}")
+        if kind == "hold":
+            duration = _number(where, f"{label}.hold", seg["hold"], positive=True)
+            distance = peak = ramp = 0.0
+        else:
+            missing = [k for k in ("v_max", "a_max") if k not in seg]
+            if missing:
+                raise UserError(f"{where}: {label} (a move) needs {' and '.join(missing)}")
+            distance = _number(where, f"{label}.move", seg["move"])
+            if distance == 0.0:
+                raise UserError(f"{where}: {label}.move = 0; a move needs a distance "
+                                "(a pause is a hold)")
+            v_max = _number(where, f"{label}.v_max", seg["v_max"], positive=True)
+            a_max = _number(where, f"{label}.a_max", seg["a_max"], positive=True)
+            peak = min(v_max, math.sqrt(abs(distance) * a_max / 2.0))
+            ramp = 2.0 * peak / a_max
+            duration = 2.0 * ramp + (abs(distance) - peak * ramp) / peak
+        load = _load_of(where, f"{label}.load", seg.get("load", 0.0), duration)
+        out.append(_Segment(t, duration, x, distance, peak, ramp, load))
+        t += duration
+        x += distance
+    return out, start, repeat
 
 
-def _move_shape(tau: np.ndarray, seg: _Segment) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Displacement, speed and acceleration of a move at times tau since its start (for a
-    positive distance; the caller applies the sign)."""
-    T, peak = seg.ramp, seg.peak
-    A = 2.0 * peak / T  # the peak acceleration, a_max
-    w = 2.0 * math.pi / T
-    coast = seg.duration - 2.0 * T
-
-    def rise(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        a = 0.5 * A * (1.0 - np.cos(w * s))
-        v = 0.5 * A * (s - np.sin(w * s) / w)
-        x = 0.5 * A * (s**2 / 2.0 + (np.cos(w * s) - 1.0) / w**2)
-        return x, v, a
-
-    x, v, a = np.zeros_like(tau), np.zeros_like(tau), np.zeros_like(tau)
-    up = tau < T
-    x[up], v[up], a[up] = rise(tau[up])
-    rise_x = peak * T / 2.0
-    cruise = (tau >= T) & (tau < T + coast)
-    x[cruise] = rise_x + peak * (tau[cruise] - T)
-    v[cruise] = peak
-    down = tau >= T + coast
-    s = seg.duration - tau[down]  # braking is the rise run backwards from the end
-    xd, vd, ad = rise(np.maximum(s, 0.0))
-    x[down], v[down], a[down] = abs(seg.distance) - xd, vd, -ad
+def _rise(s: np.ndarray, A: np.ndarray, w: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Displacement, speed and acceleration s after the start of a raised-cosine
+    acceleration of peak A and angular frequency w."""
+    cosine = np.cos(w * s)
+    a = 0.5 * A * (1.0 - cosine)
+    v = 0.5 * A * (s - np.sin(w * s) / w)
+    x = 0.5 * A * (s**2 / 2.0 + (cosine - 1.0) / w**2)
     return x, v, a
 
 
-def _segment_motion(segments: list[_Segment]) -> Motion:
+def _move_shape(tau: np.ndarray, duration: np.ndarray, distance: np.ndarray,
+                peak: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Displacement, speed and acceleration of moves at times tau since their starts, each
+    sample with its own move's parameters (for a positive distance; the caller applies the
+    sign)."""
+    A = 2.0 * peak / T  # the peak acceleration, a_max
+    w = 2.0 * math.pi / T
+    coast = duration - 2.0 * T
+    x, v, a = np.zeros_like(tau), np.zeros_like(tau), np.zeros_like(tau)
+    down = tau >= T + coast
+    up = (tau < T) & ~down
+    x[up], v[up], a[up] = _rise(tau[up], A[up], w[up])
+    cruise = (tau >= T) & ~down
+    x[cruise] = peak[cruise] * T[cruise] / 2.0 + peak[cruise] * (tau[cruise] - T[cruise])
+    v[cruise] = peak[cruise]
+    s = duration[down] - tau[down]  # braking is the rise run backwards from the end
+    xd, vd, ad = _rise(np.maximum(s, 0.0), A[down], w[down])
+    x[down], v[down], a[down] = np.abs(distance[down]) - xd, vd, -ad
+    return x, v, a
+
+
+def _locate(segments: list[_Segment], repeat: int, t: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each time: its period, its segment (an index into one period's) and the time
+    since that segment's start, clipped to the segment."""
+    period = segments[-1].start_time + segments[-1].duration
     starts = np.array([s.start_time for s in segments])
+    durations = np.array([s.duration for s in segments])
+    k = np.clip(np.floor(t / period), 0, repeat - 1)
+    within = t - k * period
+    index = np.clip(np.searchsorted(starts, within, side="right") - 1, 0, len(segments) - 1)
+    return k, index, np.clip(within - starts[index], 0.0, durations[index])
 
-    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+
+def _segment_motion(segments: list[_Segment], start: float, repeat: int) -> Motion:
+    advance = segments[-1].offset + segments[-1].distance  # x gained by each period
+    column = {name: np.array([getattr(s, name) for s in segments])
+              for name in ("duration", "offset", "distance", "peak", "ramp")}
+
+    def chunk(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k, index, tau = _locate(segments, repeat, t)
+        here = {name: values[index] for name, values in column.items()}
+        relative = here["offset"].copy()  # x from the period's start position
+        v, a = np.zeros_like(t), np.zeros_like(t)
+        move = here["distance"] != 0.0
+        dx, dv, da = _move_shape(tau[move], *(here[n][move] for n in
+                                              ("duration", "distance", "peak", "ramp")))
+        sign = np.sign(here["distance"][move])
+        relative[move] += sign * dx
+        v[move], a[move] = sign * dv, sign * da
+        return (start + k * advance) + relative, v, a
+
+    return _in_chunks(chunk)
+
+
+def _in_chunks(f: Callable[[np.ndarray], tuple[np.ndarray, ...]]
+               ) -> Callable[[np.ndarray], tuple[np.ndarray, ...]]:
+    """f applied CHUNK samples at a time: its temporaries stay small on the simulated
+    world's grid, ten times finer than the sampling."""
+    def chunked(t: np.ndarray) -> tuple[np.ndarray, ...]:
         t = np.asarray(t, dtype=np.float64)
-        index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
-        x, v, a = np.empty_like(t), np.zeros_like(t), np.zeros_like(t)
-        for i in np.unique(index):
-            seg, here = segments[i], index == i
-            tau = np.clip(t[here] - seg.start_time, 0.0, seg.duration)
-            if seg.distance == 0.0:
-                x[here] = seg.start_x
-                continue
-            dx, dv, da = _move_shape(tau, seg)
-            sign = math.copysign(1.0, seg.distance)
-            x[here], v[here], a[here] = seg.start_x + sign * dx, sign * dv, sign * da
-        return x, v, a
+        flat = t.ravel()
+        outputs: tuple[np.ndarray, ...] = ()
+        for i in range(0, max(flat.size, 1), CHUNK):
+            part = f(flat[i:i + CHUNK])
+            outputs = outputs or tuple(np.empty(flat.size) for _ in part)
+            for output, values in zip(outputs, part, strict=True):
+                output[i:i + CHUNK] = values
+        return tuple(output.reshape(t.shape) for output in outputs)
 
-    return motion
+    return chunked
 
 
-def _segment_load(segments: list[_Segment]) -> Callable[[np.ndarray], np.ndarray]:
-    starts = np.array([s.start_time for s in segments])
-
-    def load(t: np.ndarray) -> np.ndarray:
-        t = np.asarray(t, dtype=np.float64)
-        index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(segments) - 1)
+def _segment_load(segments: list[_Segment], repeat: int) -> Callable[[np.ndarray], np.ndarray]:
+    def chunk(t: np.ndarray) -> tuple[np.ndarray]:
+        _, index, tau = _locate(segments, repeat, t)
         out = np.empty_like(t)
-        for i in np.unique(index):
-            here = index == i
-            out[here] = segments[i].load(t[here] - segments[i].start_time)
-        return out
+        order = np.argsort(index, kind="stable")  # the samples grouped by segment
+        for group in np.split(order, np.flatnonzero(np.diff(index[order])) + 1):
+            if group.size:
+                out[group] = segments[index[group[0]]].load(tau[group])
+        return (out,)
 
-    return load
+    chunked = _in_chunks(chunk)
+    return lambda t: chunked(t)[0]
 
 
 def _from_toml(text: str, where: str, name: str) -> DutyCycle:
@@ -307,8 +343,10 @@ def _from_toml(text: str, where: str, name: str) -> DutyCycle:
     except ValueError as err:  # an integer longer than Python converts (int_max_str_digits)
         raise UserError(f"{where}: cannot read a number in it ({str(err).split(':')[0]}); "
                         "a finite number is needed") from None
-    segments, duration = _segments(raw, where)
-    return DutyCycle(name, duration, _segment_motion(segments), _segment_load(segments))
+    segments, start, repeat = _segments(raw, where)
+    period = segments[-1].start_time + segments[-1].duration
+    return DutyCycle(name, repeat * period, _segment_motion(segments, start, repeat),
+                     _segment_load(segments, repeat))
 
 
 # --- the CSV form ------------------------------------------------------------------------
