@@ -25,6 +25,7 @@ from scipy.special import ndtr
 
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
+from codegen.errors import UserError
 from codegen.records.duty_cycle import DutyCycle, load_duty_cycle
 from firmware_sim.world.plant import simulate_duty_cycle
 from tests.cli_run import one_line_refusal
@@ -375,6 +376,18 @@ def test_a_byte_order_mark_is_accepted(tmp_path, press):
     (tmp_path / "marked.toml").write_text("start = 0.1\n[[segment]]\nhold = 1.0\n",
                                           encoding="utf-8-sig")
     assert load_duty_cycle(tmp_path / "marked.toml", press).duration == 1.0
+
+
+def test_rows_at_the_sampling_period_far_from_zero_are_accepted(tmp_path, press):
+    """Times like 1e8 + k ms differ by the period up to their own rounding (1.5e-8 s each),
+    which is not a coarser sampling; a period longer by a microsecond is."""
+    t = 1e8 + np.arange(2000) * 1e-3
+    duty = _csv(tmp_path, press, "t,x,F", _rows(t, np.full_like(t, 0.1), np.zeros_like(t)))
+    assert duty.duration == pytest.approx(1.999, abs=1e-6)
+    t = np.arange(2000) * 1.001e-3
+    with pytest.raises(UserError, match=r"rows \d+ and \d+ are 0\.001001 s apart, coarser than "
+                       r"the sampling period 0\.001 s"):
+        _csv(tmp_path, press, "t,x,F", _rows(t, np.full_like(t, 0.1), np.zeros_like(t)))
 
 
 # --- the simulated world's recording ------------------------------------------------------

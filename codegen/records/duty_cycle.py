@@ -420,10 +420,13 @@ def _from_csv(text: str, where: str, name: str, config: Config) -> DutyCycle:
         k = int(np.argmax(steps <= 0.0))
         raise UserError(f"{where}: t does not increase at row {numbers_of_rows[k + 1]} "
                         f"({t[k + 1]:g} s after {t[k]:g} s); allowed: strictly increasing time")
-    if steps.max() > config.Ts * (1.0 + PERIOD_TOLERANCE):
+    # each time carries the rounding of its magnitude; a difference of two, twice that (as
+    # for a recording's times)
+    rounding = 2.0 * math.ulp(float(np.max(np.abs(t))))
+    if steps.max() > config.Ts * (1.0 + PERIOD_TOLERANCE) + rounding:
         k = int(np.argmax(steps))
         raise UserError(f"{where}: rows {numbers_of_rows[k]} and {numbers_of_rows[k + 1]} "
-                        f"are {steps[k]:g} s apart, coarser than the sampling period "
+                        f"are {steps[k]:.9g} s apart, coarser than the sampling period "
                         f"{config.Ts:g} s; allowed: a trajectory at least at the sampling rate "
                         "(sampling.fs)")
     t0 = t - t[0]
