@@ -41,6 +41,12 @@ from codegen.errors import UserError
 MAX_DURATION = 3600.0
 #: The most samples at the sampling rate a duty cycle may give.
 MAX_SAMPLES = 4_000_000
+#: The load's bound, N, where the configuration declares no ranges.F (a recording's too).
+FORCE_LIMIT = 1e10
+#: How far past a declared range a value may lie, relative to the range's width (rounding).
+RANGE_SLACK = 1e-9
+#: The most periods `repeat` may ask for (MAX_DURATION bounds their total length).
+MAX_REPEAT = 100_000
 #: Samples evaluated at a time (the temporaries of a long duty cycle stay in tens of MB).
 CHUNK = 1 << 18
 #: Relative slack on the sampling-rate rule for CSV rows (timestamps carry rounding).
@@ -109,13 +115,13 @@ def check_duty_cycle(duty: DutyCycle, config: Config, where: str) -> None:
     x, v, a = duty.motion(t)
     load = duty.load(t)
     r = config.ranges
-    force = r.F if r.F is not None else (-1e10, 1e10)
+    force = r.F if r.F is not None else (-FORCE_LIMIT, FORCE_LIMIT)
     for name, values, (low, high), unit in (("x", x, r.x, "m"), ("v", v, r.v, "m/s"),
                                             ("a", a, r.a, "m/s^2"), ("F", load, force, "N")):
         if not np.all(np.isfinite(values)):
             raise UserError(f"{where}: {name} is not finite at t = "
                             f"{t[np.argmax(~np.isfinite(values))]:g} s")
-        slack = 1e-9 * (high - low)
+        slack = RANGE_SLACK * (high - low)
         outside = (values < low - slack) | (values > high + slack)
         if outside.any():
             k = int(np.argmax(outside))
@@ -194,8 +200,9 @@ def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float, i
         raise UserError(f"{where}: needs start (m) and a list of [[segment]]")
     start = _number(where, "start", raw["start"])
     repeat = raw.get("repeat", 1)
-    if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= 100000:
-        raise UserError(f"{where}: repeat = {repeat!r}; allowed: an integer from 1 to 100000")
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= MAX_REPEAT:
+        raise UserError(f"{where}: repeat = {repeat!r}; allowed: an integer from 1 to "
+                        f"{MAX_REPEAT}")
     listed = raw["segment"]
     if not isinstance(listed, list) or not listed or not all(isinstance(s, dict)
                                                              for s in listed):
