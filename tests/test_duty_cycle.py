@@ -9,8 +9,10 @@ and the refusals through the real command line (exit 2, one line, nothing writte
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -539,3 +541,84 @@ def test_the_console_command_refuses_the_same_way(tmp_path):
                                                             out, err))
         assert out == ""
         _check_refusal(name, line, where)
+
+
+# --- docs/duty_cycle.md -------------------------------------------------------------------
+
+DOC = (ROOT / "docs" / "duty_cycle.md").read_text()
+
+
+def _blocks(language: str) -> list[str]:
+    return re.findall(rf"```{language}\n(.*?)```", DOC, re.S)
+
+
+def _power(value: float) -> str:
+    """A power of ten as the doc writes it: 1e-6, 1e10."""
+    exponent = round(math.log10(value))
+    assert value == 10.0**exponent
+    return f"1e{exponent}"
+
+
+def test_the_doc_quotes_the_code_constants():
+    from codegen.records import duty_cycle as reader
+    from firmware_sim.scenarios import PRESSURE_MARGIN, simulate
+    from firmware_sim.world.plant import DUTY_CYCLE_SEED
+
+    oversample = inspect.signature(simulate).parameters["oversample"].default
+    for quoted in (f"more than {reader.MAX_DURATION:g} s (`MAX_DURATION`)",
+                   f"more than {reader.MAX_SAMPLES} samples at `sampling.fs` (`MAX_SAMPLES`",
+                   f"relative slack of {_power(reader.PERIOD_TOLERANCE)}",
+                   f"an integer from 1 to {reader.MAX_REPEAT} (default 1)",
+                   f"(±{_power(reader.FORCE_LIMIT)} N when the configuration declares no",
+                   f"by more than {_power(reader.RANGE_SLACK)} of\n  the range's width",
+                   f"on a grid {oversample} times finer than the sampling",
+                   f"a fixed seed ({DUTY_CYCLE_SEED})",
+                   f"kept {PRESSURE_MARGIN:g} RMS sensor\n  errors inside their ranges"):
+        assert quoted in DOC, quoted
+    csv_table = re.findall(r"^\| `(\w+)` \| (?:s|m|N|m/s|m/s²) \| (?:yes|with `\w`) \|", DOC,
+                           re.M)
+    assert tuple(csv_table) == (*reader.CSV_REQUIRED, *reader.CSV_OPTIONAL)
+    toml_table = re.findall(r"^\| `(?:\[\[)?(\w+)(?:\]\])?` \| (?:top|a move|a hold|either)",
+                            DOC, re.M)
+    assert set(toml_table) == {*reader.TOP_KEYS, *reader.MOVE_KEYS, *reader.HOLD_KEYS}
+
+
+def test_the_doc_examples_are_what_the_reader_reads(tmp_path, monkeypatch, press, wide):
+    first, press_cycle = _blocks("toml")
+    assert press_cycle == (ROOT / "examples" / "press" / "duty_cycle.toml").read_text()
+    assert _toml(tmp_path, press, first).duration == pytest.approx(3 * (1.4 + 2.0 + 1.4))
+    period = _toml(tmp_path, press, press_cycle, "press.toml").duration / 7
+    assert f"{period:.3f} s, seven are {7 * period:.2f} s" in DOC
+    short = _toml(tmp_path, press, "start = 0.1\n[[segment]]\nmove = 0.005\nv_max = 0.3\n"
+                  "a_max = 3.0\n", "short.toml")
+    _, v, _ = short.evaluate(np.linspace(0.0, short.duration, 10001))
+    assert f"{np.max(v):.3f} m/s, lasting 4 v_p / a_max = {short.duration:.3f} s" in DOC
+    # the CSV example writes the rows shown, and its figures are the reader's
+    (script,) = _blocks("python")
+    monkeypatch.chdir(tmp_path)
+    exec(script, {})  # the documentation's own example
+    text = (tmp_path / "stroke.csv").read_text()
+    assert text.count("\n") == 8002
+    (shown,) = re.findall(r"```\n(t,x,F,v,a\n.*?)```", DOC, re.S)
+    assert text.startswith(shown)
+    stroke = load_duty_cycle(tmp_path / "stroke.csv", press)
+    assert stroke.duration == pytest.approx(8.0, abs=1e-9)
+    t = np.linspace(0.0, 8.0, 800001)
+    (tmp_path / "bare.csv").write_text(
+        "\n".join(",".join(line.split(",")[:3]) for line in text.splitlines()) + "\n")
+    _, v, a = load_duty_cycle(tmp_path / "bare.csv", wide).evaluate(t)
+    w = 2 * np.pi / 8.0
+    figures = (f"peaks at {0.1 * w**2:.4f} m/s², PCHIP's reaches {np.max(np.abs(a)):.3f} m/s²",
+               f"within {np.max(np.abs(v - 0.1 * w * np.sin(w * t))):.1e}".replace("e-05", "e-5"))
+    assert all(f in DOC for f in figures), figures
+    # the sine, refused on the press; the stroke that does not reverse
+    t = np.arange(2001) * 1e-3
+    with pytest.raises(UserError, match=r"a = -3\.55\d* m/s\^2 at t = 0\.251 s is outside"):
+        _csv(tmp_path, press, "t,x,F", _rows(t, 0.25 + 0.04 * np.sin(2 * np.pi * t), 0 * t))
+    assert f"{0.04 * (2 * np.pi) ** 2:.2f} m/s² becomes 3.55 m/s²" in DOC
+    t = np.arange(4001) * 1e-3
+    x = 0.1 + 0.1 * (t / 4.0 - np.sin(2 * np.pi * t / 4.0) / (2 * np.pi))
+    _, _, a = _csv(tmp_path, press, "t,x,F", _rows(t, x, 0 * t)).evaluate(t[1:-1])
+    true = 0.1 / 4.0 * (2 * np.pi / 4.0) * np.sin(2 * np.pi * t[1:-1] / 4.0)
+    assert (f"peaks at {np.max(true):.4f} m/s² and PCHIP's acceleration is\nwithin "
+            f"{np.max(np.abs(a - true)):.1e}".replace("e-04", "e-4")) in DOC
