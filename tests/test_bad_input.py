@@ -204,9 +204,9 @@ def _sparse(tmp_path: Path) -> list[str]:
 
 COMMANDS = {
     "tune --write: a section that is not a table": (
-        lambda p: _tune_write_existing(p, "sta = 3\n"), "[sta] in the existing file is 3"),
+        lambda p: _tune_write_existing(p, "sta = 3\n"), "not a configuration"),
     "tune --write: a file that is not TOML": (
-        lambda p: _tune_write_existing(p, "[sta\n"), "not valid TOML"),
+        lambda p: _tune_write_existing(p, "[sta\n"), "not a configuration"),
     "a recording with a latin-1 byte": (
         lambda p: _bad_recording(p, recording_text().replace("0.1", "0.1\xb5", 1)
                                  .encode("latin-1")), "not UTF-8"),
@@ -292,6 +292,7 @@ CORNERS = {
                     "filter": {"numerator": [1.0], "denominator": [1.0, 1.0]},
                     "ranges": {"x": [0.0, 1e-9], "v": [-1e-9, 1e-9], "a": [-1e-9, 1e-9],
                                "p_r": [0.0, 1e-3], "p_l": [0.0, 1e-3]},
+                    "sensors": {"x_resolution": 1e-12, "x_noise": 1e-13},
                     "sta": {"L": 1e-6}, "hosm": {"L": 1e-6}},
 }
 
