@@ -290,9 +290,10 @@ CORNERS = {
                                  "V": 10.0, "delta": 0.1, "s": 1e-3, "tau": 100.0},
                     "sampling": {"fs": 1.0},
                     "filter": {"numerator": [1.0], "denominator": [1.0, 1.0]},
-                    "ranges": {"x": [0.0, 1e-9], "v": [-1e-9, 1e-9], "a": [-1e-9, 1e-9],
+                    # the shortest stroke a sensor of the finest step can declare: 256 steps
+                    "ranges": {"x": [0.0, 256e-9], "v": [-1e-9, 1e-9], "a": [-1e-9, 1e-9],
                                "p_r": [0.0, 1e-3], "p_l": [0.0, 1e-3]},
-                    "sensors": {"x_resolution": 1e-12, "x_noise": 1e-13},
+                    "sensors": {"x_resolution": 1e-9, "x_noise": 0.0},
                     "sta": {"L": 1e-6}, "hosm": {"L": 1e-6}},
 }
 
