@@ -148,3 +148,10 @@ def test_output_path_that_is_a_file(tmp_path):
     result = _generate(tmp_path, "--target", "float64", "--out", "o")
     assert result.returncode == 2 and "nothing was changed" in result.stderr
     assert (tmp_path / "o").read_text() == "not a directory\n"
+
+
+def test_an_integer_too_long_to_read_is_one_message(tmp_path):
+    path = tmp_path / "long.toml"
+    path.write_text("[plant]\nm = " + "9" * 5000 + "\n")
+    with pytest.raises(UserError, match=r"an integer of more than \d+ digits"):
+        load_config(path)

@@ -35,7 +35,6 @@ from codegen.design.search import search as design_search
 from codegen.errors import UserError
 from codegen.model.lowpass import discretise
 from codegen.output import check_not_inputs, check_writable, write_files
-from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from firmware_sim.recording import declared_ranges, load_csv
 
@@ -298,10 +297,10 @@ LOAD_BAND_SHARE = 0.99
 
 
 def _data(args: argparse.Namespace, config: Config) -> Scenario | None:
-    if args.duty_cycle:
-        from firmware_sim.world.plant import simulate_duty_cycle
+    if args.duty_cycle:  # refused, as in simulate and verify, where the response leaves
+        from codegen.verify.recordings import duty_cycle  # the declared ranges
 
-        return simulate_duty_cycle(config, load_duty_cycle(args.duty_cycle, config))
+        return duty_cycle(config, args.duty_cycle)
     if args.recording:
         data = shortened(load_csv(args.recording, fs=config.fs,
                                   ranges=declared_ranges(config)), config.fs)

@@ -250,6 +250,9 @@ def read_toml(text: str, source: str) -> dict[str, Any]:
     except RecursionError:
         raise UserError(f"{source}: values nested too deeply to read; the configuration "
                         "needs at most a list of numbers inside a table") from None
+    except ValueError:  # an integer longer than Python converts (4300 digits)
+        raise UserError(f"{source}: an integer of more than {sys.get_int_max_str_digits()} "
+                        "digits; allowed: numbers a float64 holds") from None
 
 
 def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
