@@ -32,6 +32,9 @@ HOSM with eq. (29)
 against "inertia" and STA, and the pressure low-pass on noisier pressure sensors;
 `variants_q31`, each variant's q31 integer model against its float64 (firmware_sim/
 variants_check.py).
+Design (alone with --design): `press_design`, the design tune --duty-cycle writes per stroke
+sensor grade on the press of examples/press, judged on its second job (codegen/bench/
+press_design.py), and tune's wall time on the press's 58.8 s cycle.
 Goals: generate all < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at batch 256
 (issue 2); generate q31 < 10 s, integer model >= 2e5 at batch 256 (issue 3); instructions
 per step, code, state and stack on the cores (issue 5), each reported met or not.
@@ -49,6 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.bench.press_design import press_design
 from codegen.cli.common import dump_json
 from codegen.config import Config, load_config
 from codegen.fixed.analysis import input_intervals, simulated_ranges
@@ -412,6 +416,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="only the figures of the standstill and HOSM filter variants "
                    "(sections standstill, standstill_unseen, standstill_sensors, "
                    "hosm_filter, variants_q31)")
+    p.add_argument("--design", action="store_true",
+                   help="only section press_design: tune --duty-cycle's design per stroke "
+                   "sensor grade on the press of examples/press, judged on its second job, "
+                   "float64 and q31, and tune's wall time")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
@@ -484,6 +492,7 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         report["riscv"] = riscv(config, generated)
         report["envelope"] = envelope()
         report |= variants(config)
+        report["press_design"] = press_design()
     return report
 
 
@@ -510,6 +519,8 @@ def run(args: argparse.Namespace) -> int:
         check_writable([Path(args.out)])  # now, not after the whole bench
     if args.variants:
         report = variants(config)
+    elif args.design:
+        report = {"press_design": press_design()}
     else:
         with tempfile.TemporaryDirectory() as work:
             generated = Path(work)

@@ -1,0 +1,1 @@
+"""The bench's sections: measurements of what smo-codegen promises, one module per section."""
