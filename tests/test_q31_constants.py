@@ -17,7 +17,6 @@ from codegen.config import Config, load_config
 from codegen.config.schema import SCHEMA
 from codegen.generate import render_all
 from codegen.model.estimators import rest_detector, standstill_band
-from codegen.model.friction import STROKE_SMOOTHING
 from codegen.model.lowpass import discretise
 
 ESTIMATORS = {"sta": "sta_observer", "hosm": "hosm_observer"}
@@ -56,7 +55,7 @@ def _expected(config: Config, estimator: str) -> dict[str, tuple[float, sp.Expr]
                "fr_rest_travel": (rest_detector(config).travel,
                                   _schema_unit("friction", "standstill_travel", order)),
                "fr_rest_window": (float(rest_detector(config).window), sp.Integer(1)),
-               "fr_x_smoothing": (STROKE_SMOOTHING, sp.Integer(1))}
+               "fr_x_smoothing": (rest_detector(config).smoothing, sp.Integer(1))}
     if estimator == "sta":
         values |= {k: (getattr(config.sta, k), _schema_unit("sta", k, order))
                    for k in ("k1", "k2")}

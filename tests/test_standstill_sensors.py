@@ -22,13 +22,11 @@ import pytest
 from codegen.config import load_config
 from codegen.design.score import ForceScore
 from codegen.model.estimators import (
-    REST_TRAVEL_RMS,
     hosm_estimator,
     rest_detector,
     sta_estimator,
     standstill_band,
 )
-from codegen.model.friction import STROKE_SMOOTHING
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.reference import run_reference, run_variants
 from firmware_sim.standstill_scenarios import HEAVY_PRESS, creep_scenario
@@ -103,40 +101,64 @@ def test_hold_takes_the_load_at_rest_on_every_grade():
 
 # --- what the rule derives from [sensors] ----------------------------------------------------
 
-def test_the_travel_and_band_follow_the_stroke_sensor_not_the_stroke():
-    """travel = REST_TRAVEL_RMS x the RMS of the reading's error (noise and quantisation)
-    after the detector's low-pass; HOSM's band takes eps = sqrt(12) x that RMS before the
-    low-pass; neither depends on ranges.x, and STA's band not on the sensor."""
+def _expected_detector(config) -> tuple[float, int, float]:
+    """Travel, window and low-pass weight from README's words: e the reading's RMS error;
+    coarse where 10 e covers more than 1 % of the presliding distance 1/s, and there x_bar +=
+    (x - x_bar)/4 (which leaves sqrt(1/7) of e) and the window three times as long; the
+    travel ten times what x_bar leaves of e, the window the samples in which the finer band
+    covers it (times 3 where coarse), at least 2."""
+    e = config.sensors.x_error
+    coarse = config.friction.s * 10.0 * e > 0.01
+    r = 0.25 if coarse else 1.0
+    travel = 10.0 * e * math.sqrt(r / (2.0 - r))
+    band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
+    window = max(2, math.ceil((3.0 if coarse else 1.0) * travel / (band * config.Ts)))
+    return travel, window, r
+
+
+def test_the_detector_and_band_follow_the_stroke_sensor_not_the_stroke():
+    """On every grade: the detector as README says (`_expected_detector`), 12 and 14 bits
+    coarse on the press, 16 and 18 not; HOSM's band with eps = sqrt(12) e; neither depends
+    on ranges.x, and STA's band not on the sensor."""
     config, _ = _press()
     for bits in GRADES:
         graded = varied(with_grade(config, bits), "hold")
         step = (config.ranges.x[1] - config.ranges.x[0]) / 2.0**bits
         error = math.hypot(MATCHING_NOISE * step, step / math.sqrt(12.0))
-        smoothed = error * math.sqrt(STROKE_SMOOTHING / (2.0 - STROKE_SMOOTHING))
-        assert rest_detector(graded).travel == pytest.approx(REST_TRAVEL_RMS * smoothed)
+        assert graded.sensors.x_error == pytest.approx(error)
+        detector = rest_detector(graded)
+        travel, window, smoothing = _expected_detector(graded)
+        assert detector.travel == pytest.approx(travel)
+        assert (detector.window, detector.smoothing) == (window, smoothing)
+        assert (smoothing < 1.0) == (bits <= 14)
         hc = graded.hosm
-        k2 = hc.gains[1]
-        expected = 5.0 * graded.Ts * k2 * hc.L ** (2.0 / hc.order) * (
+        expected = 5.0 * graded.Ts * hc.gains[1] * hc.L ** (2.0 / hc.order) * (
             math.sqrt(12.0) * error) ** ((hc.order - 2.0) / hc.order)
         assert standstill_band(graded, "hosm") == pytest.approx(
             min(expected, graded.friction.V))
         wider = replace(graded, ranges=replace(graded.ranges, x=(-1.0, 2.0)))
-        assert rest_detector(wider) == rest_detector(graded)
+        assert rest_detector(wider) == detector
         assert standstill_band(wider, "hosm") == standstill_band(graded, "hosm")
         assert standstill_band(graded, "sta") == standstill_band(config, "sta")
 
 
-def test_a_noisier_sensor_widens_the_travel_and_the_window_follows():
-    """Twice the noise, a wider travel; the window keeps covering it at a third of the
-    finer band (only motion slower than that is taken for rest), at least 2 samples."""
+def test_a_noisier_sensor_widens_the_travel():
+    """The press as declared (16 bits, 1.9 um noise) and with its noise twice and ten times
+    as large: a wider travel each time, the window following, and the low-pass once the
+    sensor is coarse (it leaves sqrt(1/7) of the error, so the travel of ten times the noise
+    is only 1.6 times that of twice the noise)."""
     config, _ = _press()
     hold = varied(config, "hold")
-    noisy = replace(hold, sensors=replace(hold.sensors, x_noise=2.0 * hold.sensors.x_noise))
-    assert rest_detector(noisy).travel > rest_detector(hold).travel
-    for c in (hold, noisy):
-        detector = rest_detector(c)
-        band = min(standstill_band(c, "sta"), standstill_band(c, "hosm"))
-        assert detector.window == max(2, math.ceil(3.0 * detector.travel / (band * c.Ts)))
+    travels = []
+    for factor in (1.0, 2.0, 10.0):
+        noisy = replace(hold, sensors=replace(hold.sensors,
+                                              x_noise=factor * hold.sensors.x_noise))
+        detector = rest_detector(noisy)
+        assert (detector.travel, detector.window, detector.smoothing) == pytest.approx(
+            _expected_detector(noisy))
+        travels.append(detector.travel)
+    assert travels == sorted(travels) and len(set(travels)) == 3
+    assert rest_detector(hold).smoothing == 1.0
 
 
 def test_run_variants_takes_a_column_per_model():

@@ -8,6 +8,7 @@ name are `smo-codegen bench` output (sections standstill, hosm_filter, variants_
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from dataclasses import replace
 from functools import cache
@@ -51,18 +52,24 @@ from tests.conftest import assert_nontrivial_png, require_debian_tools
 HOLD = {"friction": {"standstill": "hold"}}
 INERTIA = {"hosm": {"filter": "inertia"}}
 PRESSURE = {"hosm": {"filter": "inertia", "pressure_filter_order": 2, "pressure_cutoff": 600.0}}
+#: A coarse stroke sensor: 12 bits over the default stroke of 0.25 m, noise a quarter step
+#: (its unsmoothed travel covers 3.5 % of the presliding distance 1/s).
+COARSE_STEP = 0.25 / 2**12
+COARSE = {"sensors": {"x_resolution": COARSE_STEP, "x_noise": COARSE_STEP / 4.0}}
 
 
 @cache
 def _config(key: str):
     layers = {"paper": {}, "hold": HOLD, "inertia": INERTIA, "pressure": PRESSURE,
-              "hold+inertia": {**HOLD, **INERTIA}}
+              "hold+inertia": {**HOLD, **INERTIA}, "coarse-paper": COARSE,
+              "coarse": {**HOLD, **COARSE}, "coarse+inertia": {**HOLD, **INERTIA, **COARSE}}
     return config_from_dict(layers[key])
 
 
 @cache
-def _scenario(name: str):
-    config = _config("paper")
+def _scenario(name: str, coarse: bool = False):
+    """A scenario as the default stroke sensor records it, or the COARSE one."""
+    config = _config("coarse-paper" if coarse else "paper")
     makers = {"press": lambda: press_scenario(config, duration=8.0),
               "short_long": lambda: short_long_scenario(config, duration=7.0),
               "trapezoid": lambda: trapezoid_scenario(config, duration=4.0),
@@ -75,8 +82,10 @@ def _scenario(name: str):
 
 @cache
 def _force(key: str, estimator: str, scenario: str) -> np.ndarray:
+    """The force of `key`'s estimator on `scenario` as its own stroke sensor records it."""
     model = build_models(_config(key), estimator)[0]
-    return run_reference(model, _scenario(scenario).inputs()).outputs["force"][:, 0]
+    data = _scenario(scenario, key.startswith("coarse"))
+    return run_reference(model, data.inputs()).outputs["force"][:, 0]
 
 
 # --- the keys ------------------------------------------------------------------------------
@@ -95,6 +104,8 @@ def test_defaults_are_the_papers_and_leave_the_digest_alone():
 
 #: The default stroke sensor's reading error, RMS: 0.3 um noise on 1 um steps ([sensors]).
 X_ERROR = (0.3e-6**2 + 1e-6**2 / 12.0) ** 0.5
+#: The COARSE sensor's.
+COARSE_ERROR = ((COARSE_STEP / 4.0) ** 2 + COARSE_STEP**2 / 12.0) ** 0.5
 
 
 def test_the_band_is_derived_per_estimator_and_overridable():
@@ -132,19 +143,26 @@ def test_bad_values_are_refused_by_name(raw, message):
 
 
 def test_the_rest_window_covers_the_travel_at_the_finer_band():
-    """travel = 10 times the stroke reading's RMS error through the detector's low-pass
-    (x_bar += r (x - x_bar), r = 1/4: sqrt(r / (2 - r)) of it), window = ceil(3 travel /
-    (b Ts)) samples (at least 2) with b HOSM's band, the finer: 16 at 2 kHz, 97 at 5 kHz, 2
-    at 500 Hz; friction.standstill_travel overrides the travel."""
-    travel = 10.0 * X_ERROR * (0.25 / 1.75) ** 0.5
-    for fs, window in ((2000.0, 16), (5000.0, 97), (500.0, 2)):
+    """The default stroke sensor is fine (10 e s = 0.06 % of the presliding distance, at
+    most 1 %): travel = 10 times the stroke reading's RMS error e, no low-pass, window =
+    ceil(travel / (b Ts)) samples (at least 2) with b HOSM's band, the finer: 14 at 2 kHz,
+    86 at 5 kHz, 2 at 500 Hz. The COARSE one (3.5 %): its reading through x_bar += (x -
+    x_bar)/4, which leaves sqrt(1/7) of e, travel ten times that, window ceil(3 travel /
+    (b Ts)). friction.standstill_travel overrides the travel."""
+    travel = 10.0 * X_ERROR
+    for fs, window in ((2000.0, 14), (5000.0, 86), (500.0, 2)):
         config = config_from_dict({"friction": {"standstill": "hold"}, "sampling": {"fs": fs}})
         detector = rest_detector(config)
-        assert detector.travel == pytest.approx(travel)
+        assert detector.travel == pytest.approx(travel) and detector.smoothing == 1.0
         assert detector.window == window
-        assert travel / (detector.window / fs) <= standstill_band(config, "hosm") / 3.0
+        assert travel / (detector.window / fs) <= standstill_band(config, "hosm")
+    coarse = rest_detector(_config("coarse"))
+    assert coarse.smoothing == 0.25
+    assert coarse.travel == pytest.approx(10.0 * COARSE_ERROR / 7.0**0.5)
+    band = min(standstill_band(_config("coarse"), e) for e in ("sta", "hosm"))
+    assert coarse.window == math.ceil(3.0 * coarse.travel / (band / 2000.0))
     given = config_from_dict({"friction": {"standstill": "hold", "standstill_travel": 1e-5}})
-    assert rest_detector(given).travel == 1e-5 and rest_detector(given).window == 99
+    assert rest_detector(given).travel == 1e-5 and rest_detector(given).window == 33
 
 
 # --- the wiring, checked without the model's filters ---------------------------------------
@@ -290,17 +308,17 @@ def test_sta_holds_within_twice_its_moving_error_after_hard_stops():
     assert rms(error, parts["holding"]) <= 2.0 * rms(error, parts["moving"])
 
 
-def _smoothed(x: np.ndarray) -> np.ndarray:
+def _smoothed(x: np.ndarray, r: float) -> np.ndarray:
     """The detector's low-pass of the measured stroke from README's words: x_bar += r (x -
-    x_bar) with r = 1/4 each sample, x_bar starting at the first sample."""
+    x_bar) each sample, x_bar starting at the first sample."""
     out, x_bar = np.empty(len(x)), float(x[0])
     for k, value in enumerate(x.tolist()):
-        x_bar = 0.75 * x_bar + 0.25 * value
+        x_bar = (1.0 - r) * x_bar + r * value
         out[k] = x_bar
     return out
 
 
-def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int
+def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int, r: float
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rest detector written again from README's words, before each step: the count of
     samples since x_bar (`_smoothed`) last moved by more than `travel` from where it last
@@ -309,7 +327,7 @@ def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int
     turned (the anchor and the extreme start at the stroke's low end)."""
     anchor, count, heading, extreme, turn = low, 0, 0.0, low, low
     counts, headings, turns = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
-    for k, value in enumerate(_smoothed(x).tolist()):
+    for k, value in enumerate(_smoothed(x, r).tolist()):
         counts[k], headings[k], turns[k] = count, heading, turn
         turned = heading != 0.0 and heading * (value - extreme) < -travel
         first = heading == 0.0 and abs(value - anchor) > travel
@@ -326,27 +344,31 @@ def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int
     return counts, headings, turns
 
 
+@pytest.mark.parametrize("sensor", ["default", "coarse"])
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
-def test_the_rest_detector_is_the_one_readme_describes(estimator):
+def test_the_rest_detector_is_the_one_readme_describes(estimator, sensor):
     """The model's detector states on the short and long strokes equal the hand-written
     detector's on the smoothed stroke x_bar, the machine's direction is the way x_bar last
     went, its presliding coordinate s (x_bar - x_bar where it last turned), and at rest the
     direction and the presliding coordinate hold."""
-    data = _scenario("short_long")
-    config = _config("hold")
+    coarse = sensor == "coarse"
+    data = _scenario("short_long", coarse)
+    config = _config("coarse" if coarse else "hold")
     detector = rest_detector(config)
+    r = 0.25 if coarse else 1.0  # the low-pass on a coarse stroke sensor only
     builder = sta_estimator if estimator == "sta" else hosm_estimator
     states = run_reference(builder(config), data.inputs(), record_states=True).states
     counts, headings, turns = _detector_by_hand(data.x, config.ranges.x[0], detector.travel,
-                                                detector.window)
+                                                detector.window, r)
     np.testing.assert_array_equal(states["fr_rest_count"][:, 0], counts)
     np.testing.assert_array_equal(states["fr_d"][:, 0], headings)
     np.testing.assert_array_equal(states["fr_x_turn"][:, 0], turns)
     resting = counts[1:] >= detector.window
     moving = ~resting
     p = states["fr_p"][:, 0]
+    x_bar = _smoothed(data.x, r)
     np.testing.assert_allclose(p[1:][moving], config.friction.s
-                               * (_smoothed(data.x)[:-1] - turns[1:])[moving], rtol=0, atol=1e-12)
+                               * (x_bar[:-1] - turns[1:])[moving], rtol=0, atol=1e-12)
     assert resting.mean() > 0.5
     np.testing.assert_array_equal(p[1:][resting], p[:-1][resting])
     np.testing.assert_array_equal(headings[1:][resting], headings[:-1][resting])
@@ -432,11 +454,13 @@ def test_float32_c_is_as_accurate_as_float64(key, estimator):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
-                                                ("pressure", "hosm")])
+                                                ("pressure", "hosm"), ("coarse", "sta"),
+                                                ("coarse+inertia", "hosm")])
 def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
     """q31 of each variant: the C equals its integer model on every bit, and its error against
-    the truth is within 1 % (+1 N) of float64's."""
-    data = _scenario("press")
+    the truth is within 1 % (+1 N) of float64's; "hold" on the COARSE stroke sensor too, with
+    its low-pass on the stroke."""
+    data = _scenario("press", key.startswith("coarse"))
     config = _config(key)
     model = build_models(config, estimator)[0]
     fixed = fixed_programs(config, [build_program(model)])[0]

@@ -25,6 +25,7 @@ from codegen.model.differentiators import (
     super_twisting,
 )
 from codegen.model.friction import (
+    STROKE_SMOOTHING,
     FrictionLaw,
     MotionBounds,
     PaperFriction,
@@ -103,44 +104,66 @@ def standstill_band(config: Config, estimator: str) -> float:
     return min(BAND_STEPS[estimator] * step, config.friction.V)
 
 
-#: The rest travel over the RMS of the smoothed stroke's error: the range (peak to peak) of
-#: 10^4 samples of Gaussian noise, white or through the detector's low-pass (a 5 s hold at
-#: 2 kHz), exceeds 10 RMS about once in 10^4 holds, of 10^5 samples once in 200. A
-#: quantised reading with noise of a quarter step spans about 1.25 steps over a long hold,
-#: against a travel of 1.44.
+#: The rest travel over the RMS of the stroke reading's error left in x_bar: the range (peak
+#: to peak) of 10^4 samples of Gaussian noise, white or through the detector's low-pass (a
+#: 5 s hold at 2 kHz), exceeds 10 RMS about once in 10^4 holds, of 10^5 samples once in 200.
+#: A quantised reading with noise of a quarter step spans about 1.25 steps over a long hold
+#: through the low-pass, against a travel of 1.44.
 REST_TRAVEL_RMS = 10.0
 #: The shortest rest window, samples: one quiet sample is no rest (at 500 Hz the band's
 #: window is 1 sample, and 2 measured better on creep and after the strokes; bench, unseen).
 REST_WINDOW_MIN = 2
-#: The rest window over the time in which the finer band covers the travel: only motion
-#: slower than a third of the band is taken for rest. A reversal that decelerates at a stays
-#: within the travel c of its turning point for 2 sqrt(2 c / a), longer than c / b once the
-#: stroke sensor is coarse, and a rest seen there holds the friction machine while the true
-#: friction swings through its presliding (`smo-codegen bench`, section standstill_sensors:
-#: a 12-bit sensor's creep).
+#: A stroke sensor is coarse where the unsmoothed travel, REST_TRAVEL_RMS times its reading
+#: error, covers more than this share of the presliding distance 1/s: the friction swings
+#: through z0(0.01) = 5.6 % of its presliding before the detector can see a turn. There the
+#: low-pass (STROKE_SMOOTHING) shortens the travel, and the window is REST_WINDOW_BANDS long;
+#: on a finer sensor the low-pass's lag of 3 samples costs more than the travel it saves, and
+#: the window the band's own (`smo-codegen bench`, section standstill_sensors: on the press
+#: of examples/press 14 bits and coarser move better with both, 16 and finer without).
+COARSE_PRESLIDING = 0.01
+#: The rest window of a coarse stroke sensor over the time in which the finer band covers
+#: the travel: only motion slower than a third of the band is taken for rest. A reversal that
+#: decelerates at a stays within the travel c of its turning point for 2 sqrt(2 c / a), longer
+#: than c / b where c is wide, and a rest seen there holds the friction machine while the true
+#: friction swings through its presliding.
 REST_WINDOW_BANDS = 3.0
+
+
+def coarse_stroke(config: Config) -> bool:
+    """Whether the stroke sensor of [sensors] is coarse for the friction law
+    (COARSE_PRESLIDING)."""
+    presliding = config.friction.s * REST_TRAVEL_RMS * config.sensors.x_error
+    return presliding > COARSE_PRESLIDING
+
+
+def stroke_smoothing(config: Config) -> float:
+    """The weight r of the rest detector's low-pass x_bar += r (x - x_bar): STROKE_SMOOTHING
+    on a coarse stroke sensor, else 1 (x_bar = x)."""
+    return STROKE_SMOOTHING if coarse_stroke(config) else 1.0
 
 
 def rest_travel(config: Config) -> float:
     """friction.standstill_travel, else REST_TRAVEL_RMS times the RMS of the stroke
-    reading's error (noise and quantisation) after the detector's low-pass: more than the
-    smoothed reading spans at rest over a long hold, so that the sensor never moves the
-    resting piston nor turns it. (A noiseless quantiser's reading does not move at rest;
-    10 x 0.38 x step / sqrt(12) = 1.09 steps still exceeds the one step it can flip.)"""
+    reading's error (noise and quantisation) left in x_bar: more than x_bar spans at rest
+    over a long hold, so that the sensor never moves the resting piston nor turns it. (A
+    noiseless quantiser's reading does not move at rest; its travel of 10 / sqrt(12) = 2.9
+    steps, or 1.09 through the low-pass, exceeds the one step it can flip.)"""
     if config.standstill.travel is not None:
         return config.standstill.travel
-    return REST_TRAVEL_RMS * smoothed_error(config.sensors.x_error)
+    return REST_TRAVEL_RMS * smoothed_error(config.sensors.x_error, stroke_smoothing(config))
 
 
 def rest_detector(config: Config) -> RestDetector:
     """The rest detector of standstill = "hold" (README, "The load at standstill"): the travel
-    `rest_travel`; the window REST_WINDOW_BANDS times the samples in which a speed of the
-    finer band of the two estimators covers the travel, so that motion faster than a third
-    of either band is never taken for rest."""
+    `rest_travel`, the low-pass `stroke_smoothing`, and the window the samples in which a
+    speed of the finer band of the two estimators covers the travel, so that motion faster
+    than that band is never taken for rest (REST_WINDOW_BANDS times as many on a coarse
+    stroke sensor: motion faster than a third of it)."""
     travel = rest_travel(config)
     band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
-    return RestDetector(travel, max(REST_WINDOW_MIN,
-                                    math.ceil(REST_WINDOW_BANDS * travel / (band * config.Ts))))
+    bands = REST_WINDOW_BANDS if coarse_stroke(config) else 1.0
+    window = max(REST_WINDOW_MIN, math.ceil(bands * travel / (band * config.Ts)))
+    return RestDetector(travel, window, stroke_smoothing(config))
 
 
 def _default_friction(config: Config, estimator: str) -> PaperFriction:

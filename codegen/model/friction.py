@@ -113,24 +113,25 @@ class Standstill:
             raise ValueError(f"a rest detector is part of the hold rule, not of {self.rule!r}")
 
 
-#: The weight of each new sample in the rest detector's low-pass on the measured stroke,
-#: x_bar += r (x - x_bar): a white reading error falls to sqrt(r / (2 - r)) = 0.38 of its RMS,
-#: for a lag of (1 - r) / r = 3 samples. The travel the noise needs shrinks with it, and so
-#: does the time to see a turn: with a 12-bit stroke sensor the unfiltered travel sees a slow
-#: reversal too late to move as well as the paper's machine (`smo-codegen bench`, section
-#: standstill_sensors, creep).
+#: The weight of each new sample in the rest detector's low-pass on the measured stroke of a
+#: coarse stroke sensor, x_bar += r (x - x_bar): a white reading error falls to
+#: sqrt(r / (2 - r)) = 0.38 of its RMS, for a lag of (1 - r) / r = 3 samples. The travel the
+#: noise needs shrinks with it, and so does the time to see a turn (`codegen.model.estimators
+#: .stroke_smoothing` says where it pays).
 STROKE_SMOOTHING = 0.25
 
 
-def smoothed_error(rms: float) -> float:
-    """The RMS of a white reading error of RMS `rms` after the detector's low-pass."""
-    return rms * math.sqrt(STROKE_SMOOTHING / (2.0 - STROKE_SMOOTHING))
+def smoothed_error(rms: float, weight: float) -> float:
+    """The RMS of a white reading error of RMS `rms` after a low-pass x_bar += weight (x -
+    x_bar)."""
+    return rms * math.sqrt(weight / (2.0 - weight))
 
 
 @dataclass(frozen=True)
 class RestDetector:
     """Rest, direction and presliding seen on the measured stroke x, through a first-order
-    low-pass (x_bar, STROKE_SMOOTHING) that thins the sensor's noise.
+    low-pass x_bar += smoothing (x - x_bar) that thins the sensor's noise (smoothing 1:
+    x_bar = x).
 
     Rest: the piston rests once x_bar has stayed within `travel` (m) of where it last moved
     for `window` samples, so that its speed over the window is at most travel / (window dt).
@@ -149,11 +150,14 @@ class RestDetector:
 
     travel: float
     window: int
+    smoothing: float = 1.0
 
     def __post_init__(self) -> None:
         if not (self.travel > 0 and self.window >= 1):
             raise ValueError(f"rest detector travel {self.travel} m, window {self.window}: "
                              "both must be positive")
+        if not 0.0 < self.smoothing <= 1.0:
+            raise ValueError(f"rest detector smoothing {self.smoothing}: allowed (0, 1]")
 
 
 def _inside(speed: sp.Expr, band: sp.Expr, value: sp.Expr) -> sp.Expr:
@@ -280,7 +284,7 @@ class PaperFriction:
         pre, (low, high) = self.prefix, motion.stroke
         travel = blk.parameter(f"{pre}rest_travel", detector.travel)
         window = blk.parameter(f"{pre}rest_window", float(detector.window))
-        weight = blk.parameter(f"{pre}x_smoothing", STROKE_SMOOTHING)
+        weight = blk.parameter(f"{pre}x_smoothing", detector.smoothing)
         first = signal(INPUT_NAMES[0])  # the first sample, clamped like the estimator's input
         smooth = blk.state(f"{pre}x_bar", sp.Piecewise((low, first < low), (high, first > high),
                                                        (first, True)),
