@@ -62,13 +62,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
                                "friction.V",
                                positive=True, limits=(1e-9, 10.0)),
         "standstill_travel": Key("optional_number", None, "m", "standstill = \"hold\": the "
-                                 "piston rests once the smoothed stroke x_bar (x_bar += "
-                                 "(x - x_bar) / 4) stays within this travel for 3 travel / "
-                                 "(b Ts) samples (at least 2), b the finer band of the two "
-                                 "estimators; default 10 e sqrt(1/7), e as for the band: ten "
-                                 "times the RMS error left in x_bar; the stroke turns (a "
-                                 "reversal) once back by more than it from its extreme; keep "
-                                 "it above the stroke sensor's noise",
+                                 "piston rests once the stroke x_bar stays within this travel "
+                                 "for travel / (b Ts) samples (at least 2), b the finer band "
+                                 "of the two estimators; the stroke turns (a reversal) once "
+                                 "back by more than it from its extreme; default 10 e, e as "
+                                 "for the band; on a coarse stroke sensor (10 e s > 1 %) "
+                                 "x_bar += (x - x_bar) / 4, the travel 10 e sqrt(1/7) and the "
+                                 "window 3 travel / (b Ts), else x_bar = x; keep it above the "
+                                 "stroke sensor's noise",
                                  positive=True, limits=(1e-9, 1e3)),
     },
     "sensors": {
