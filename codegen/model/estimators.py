@@ -107,8 +107,8 @@ def standstill_band(config: Config, estimator: str) -> float:
 #: The rest travel over the RMS of the stroke reading's error left in x_bar: the range (peak
 #: to peak) of 10^4 samples of Gaussian noise, white or through the detector's low-pass (a
 #: 5 s hold at 2 kHz), exceeds 10 RMS about once in 10^4 holds, of 10^5 samples once in 200.
-#: A quantised reading with noise of a quarter step spans about 1.25 steps over a long hold
-#: through the low-pass, against a travel of 1.44.
+#: A quantised reading with noise of a quarter step spans at most 3 steps over a long hold,
+#: against a travel of 3.8, and about 1.25 through the low-pass, against 1.44.
 REST_TRAVEL_RMS = 10.0
 #: The shortest rest window, samples: one quiet sample is no rest (at 500 Hz the band's
 #: window is 1 sample, and 2 measured better on creep and after the strokes; bench, unseen).
