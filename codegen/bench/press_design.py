@@ -6,7 +6,7 @@ over its 0.5 m stroke with matching noise (firmware_sim.world.sensors). For each
 design search of `tune` (codegen.design.search) runs on the press's working cycle
 (duty_cycle.toml); the configuration read (the paper's semantics) and the tuned design are
 then scored on the second job (duty_cycle_b.toml), in float64 (the reference) and in q31
-(the integer model of the lowered program, bit-exact to the generated C): RMS of F_hat - F,
+(the generated code, compiled): RMS of F_hat - F,
 its share of the peak load, holding and moving RMS and the maximum, after the first second.
 
 `tune_wall_time` times the real command on the 58.8 s cycle at 1 kHz, as a user runs it.
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import tempfile
 import time
 import tomllib
 from pathlib import Path
@@ -26,14 +27,12 @@ import numpy as np
 from codegen.config import Config, config_from_dict
 from codegen.design.score import force_score
 from codegen.design.search import applied, search
-from codegen.fixed.integer_model import IntegerModel
-from codegen.generate import fixed_programs
+from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
-from codegen.program import build_program
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
-from firmware_sim.harness import quantize
+from firmware_sim.harness import build
 from firmware_sim.world.plant import simulate_duty_cycle
 from firmware_sim.world.sensors import GRADES, stroke_grade
 
@@ -48,14 +47,16 @@ GOAL_TUNE_SECONDS = 60.0
 
 
 def _forces(config: Config, estimator: str, data: Scenario) -> dict[str, np.ndarray]:
-    """The estimator's force on the data: float64 reference and q31 integer model."""
+    """The estimator's force on the data: the float64 reference, and the q31 code that
+    `generate` writes, compiled (bit-exact to the integer model, and much faster)."""
     model = BUILDERS[estimator](config)
-    fixed = fixed_programs(config, [build_program(model)])[0]
-    words = IntegerModel(fixed).run(quantize(data.inputs(),
-                                             {s.name: s.fmt.frac_bits for s in fixed.inputs}))
-    force_bits = next(s.fmt.frac_bits for s in fixed.outputs if s.name == "force")
+    name = config.sta.name if estimator == "sta" else config.hosm.name
+    with tempfile.TemporaryDirectory() as work:
+        generate(config, Path(work), ["q31"], estimator)
+        lib = build(Path(work) / "q31", name)
+        q31 = lib.to_float(lib.run(lib.quantize(data.inputs())))["force"]
     return {"float64": run_reference(model, data.inputs()).outputs["force"][:, 0],
-            "q31": words["force"].reshape(-1) * 2.0**-force_bits}
+            "q31": q31}
 
 
 def graded_raw(bits: int) -> dict[str, Any]:
@@ -80,8 +81,9 @@ def grade_figures(bits: int) -> dict[str, Any]:
     tuned = config_from_dict(applied(raw, outcome.keys), read.source)
     table: dict[str, Any] = {"search_seconds": seconds, "chosen": dict(outcome.choices),
                              "notes": list(outcome.notes)}
+    # the same machine and sensors under both designs: one response to the second job
+    judged = simulate_duty_cycle(read, load_duty_cycle(JUDGED_ON, read))
     for design, config in (("paper", read), ("tuned", tuned)):
-        judged = simulate_duty_cycle(config, load_duty_cycle(JUDGED_ON, config))
         for estimator in BUILDERS:
             forces = _forces(config, estimator, judged)
             for target, force in forces.items():
