@@ -23,6 +23,7 @@ from tests.cli_run import one_line_refusal, smo_codegen
                 "fs >= 1/tau = 3333.33 Hz")),
     ("0.00025001", ("amplified 2.5e+04 times", "fs >= 1/tau = 3999.84 Hz")),
     ("0.0002", ("without bound", "fs >= 1/tau = 5000 Hz")),
+    ("0.00025", ("without bound", "fs >= 1/tau = 4000 Hz")),  # Ts = 2 tau exactly
 ])
 def test_a_lag_shorter_than_the_step_is_refused(tmp_path, tau, said):
     (tmp_path / "c.toml").write_text(f"[friction]\ntau = {tau}\n")

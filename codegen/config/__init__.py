@@ -492,7 +492,7 @@ def _check_cross_rules(config: Config, where: str) -> None:
         )
     if config.Ts > fr.tau:
         ratio = config.Ts / fr.tau
-        gain = ratio / (1.0 - abs(1.0 - ratio))
+        gain = ratio / (1.0 - abs(1.0 - ratio)) if ratio < 2.0 else math.inf
         raise UserError(
             f"{where}: sampling.fs = {config.fs:g} gives Ts = {config.Ts:g} s > friction.tau = "
             f"{fr.tau:g} s: the forward-Euler frictional lag f += (Ts/tau) (target - f) has "
