@@ -4,8 +4,6 @@ their float64 reference runs and the compiled generated targets. All built once 
 from __future__ import annotations
 
 import os
-import shutil
-import subprocess
 from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
@@ -66,14 +64,10 @@ def config() -> Config:
 
 
 def require_debian_tools(missing: Callable[[], str | None], packages: Sequence[str]) -> None:
-    """Go on only when `missing()` says the tools are here. As root, apt-get installs
-    `packages` first; otherwise, or when that fails, skip saying how, or fail where
-    SMO_REQUIRE_EMBEDDED is set (CI sets it, so that its embedded tests never skip)."""
+    """Go on only when `missing()` says the tools are here; else skip saying how to install
+    `packages`, or fail where SMO_REQUIRE_EMBEDDED is set (.ci/run installs them and sets
+    it, so that its embedded tests never skip). The suite itself installs nothing."""
     problem = missing()
-    if problem and os.geteuid() == 0 and shutil.which("apt-get"):
-        done = subprocess.run(f"apt-get update && apt-get install -y {' '.join(packages)}",
-                              shell=True, capture_output=True, text=True, check=False)
-        problem = missing() if done.returncode == 0 else problem
     if problem:
         if os.environ.get("SMO_REQUIRE_EMBEDDED"):
             pytest.fail(f"embedded toolchain missing: {problem}")

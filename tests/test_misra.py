@@ -46,11 +46,8 @@ def _found() -> dict[tuple[str, str], int]:
 
 
 def _cppcheck_or_skip() -> None:
-    """cppcheck, installed with apt-get when missing and running as root; else a skip that
-    says how (a failure in CI, which sets SMO_REQUIRE_EMBEDDED)."""
-    if shutil.which("cppcheck") is None and os.geteuid() == 0 and shutil.which("apt-get"):
-        subprocess.run("apt-get update && apt-get install -y cppcheck", shell=True,
-                       capture_output=True, check=False)
+    """cppcheck, or a skip that says how to install it (a failure in CI, which installs it
+    and sets SMO_REQUIRE_EMBEDDED)."""
     if shutil.which("cppcheck") is None:
         if os.environ.get("SMO_REQUIRE_EMBEDDED"):
             pytest.fail("cppcheck is missing")
