@@ -22,8 +22,15 @@ SOURCE = Path(__file__).with_name("isqrt_check") / "exhaustive.c"
 FORMS = {"products": 0, "hardware divide": 1}
 
 
-def check(hardware_divide: int) -> int:
-    """Exit status of the exhaustive check of one form (0: every argument exact)."""
+#: [2^30, 2^32) in parts of 3 * 2^28 arguments, each checked by a process of its own (the
+#: test runs one case a part and form, so that the workers share them).
+PARTS: list[tuple[int, int]] = [(2**30 + k * 3 * 2**28, 2**30 + (k + 1) * 3 * 2**28)
+                                for k in range(4)]
+
+
+def check(hardware_divide: int, part: tuple[int, int] | None = None) -> int:
+    """Exit status of the exhaustive check of one form (0: every argument exact), on every
+    argument or on the arguments [first, end) of `part`."""
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch)
         (directory / HEADER_NAME).write_text(kernel_header())
@@ -31,7 +38,8 @@ def check(hardware_divide: int) -> int:
         subprocess.run([os.environ.get("CC", "gcc"), "-std=gnu99", "-O2", f"-I{directory}",
                         f"-DSMO_HARDWARE_DIVIDE={hardware_divide}", str(SOURCE), "-o",
                         str(program)], check=True)
-        return subprocess.run([str(program)], check=False).returncode
+        bounds = [str(bound) for bound in part] if part else []
+        return subprocess.run([str(program), *bounds], check=False).returncode
 
 
 def main() -> int:
