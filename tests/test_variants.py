@@ -19,7 +19,6 @@ from scipy.signal import bilinear, butter, lfilter
 
 from codegen.cli.smo_codegen import main
 from codegen.config import UserError, config_from_dict, load_config
-from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import (
     build_models,
@@ -35,6 +34,7 @@ from codegen.reference import run_reference
 from firmware_sim import avr, riscv
 from firmware_sim.bare_metal import run_report
 from firmware_sim.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
+from firmware_sim.envelope_check import integer_closed_loop
 from firmware_sim.harness import build
 from firmware_sim.scenarios import trapezoid_scenario
 from firmware_sim.st_executor import load_block
@@ -385,6 +385,27 @@ def _generated(key: str) -> str:
     return directory
 
 
+@cache
+def _lowered(key: str, estimator: str):
+    """(model, program, q31 lowering) of one estimator of the variant, once per process."""
+    config = _config(key)
+    model = build_models(config, estimator)[0]
+    program = build_program(model)
+    return model, program, fixed_programs(config, [program])[0]
+
+
+def _integer_model_run(key: str, estimator: str, words: dict[str, np.ndarray]
+                       ) -> dict[str, np.ndarray]:
+    """What `IntegerModel(fixed).run(words)` returns (outputs and status of the closed loop),
+    by integer_closed_loop: the C of the same lowering, each of its steps checked against the
+    integer model's from the C's state, so the same values by induction, far faster than the
+    model stepping alone."""
+    model, program, fixed = _lowered(key, estimator)
+    columns = integer_closed_loop(model, program, fixed, _config(key),
+                                  {k: v[:, None] for k, v in words.items()})
+    return {k: v[:, 0] for k, v in columns.items()}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
@@ -421,15 +442,13 @@ def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
     """q31 of each variant: the C equals its integer model on every bit, and its error against
     the truth is within 1 % (+1 N) of float64's."""
     data = _scenario("press")
-    config = _config(key)
-    model = build_models(config, estimator)[0]
-    fixed = fixed_programs(config, [build_program(model)])[0]
+    model = _lowered(key, estimator)[0]
     lib = build(f"{_generated(key)}/q31", model.name)
     words = lib.quantize(data.inputs())
     out = lib.run(words)
-    integer = IntegerModel(fixed).run({k: v[:, None] for k, v in words.items()})
+    integer = _integer_model_run(key, estimator, words)
     for field, values in out.items():
-        np.testing.assert_array_equal(integer[field][:, 0], values, err_msg=field)
+        np.testing.assert_array_equal(integer[field], values, err_msg=field)
     q31 = rms(lib.to_float(out)["force"] - data.truth["F"])
     float64 = rms(_force(key, estimator, "press") - data.truth["F"])
     assert q31 <= 1.01 * float64 + 1.0, (q31, float64)
@@ -444,15 +463,13 @@ def test_q31_variant_is_bit_exact_on_every_core(key, estimator, core):
     """The cores the embedded tests run (Cortex-M4F, M3, M0): every output of 3000 press
     samples equals the integer model's (and so the host's, above)."""
     require_debian_tools(missing_tools, PACKAGES)
-    config = _config(key)
-    model = build_models(config, estimator)[0]
-    fixed = fixed_programs(config, [build_program(model)])[0]
+    model = _lowered(key, estimator)[0]
     directory = Path(_generated(key)) / "q31"
     lib = build(directory, model.name)
     words = {k: v[:3000] for k, v in lib.quantize(_scenario("press").inputs()).items()}
     firmware = build_firmware(directory, lib, core, words, len(words["x"]), report=True)
     on_core = run_report(firmware, lib).outputs
-    expected = IntegerModel(fixed).run(words)
+    expected = _integer_model_run(key, estimator, words)
     for field, values in expected.items():
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
 
@@ -474,15 +491,13 @@ def test_q31_variant_is_bit_exact_beyond_arm(key, estimator, core):
     rows equals the variant's integer model's."""
     module, run = BEYOND_ARM[core]
     require_debian_tools(module.missing_tools, module.PACKAGES)
-    config = _config(key)
-    model = build_models(config, estimator)[0]
-    fixed = fixed_programs(config, [build_program(model)])[0]
+    model = _lowered(key, estimator)[0]
     directory = Path(_generated(key)) / "q31"
     lib = build(directory, model.name)
     words = {k: v[PRESS_ROWS] for k, v in lib.quantize(_scenario("press").inputs()).items()}
     firmware = module.build_firmware(directory, lib, words, len(PRESS_ROWS), report=True)
     on_core = run(firmware, lib).outputs
-    expected = IntegerModel(fixed).run(words)
+    expected = _integer_model_run(key, estimator, words)
     for field, values in expected.items():
         np.testing.assert_array_equal(on_core[field], values, err_msg=f"{field} on {core}")
 
