@@ -326,12 +326,17 @@ def _number(label: str, value: Any, where: str, spec: Key) -> float:
     if not math.isfinite(value):
         raise UserError(f"{where}: {label} = {value} is not finite; a finite number is needed")
     if spec.positive and value <= 0:
-        raise UserError(f"{where}: {label} = {value} must be > 0")
+        raise UserError(f"{where}: {label} = {value} must be > 0; allowed: "
+                        f"{allowed_magnitudes(spec, markdown=False)} {spec.unit}"
+                        .removesuffix(" -"))
+    if spec.nonnegative and value < 0:
+        raise UserError(f"{where}: {label} = {value} must be >= 0; allowed: "
+                        f"{allowed_magnitudes(spec, markdown=False)} {spec.unit}")
     if spec.limits is not None and value != 0:
         low, high = spec.limits
         if not low <= abs(value) <= high:
             raise UserError(f"{where}: {label} = {value:g} is outside what the targets compute "
-                            f"safely; allowed: {allowed_magnitudes(spec)} "
+                            f"safely; allowed: {allowed_magnitudes(spec, markdown=False)} "
                             f"{spec.unit}".removesuffix(" -"))
     return float(value)
 

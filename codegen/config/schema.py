@@ -23,6 +23,8 @@ class Key:
     meaning: str
     choices: tuple[str, ...] = ()
     positive: bool = False
+    #: a magnitude that cannot be negative (a noise RMS): 0 or within the limits
+    nonnegative: bool = False
     #: (smallest nonzero, largest) magnitude of a number, in the key's unit: what every
     #: target computes without overflow, underflow or subnormals (README, "Configuration")
     limits: tuple[float, float] | None = None
@@ -77,12 +79,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
                             "predictions and the simulated recordings follow from it",
                             positive=True, limits=(1e-9, 1.0)),
         "x_noise": Key("number", 0.3e-6, "m", "stroke sensor's noise, RMS, before its "
-                       "quantisation", limits=(1e-12, 1.0)),
+                       "quantisation", nonnegative=True, limits=(1e-12, 1.0)),
         "p_resolution": Key("number", 25.0e6 / 65536, "Pa", "pressure sensors' step (LSB): "
                             "16 bits over 25 MPa by default", positive=True,
                             limits=(1e-3, 1e8)),
         "p_noise": Key("number", 1.5e3, "Pa", "pressure sensors' noise, RMS, before their "
-                       "quantisation", limits=(1e-6, 1e9)),
+                       "quantisation", nonnegative=True, limits=(1e-6, 1e9)),
     },
     "accuracy": {
         "force_rms": Key("optional_number", None, "N", "required RMS of the force estimate's "
@@ -217,13 +219,18 @@ def _shown(value: Any) -> str:
     return f"{value:g}"
 
 
-def allowed_magnitudes(spec: Key) -> str:
-    """The limits of a key as README's table and the refusal message say them."""
+def allowed_magnitudes(spec: Key, markdown: bool = True) -> str:
+    """The limits of a key as README's table (markdown) and the refusal message say them."""
     if spec.limits is None:
         return "-"
     low, high = spec.limits
     span = f"{low:g} to {high:g}"
-    return span if spec.positive else f"0 or \\|value\\| {span}"
+    if spec.positive:
+        return span
+    if spec.nonnegative:
+        return f"0 or {span}"
+    bars = "\\|" if markdown else "|"
+    return f"0 or {bars}value{bars} {span}"
 
 
 def reference_table() -> str:

@@ -1,0 +1,47 @@
+"""Hostile inputs to [sensors], [accuracy] and duty cycles: each is one line and exit 2."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from codegen.cli.smo_codegen import main
+from codegen.config import UserError, config_from_dict
+
+PRESS = Path(__file__).resolve().parent.parent / "examples" / "press"
+
+
+@pytest.mark.parametrize(("key", "value", "allowed"), [
+    ("x_noise", -1e-6, "allowed: 0 or 1e-12 to 1 m"),
+    ("p_noise", -5.0, "allowed: 0 or 1e-06 to 1e+09 Pa"),
+])
+def test_a_negative_noise_is_refused(key, value, allowed):
+    """A noise is an RMS: the simulated sensor's normal draw would raise on a negative one."""
+    message = re.escape(f"sensors.{key} = {value} must be >= 0; {allowed}") + "$"
+    with pytest.raises(UserError, match=message):
+        config_from_dict({"sensors": {key: value}})
+
+
+def test_the_refusal_says_the_magnitudes_without_markdown_escapes():
+    with pytest.raises(UserError) as caught:
+        config_from_dict({"friction": {"sigma": 1e12}})
+    assert "0 or |value| 1e-06 to 1e+08" in str(caught.value)
+    assert "\\" not in str(caught.value)
+
+
+def test_a_nonpositive_resolution_says_what_is_allowed():
+    with pytest.raises(UserError, match=r"x_resolution = 0 must be > 0; allowed: 1e-09 to 1 m$"):
+        config_from_dict({"sensors": {"x_resolution": 0}})
+
+
+def test_a_negative_noise_on_the_command_line_is_one_line_and_exit_2(tmp_path, capsys):
+    config = tmp_path / "m.toml"
+    config.write_text((PRESS / "machine.toml").read_text().replace(
+        "x_noise = 1.9e-6", "x_noise = -1.9e-6"))
+    status = main(["simulate", "--config", str(config),
+                   "--duty-cycle", str(PRESS / "duty_cycle.toml")])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.count("\n") == 1 and "sensors.x_noise = -1.9e-06 must be >= 0" in err
