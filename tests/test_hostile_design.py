@@ -45,3 +45,24 @@ def test_a_negative_noise_on_the_command_line_is_one_line_and_exit_2(tmp_path, c
     err = capsys.readouterr().err
     assert status == 2
     assert err.count("\n") == 1 and "sensors.x_noise = -1.9e-06 must be >= 0" in err
+
+
+def _duty(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "cycle.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(("segment", "message"), [
+    ("move = 0.1\nv_max = 0.25\na_max = 5e-324",
+     "segment 1: move = 0.1 m at a_max = 4.94066e-324 m/s^2 never reaches a speed; "
+     "allowed: a move that lasts at most 3600 s"),
+    ("hold = 1.0\nload = {t = [], F = []}",
+     "segment 1.load: t and F must be lists of the same length, at least one point"),
+])
+def test_a_degenerate_segment_is_one_refusal(tmp_path, segment, message):
+    """A subnormal a_max underflows the peak speed to 0 (a division by zero before)."""
+    from codegen.records.duty_cycle import load_duty_cycle
+    config = config_from_dict({})
+    with pytest.raises(UserError, match=re.escape(message)):
+        load_duty_cycle(_duty(tmp_path, f"start = 0.05\n[[segment]]\n{segment}\n"), config)

@@ -179,7 +179,8 @@ def _load_of(where: str, label: str, value: Any, duration: float
         times, forces = value["t"], value["F"]
         if not (isinstance(times, list) and isinstance(forces, list)
                 and len(times) == len(forces) >= 1):
-            raise UserError(f"{where}: {label}: t and F must be lists of the same length")
+            raise UserError(f"{where}: {label}: t and F must be lists of the same length, "
+                            "at least one point")
         ts = np.array([_number(where, f"{label}.t[{i}]", v) for i, v in enumerate(times)])
         fs = np.array([_number(where, f"{label}.F[{i}]", v) for i, v in enumerate(forces)])
         if np.any(np.diff(ts) <= 0):
@@ -232,6 +233,10 @@ def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float, i
             v_max = _number(where, f"{label}.v_max", seg["v_max"], positive=True)
             a_max = _number(where, f"{label}.a_max", seg["a_max"], positive=True)
             peak = min(v_max, math.sqrt(abs(distance) * a_max / 2.0))
+            if peak == 0.0:  # |move| a_max / 2 underflows: the move would never end
+                raise UserError(f"{where}: {label}: move = {distance:g} m at a_max = "
+                                f"{a_max:g} m/s^2 never reaches a speed; allowed: a move "
+                                f"that lasts at most {MAX_DURATION:g} s")
             ramp = 2.0 * peak / a_max
             duration = 2.0 * ramp + (abs(distance) - peak * ramp) / peak
         load = _load_of(where, f"{label}.load", seg.get("load", 0.0), duration)
