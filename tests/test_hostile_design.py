@@ -66,3 +66,18 @@ def test_a_degenerate_segment_is_one_refusal(tmp_path, segment, message):
     config = config_from_dict({})
     with pytest.raises(UserError, match=re.escape(message)):
         load_duty_cycle(_duty(tmp_path, f"start = 0.05\n[[segment]]\n{segment}\n"), config)
+
+
+def test_ctrl_c_while_the_command_imports_is_one_line_and_130(monkeypatch, capsys):
+    """SIGINT in the first seconds lands in the import of the command's module (SymPy,
+    SciPy), before the command runs: it was a KeyboardInterrupt traceback."""
+    import importlib
+
+    def interrupted(name: str):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(importlib, "import_module", interrupted)
+    status = main(["tune", "--config", str(PRESS / "machine.toml")])
+    err = capsys.readouterr().err
+    assert status == 130
+    assert err == "smo-codegen tune: interrupted by SIGINT before it started; nothing was written\n"

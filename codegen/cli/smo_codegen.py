@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 
 from codegen.cli.common import Parser, report_errors
@@ -49,7 +50,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     # smo-codegen itself takes no option with a value, so its first word is the command.
     command = next((word for word in argv if not word.startswith("-")), None)
-    args = parser(command).parse_args(argv)
+    try:  # the command's module and its libraries take seconds to import: Ctrl-C then
+        args = parser(command).parse_args(argv)
+    except KeyboardInterrupt:
+        name = f"smo-codegen {command}" if command in COMMANDS else "smo-codegen"
+        print(f"{name}: interrupted by SIGINT before it started; nothing was written",
+              file=sys.stderr)
+        return 128 + signal.SIGINT
     return report_errors(f"smo-codegen {args.command}", args.run, args)
 
 
