@@ -91,6 +91,11 @@ def check_writable(paths: list[Path]) -> None:
             mode = None
         except OSError as err:
             raise _refusal(path, err) from None
+        if mode is not None and stat.S_ISLNK(mode):
+            # the write renames a temporary into place: it would replace the link itself
+            raise UserError(f"cannot write {path}: it is a symbolic link (to "
+                            f"{os.readlink(path)}); give the file it points to or a new "
+                            "path; nothing was changed")
         if mode is not None and not stat.S_ISREG(mode):
             kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file"
             raise UserError(f"cannot write {path}: it is {kind}; give a file path; nothing "

@@ -81,3 +81,18 @@ def test_ctrl_c_while_the_command_imports_is_one_line_and_130(monkeypatch, capsy
     err = capsys.readouterr().err
     assert status == 130
     assert err == "smo-codegen tune: interrupted by SIGINT before it started; nothing was written\n"
+
+
+def test_tune_write_to_a_symlink_of_the_config_names_the_link(tmp_path, capsys):
+    """The link points at a regular file: "not a regular file" misled. Refused before the
+    design is searched, the link and its file unchanged."""
+    config = tmp_path / "machine.toml"
+    text = (PRESS / "machine.toml").read_text()
+    config.write_text(text)
+    link = tmp_path / "link.toml"
+    link.symlink_to(config.name)
+    status = main(["tune", "--config", str(config), "--write", str(link)])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1
+    assert f"cannot write {link}: it is a symbolic link (to machine.toml)" in err
+    assert link.is_symlink() and config.read_text() == text
