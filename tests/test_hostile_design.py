@@ -96,3 +96,15 @@ def test_tune_write_to_a_symlink_of_the_config_names_the_link(tmp_path, capsys):
     assert status == 2 and err.count("\n") == 1
     assert f"cannot write {link}: it is a symbolic link (to machine.toml)" in err
     assert link.is_symlink() and config.read_text() == text
+
+
+def test_a_segment_with_move_and_hold_says_it_is_one_or_the_other(tmp_path):
+    from codegen.config import load_config
+    from codegen.errors import UserError
+    from codegen.records.duty_cycle import load_duty_cycle
+
+    path = tmp_path / "both.toml"
+    path.write_text("start = 0.1\n[[segment]]\nmove = 0.1\nhold = 1.0\nv_max = 0.1\n"
+                    "a_max = 1.0\n")
+    with pytest.raises(UserError, match="either a move .* or a hold"):
+        load_duty_cycle(path, load_config())

@@ -109,7 +109,7 @@ def check_duty_cycle(duty: DutyCycle, config: Config, where: str) -> None:
                         f"{samples} samples; allowed: at most {MAX_SAMPLES}")
     if samples < 2:
         raise UserError(f"{where}: lasts {duty.duration:g} s, less than one sampling period "
-                        f"({config.Ts:g} s)")
+                        f"({config.Ts:g} s); allowed: a duty cycle of at least one period")
     t = np.arange(samples) * config.Ts
     x, v, a = duty.motion(t)
     load = duty.load(t)
@@ -215,6 +215,9 @@ def _segments(raw: dict[str, Any], where: str) -> tuple[list[_Segment], float, i
         if kind is None:
             raise UserError(f"{where}: {label} has neither move (m) nor hold (s)")
         allowed = MOVE_KEYS if kind == "move" else HOLD_KEYS
+        if "move" in seg and "hold" in seg:
+            raise UserError(f"{where}: {label} has both move and hold; allowed: a segment is "
+                            "either a move (move, v_max, a_max, load) or a hold (hold, load)")
         for key in seg:
             if key not in allowed:
                 raise UserError(f"{where}: {label}: unknown key {key!r} for a {kind}; "
