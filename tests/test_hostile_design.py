@@ -106,5 +106,5 @@ def test_a_segment_with_move_and_hold_says_it_is_one_or_the_other(tmp_path):
     path = tmp_path / "both.toml"
     path.write_text("start = 0.1\n[[segment]]\nmove = 0.1\nhold = 1.0\nv_max = 0.1\n"
                     "a_max = 1.0\n")
-    with pytest.raises(UserError, match="either a move .* or a hold"):
+    with pytest.raises(UserError, match=r"either a move .* or a hold"):
         load_duty_cycle(path, load_config())
