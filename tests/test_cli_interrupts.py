@@ -65,8 +65,13 @@ def test_a_signal_at_any_step_of_a_write_leaves_all_old_or_all_new(
                 signal.raise_signal(number)
             steps.append(point)
 
-        monkeypatch.setattr(codegen.output, "open",
-                            lambda *a, **k: (step(), real_open(*a, **k))[1], raising=False)
+        def opened(*args, step=step, **kwargs):
+            mode = args[1] if len(args) > 1 else kwargs.get("mode", "r")
+            if "r" not in mode:  # a temporary being written (not an input read)
+                step()
+            return real_open(*args, **kwargs)
+
+        monkeypatch.setattr(codegen.output, "open", opened, raising=False)
         monkeypatch.setattr(os, "replace", lambda *a: (step(), real_replace(*a))[1])
         capsys.readouterr()
         code = main(["generate", "--target", "float64", "--config", str(config), "--out",
@@ -179,6 +184,8 @@ def test_ctrl_c_in_tune_is_one_line_and_exit_130(tmp_path):
     os.kill(pid, signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130, err
-    assert err.splitlines() == ["smo-codegen tune: interrupted by SIGINT; every output file "
-                                "is as it was or completely written"]
+    # the envelope's warnings on the defaults come first; the interrupt is one line
+    assert [line for line in err.splitlines() if ": warning: " not in line] == [
+        "smo-codegen tune: interrupted by SIGINT; every output file is as it was or "
+        "completely written"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "trace"]

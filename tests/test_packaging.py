@@ -101,7 +101,8 @@ def test_quick_start_in_a_fresh_venv_without_extras_runs_every_command(tmp_path)
     assert all((work / "sim" / f"{p}.png").stat().st_size > 5000
                for p in ("velocity", "force", "force_error"))
 
-    assert "k2 = 1.1 L = 3.41," in run("smo-codegen", "tune")  # eq. (10) at the paper's L
+    # eq. (10) at the envelope's L: the defaults' ranges.a = +-10 m/s^2
+    assert "k2 = 1.1 L = 11," in run("smo-codegen", "tune")
     run("smo-codegen", "tune", "--recording", "rec.csv", "--write", "tuned.toml")
     assert "L = " in (work / "tuned.toml").read_text()
 

@@ -58,12 +58,13 @@ def test_the_prediction_picks_what_the_truth_measures(kind, best):
 
 
 @pytest.mark.slow
-def test_tune_reports_the_placement_with_and_without_truth(tmp_path, capsys):
+def test_tune_chooses_the_placement_with_truth_and_predicts_it_without(tmp_path, capsys):
     path = tmp_path / "saw.csv"
     save_csv(_run("saw"), path)
     assert main(["tune", "--recording", str(path), "--estimator", "hosm", "--json"]) == 0
-    report = json.loads(capsys.readouterr().out)["hosm_filter_placement"]
-    assert report["prediction"]["expected_best"] == report["measured"]["best"] == "inertia"
+    # with the truth, the design search measures every placement and chooses one
+    chosen = json.loads(capsys.readouterr().out)["search"]["choices"]["hosm.filter"]
+    assert chosen.startswith("inertia")
     bare = tmp_path / "bare.csv"
     bare.write_text("\n".join(",".join(row.split(",")[:4])
                               for row in path.read_text().splitlines()) + "\n")

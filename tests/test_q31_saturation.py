@@ -33,7 +33,8 @@ CASES = {
     # configurations a review found refused (branches no value takes, lowered anyway)
     "slow_press": ({"ranges": {"v": [-0.01, 0.01]}}, "sta"),
     "flat_stribeck": ({"friction": {"delta": 0.5}}, "hosm"),
-    "short_stroke": ({"ranges": {"x": [0.0, 1e-4]}}, "sta"),
+    "short_stroke": ({"ranges": {"x": [0.0, 1e-4]},
+                      "sensors": {"x_resolution": 2.5e-7, "x_noise": 6e-8}}, "sta"),
     "slow_stribeck": ({"friction": {"V": 0.1}}, "sta"),
     "small_cylinder": ({"plant": {"m": 0.5, "A": 1e-4, "n": 0.2},
                         "friction": {"Fc": 5.0, "Fs": 8.0, "sigma": 10.0, "alpha": 0.0},
