@@ -103,7 +103,10 @@ def test_quick_start_in_a_fresh_venv_without_extras_runs_every_command(tmp_path)
 
     # eq. (10) at the envelope's L: the defaults' ranges.a = +-10 m/s^2
     assert "k2 = 1.1 L = 11," in run("smo-codegen", "tune")
-    run("smo-codegen", "tune", "--recording", "rec.csv", "--write", "tuned.toml")
+    # tune needs at least 3 s of data: a recording of its own, through the reference alone
+    run("smo-codegen", "simulate", "--duration", "4", "--target", "reference",
+        "--save-recording", "rec4.csv", "--out", "sim4")
+    run("smo-codegen", "tune", "--recording", "rec4.csv", "--write", "tuned.toml")
     assert "L = " in (work / "tuned.toml").read_text()
 
     run("generate", "--target", "all", "--out", "gen")
