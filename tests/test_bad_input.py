@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
 from codegen.errors import UserError
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.output import write_files
 from codegen.reference import run_reference
@@ -499,7 +500,7 @@ def test_a_float_state_never_initialised_gives_nan_with_status_0(tmp_path):
         assert math.isnan(out.force) and out.status == 0
     lib.lib.sta_observer_init(state, sample)
     lib.lib.sta_observer_step(state, sample, out)
-    assert math.isfinite(out.force) and out.status == 0
+    assert math.isfinite(out.force) and out.status == 1 << NOT_CONVERGED_BIT  # start-up
 
 
 # --- 7. what a newcomer trips over --------------------------------------------------------

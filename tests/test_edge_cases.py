@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.reference import run_reference
 from tests.conftest import OUTPUTS, compiled, default_config, model
 
@@ -68,11 +69,10 @@ def test_constant_input_keeps_e_and_v_at_zero(estimator):
     assert np.all(out["velocity"] == 0.0)
     assert np.all(out["acceleration"] == 0.0)
     assert np.all(out["friction"] == 0.0)
-    assert np.all(out["status"] == 0)
-    if estimator == "sta":  # the HOSM load estimate rises through G from zero
-        np.testing.assert_allclose(out["force"], _u(), rtol=1e-12)
-    else:
-        assert abs(out["force"][-1] - _u()) < 1e-6 * abs(_u())
+    # only the validity bit of the start-up (the first window of samples)
+    assert np.all(out["status"] & ~np.uint32(1 << NOT_CONVERGED_BIT) == 0)
+    # both start at equilibrium: the HOSM load estimate no longer rises through G from zero
+    np.testing.assert_allclose(out["force"], _u(), rtol=1e-12)
 
 
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])

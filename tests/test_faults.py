@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.model.estimators import build_models
 from codegen.reference import run_reference
 from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
@@ -65,11 +66,13 @@ def test_fault_is_flagged_bounded_and_recovered(fault, estimator):
     force = result.outputs["force"][:, 0]
     assert np.all(np.isfinite(force)) and np.max(np.abs(force)) < FORCE_BOUND
     hit = _fault_samples(clean, faulty)
+    # a fault may also take the differentiator out of its sliding set (NOT_CONVERGED)
+    words = result.status[:, 0] & ~np.uint32(1 << NOT_CONVERGED_BIT)
     if status:
-        assert np.all(result.status[hit, 0] == status)
-        assert np.all(result.status[~hit, 0] & status == 0)
+        assert np.all(words[hit] == status)
+        assert np.all(words[~hit] & status == 0)
     else:
-        assert np.all(result.status[:, 0] == 0)  # not detectable from the inputs
+        assert np.all(words == 0)  # not detectable from the inputs
     recovery = recovery_time(clean.t, force, _clean_force(estimator), over)
     assert recovery <= limits[0 if estimator == "sta" else 1], recovery
 

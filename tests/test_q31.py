@@ -15,6 +15,7 @@ import pytest
 from codegen.config import config_from_dict
 from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs, generate
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.model.estimators import build_models
 from codegen.program import build_program
 from codegen.verify.directory import Found
@@ -149,7 +150,7 @@ def test_closed_loop_against_float64_and_truth(estimator, rms_limit, scenario):
     q31_error = error_metrics(out["force"], data.truth["F"])["rms"]
     f64_error = error_metrics(f64, data.truth["F"])["rms"]
     assert q31_error <= 1.01 * f64_error + 1.0
-    assert np.all(out["status"] == 0)
+    assert np.all(out["status"] & ~np.uint32(1 << NOT_CONVERGED_BIT) == 0)
 
 
 @pytest.mark.parametrize("scenario", ["trapezoid", "saw"])

@@ -21,6 +21,7 @@ from scipy.signal import bilinear, butter, lfilter
 from codegen.cli.smo_codegen import main
 from codegen.config import UserError, config_from_dict, load_config
 from codegen.generate import fixed_programs, generate
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.model.estimators import (
     build_models,
     hosm_estimator,
@@ -492,7 +493,7 @@ def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
     q31 = rms(lib.to_float(out)["force"] - data.truth["F"])
     float64 = rms(_force(key, estimator, "press") - data.truth["F"])
     assert q31 <= 1.01 * float64 + 1.0, (q31, float64)
-    assert np.all(out["status"] == 0)
+    assert np.all(out["status"] & ~np.uint32(1 << NOT_CONVERGED_BIT) == 0)
 
 
 @pytest.mark.slow

@@ -214,9 +214,9 @@ class Config:
                   if k not in ("source", "actuator", "tune", "provenance", "accuracy")}
         # The variants enter only when switched on: the paper's configuration keeps the
         # digest, and so the generated files, that it had before they existed. The sensors
-        # enter the code only through the standstill rule's derived band and travel.
+        # enter the code through the validity bit's bound (and the standstill rule's band).
         if self.standstill.mode == "paper":
-            del values["standstill"], values["sensors"]
+            del values["standstill"]
         for key, paper in HOSM_PAPER_VARIANT.items():
             if values["hosm"][key] == paper:
                 del values["hosm"][key]

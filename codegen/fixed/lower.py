@@ -21,6 +21,7 @@ from codegen.fixed.ops import KINDS, Op, Operand
 from codegen.fixed.program import FixedProgram, Signal
 from codegen.fixed.refusal import FormatError, refuse_imprecise, refuse_unsteady
 from codegen.fixed.steady_state import NonlinearPathError, steady_bound
+from codegen.model.blocks import saturated_bit
 from codegen.program import StepProgram
 
 __all__ = ["FixedProgram", "FormatError", "Op", "Signal", "lower_program"]
@@ -67,7 +68,7 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
                      for s in program.states]
     fixed = FixedProgram(program.name, rounding, input_signals, state_signals, [],
                          [(f.name, f.bit, f.meaning) for f in program.flags])
-    fixed.flags.append(("STATE_SATURATED", len(program.flags),
+    fixed.flags.append(("STATE_SATURATED", saturated_bit(program.flags),
                         "a state (or the force estimate) left the range derived from the "
                         "declared envelope and was held at its bound"))
     # Inputs and states start from float64 values quantised to nearest: 1/2 LSB. An input

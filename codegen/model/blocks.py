@@ -7,8 +7,9 @@ float64 reference and lowered into a step program by `codegen.program`.
 
 from __future__ import annotations
 
-from collections.abc import Sized
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -66,6 +67,14 @@ class LinearFilter:
     a: tuple[float, ...]
     continuous: sp.Expr  # G(s) before discretisation
     method: str  # how it was discretised ("tustin" or "zoh")
+    #: the input at the equilibrium the estimator starts from, an expression of the first
+    #: sample: the filter starts as if it had had that input for ever
+    initial: sp.Expr = sp.S.Zero
+
+    @property
+    def dc_gain(self) -> float:
+        """G(z = 1) of the coefficients: the output of a steady input of 1."""
+        return float(sum(self.b) / sum(self.a))
 
     def describe(self) -> str:
         """One line for the generated header: G(s), the discretisation and G(z)."""
@@ -103,10 +112,16 @@ class LinearFilter:
         return [f"{self.name}_w{k}" for k in ks], [f"{self.name}_y{k}" for k in ks]
 
 
-def non_finite_bit(flags: Sized) -> int:
+def saturated_bit(flags: Iterable[Any]) -> int:
+    """q31's STATE_SATURATED: after the model's flags that take the next bit (those without
+    a `bit` of their own), so a bit means one thing everywhere."""
+    return sum(1 for f in flags if getattr(f, "fixed_bit", None) is None)
+
+
+def non_finite_bit(flags: Iterable[Any]) -> int:
     """The status bit of a NaN or infinite input (float targets and the reference): after
-    the model's own flags and q31's STATE_SATURATED, so a bit means one thing everywhere."""
-    return len(flags) + 1
+    q31's STATE_SATURATED."""
+    return saturated_bit(flags) + 1
 
 
 @dataclass(frozen=True)
@@ -116,6 +131,24 @@ class StatusFlag:
     name: str
     condition: sp.Basic
     meaning: str
+    #: a bit of its own (NOT_CONVERGED, after the targets' bits); None: the next one
+    bit: int | None = None
+
+    @property
+    def fixed_bit(self) -> int | None:
+        return self.bit
+
+
+def flag_bits(flags: Sequence[StatusFlag]) -> list[int]:
+    """Each flag's status bit: its own, else the next of those without one."""
+    bits, following = [], 0
+    for flag in flags:
+        if flag.bit is None:
+            bits.append(following)
+            following += 1
+        else:
+            bits.append(flag.bit)
+    return bits
 
 
 @dataclass

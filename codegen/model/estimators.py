@@ -12,12 +12,21 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 
 import sympy as sp
 
 from codegen.config import Config, FilterConfig
 from codegen.design.lowpass import butterworth
-from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
+from codegen.model.blocks import (
+    INPUT_NAMES,
+    Block,
+    LinearFilter,
+    StatusFlag,
+    StepModel,
+    signal,
+)
+from codegen.model.convergence import convergence_flag, error_bound, filter_memory
 from codegen.model.differentiators import (
     levant,
     levant_velocity_step,
@@ -204,6 +213,7 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
                  "acceleration": chi.output, "friction": f},
         description="STA load-force estimator with equivalent output injection "
                     "(Ruderman, Fridman, Pasolli 2019, eqs. 8-10, 15-17, 23)",
+        estimator="sta",
     )
 
 
@@ -251,6 +261,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
         description=f"HOSM load-force estimator, Levant differentiator with N = {hc.order} "
                     f"states, {hc.discretisation} (Ruderman, Fridman, Pasolli 2019, eqs. 24-29)"
                     + _variants(config),
+        estimator="hosm",
     )
 
 
@@ -265,8 +276,34 @@ def _variants(config: Config) -> str:
     return "; " + ", ".join(said) if said else ""
 
 
+def _at_equilibrium(model: Block) -> None:
+    """Each filter starts at the equilibrium of its input at the first sample: its input
+    with every state at its initial value (the machine at rest: velocity and acceleration
+    estimates 0, the friction relaxed), so that the first estimate is the static load u - f
+    rather than 0 (docs/semantics.md, "Start at equilibrium")."""
+    values: dict[sp.Basic, sp.Expr] = {s.symbol: s.initial for s in model.states}
+    for index, step in enumerate(model.steps):
+        if isinstance(step, LinearFilter):
+            initial = sp.sympify(step.input).xreplace(values)
+            model.steps[index] = replace(step, initial=initial)
+            values[step.output] = initial * sp.Float(step.dc_gain) if initial != 0 else initial
+        else:
+            values[step.symbol] = sp.sympify(step.expr).xreplace(values)
+
+
+def _monitor(config: Config, model: Block, estimator: str) -> StatusFlag:
+    """NOT_CONVERGED from the differentiator's output error e (`codegen.model.convergence`)."""
+    window = filter_memory([s for s in model.steps if isinstance(s, LinearFilter)])
+    presliding = signal("fr_p_new")
+    defined = any(getattr(s, "symbol", None) == presliding for s in model.steps)
+    return convergence_flag(model, signal("e"), error_bound(config, estimator), window,
+                            presliding if defined else None)
+
+
 def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
-            outputs: dict[str, sp.Expr], description: str) -> StepModel:
+            outputs: dict[str, sp.Expr], description: str, estimator: str) -> StepModel:
+    converged = _monitor(config, model, estimator)
+    _at_equilibrium(model)
     return StepModel(
         name=name,
         inputs=tuple(signal(n) for n in INPUT_NAMES),
@@ -274,7 +311,7 @@ def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
         steps=model.steps,
         updates=model.updates,
         outputs=outputs,
-        flags=[clamped],
+        flags=[clamped, converged],
         parameters=model.parameters,
         description=description,
         input_ranges={n: getattr(config.ranges, n) for n in INPUT_NAMES},

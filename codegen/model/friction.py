@@ -286,18 +286,20 @@ class PaperFriction:
         window = blk.parameter(f"{pre}rest_window", float(detector.window))
         weight = blk.parameter(f"{pre}x_smoothing", detector.smoothing)
         first = signal(INPUT_NAMES[0])  # the first sample, clamped like the estimator's input
-        smooth = blk.state(f"{pre}x_bar", sp.Piecewise((low, first < low), (high, first > high),
-                                                       (first, True)),
+        # at equilibrium: at rest at the first sample, which is where it last moved and turned
+        at_first = sp.Piecewise((low, first < low), (high, first > high), (first, True))
+        smooth = blk.state(f"{pre}x_bar", at_first,
                            "measured stroke through the detector's low-pass, m", motion.stroke,
                            "a weighted mean of the clamped stroke")
         x_bar = blk.define(f"{pre}x_bar_new", (1 - weight) * smooth + weight * stroke)
-        anchor = blk.state(f"{pre}x_anchor", low, "smoothed stroke where it last moved, m",
+        anchor = blk.state(f"{pre}x_anchor", at_first, "smoothed stroke where it last moved, m",
                            motion.stroke, "the declared stroke")
-        count = blk.state(f"{pre}rest_count", 0, "samples since the smoothed stroke moved",
+        count = blk.state(f"{pre}rest_count", window,
+                          "samples since the smoothed stroke moved",
                           (0.0, float(detector.window)), "counts up to the window")
-        extreme = blk.state(f"{pre}x_extreme", low, "smoothed stroke's extreme since it "
+        extreme = blk.state(f"{pre}x_extreme", at_first, "smoothed stroke's extreme since it "
                             "last turned, m", motion.stroke, "the declared stroke")
-        turn = blk.state(f"{pre}x_turn", low, "smoothed stroke where it last turned, m",
+        turn = blk.state(f"{pre}x_turn", at_first, "smoothed stroke where it last turned, m",
                          motion.stroke, "the declared stroke")
         offset = blk.define(f"{pre}x_moved", x_bar - anchor)
         far = sp.Abs(offset) > travel

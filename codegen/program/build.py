@@ -12,7 +12,14 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.model.blocks import Definition, LinearFilter, State, StepModel, signal
+from codegen.model.blocks import (
+    Definition,
+    LinearFilter,
+    State,
+    StepModel,
+    flag_bits,
+    signal,
+)
 from codegen.program.ir import ProgramFilter, ProgramFlag, ProgramState, Section, StepProgram
 from codegen.program.powers import lower_powers
 from codegen.program.provenance import Coefficient, Sources, Traced, carried, record, strip
@@ -24,14 +31,17 @@ Folded = tuple[sp.Basic, sp.Basic]
 def direct_form_one(
     filt: LinearFilter, w: sp.Symbol
 ) -> tuple[list[State], sp.Expr, dict[sp.Symbol, sp.Expr]]:
-    """y = b0 w + sum b_k w_k - sum a_k y_k, with states w_k, y_k (zero initially); y's
-    coefficients traced as the filter's b0, a1, ... (`strip` gives the plain y)."""
+    """y = b0 w + sum b_k w_k - sum a_k y_k, with states w_k, y_k starting at the equilibrium
+    of the filter's initial input; y's coefficients traced as the filter's b0, a1, ...
+    (`strip` gives the plain y)."""
     n = filt.order
     w_names, y_names = filt.state_names()
     ws, ys = [signal(name) for name in w_names], [signal(name) for name in y_names]
-    states = [State(sym, sp.Integer(0), f"{filt.name} filter input, {k} step(s) back")
+    w0 = sp.sympify(filt.initial)
+    y0 = w0 * sp.Float(filt.dc_gain) if w0 != 0 else sp.Integer(0)
+    states = [State(sym, w0, f"{filt.name} filter input, {k} step(s) back")
               for k, sym in enumerate(ws, 1)]
-    states += [State(sym, sp.Integer(0), f"{filt.name} filter output, {k} step(s) back")
+    states += [State(sym, y0, f"{filt.name} filter output, {k} step(s) back")
                for k, sym in enumerate(ys, 1)]
     b = [Traced(c, Coefficient(f"{filt.name}_b{k}")) for k, c in enumerate(filt.b)]
     a = [Traced(c, Coefficient(f"{filt.name}_a{k}")) for k, c in enumerate(filt.a)]
@@ -128,8 +138,9 @@ def build_program(model: StepModel) -> StepProgram:
             updates.update(filter_updates)
 
     conditions = [fold(f.condition) for f in model.flags]
-    flags = tuple(ProgramFlag(f.name, bit, condition[0], f.meaning)
-                  for bit, (f, condition) in enumerate(zip(model.flags, conditions, strict=True)))
+    flags = tuple(ProgramFlag(f.name, bit, condition[0], f.meaning, f.bit is not None)
+                  for bit, f, condition in zip(flag_bits(model.flags), model.flags, conditions,
+                                               strict=True))
     step_results = [(f"out.{name}", fold(expr)) for name, expr in model.outputs.items()]
     step_results += [(f"flag.{f.name}", condition)
                      for f, condition in zip(model.flags, conditions, strict=True)]

@@ -51,6 +51,12 @@ class ProgramFlag:
     bit: int
     condition: sp.Basic
     meaning: str
+    #: the bit is the flag's own (NOT_CONVERGED), not the next after the others
+    own_bit: bool = False
+
+    @property
+    def fixed_bit(self) -> int | None:
+        return self.bit if self.own_bit else None
 
 
 @dataclass(frozen=True)

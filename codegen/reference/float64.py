@@ -19,10 +19,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
-from scipy.signal import lfilter
+from scipy.signal import lfilter, lfilter_zi
 from sympy.printing.numpy import NumPyPrinter
 
-from codegen.model.blocks import LinearFilter, StepModel, non_finite_bit
+from codegen.model.blocks import LinearFilter, StepModel, flag_bits, non_finite_bit
 
 
 @dataclass
@@ -160,7 +160,7 @@ def run_variants(models: list[StepModel], inputs: dict[str, np.ndarray]) -> Refe
 def _structure(model: StepModel) -> tuple:
     """What must be equal for two models to run as columns of one batch: every expression
     (parameters as symbols), all but the parameters' values and the filters' coefficients."""
-    steps = tuple((s.name, s.input, s.output) if isinstance(s, LinearFilter) else
+    steps = tuple((s.name, s.input, s.output, s.initial) if isinstance(s, LinearFilter) else
                   (s.symbol, s.expr) for s in model.steps)
     return (model.inputs, tuple(s.symbol for s in model.states),
             tuple(s.initial for s in model.states), steps, tuple(model.updates.items()),
@@ -214,7 +214,11 @@ def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
                for name, expr in model.outputs.items()]
     filter_inputs = [_compile(sp.Symbol(f"{f.name}_in"), f.input, portable_math) for f in filters]
     params = {sym.name: value for sym, value in model.parameters.items()}
-    needed = {a for c in [*post_steps, *outputs, *filter_inputs] for a in c.args}
+    conditions = [_compile(sp.Symbol(flag.name), flag.condition, portable_math)
+                  for flag in model.flags]
+    filter_initials = [_compile(sp.Symbol(f"{f.name}_0"), sp.sympify(f.initial), portable_math)
+                       for f in filters]
+    needed = {a for c in [*post_steps, *outputs, *filter_inputs, *conditions] for a in c.args}
     defined = {sym.name: sym for sym, _ in loop_defs}
     recorded = sorted(needed - offline - set(params) - set(input_names)
                       - {s.symbol.name for s in model.states})
@@ -224,6 +228,9 @@ def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
     env.update(zip(input_names, first, strict=True))
     state = [np.broadcast_to(np.asarray(c(env), dtype=np.float64), (batch,)).copy()
              for c in initials]
+    # each filter's input at the equilibrium it starts from
+    start = [np.broadcast_to(np.asarray(c(env), dtype=np.float64), (batch,)).copy()
+             for c in filter_initials]
     state_names = [s.symbol.name for s in model.states]
     record = {name: np.empty((n_steps, batch)) for name in recorded}
     history = ({name: np.empty((n_steps, batch)) for name in state_names}
@@ -246,27 +253,24 @@ def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
         post.update(zip(input_names, data, strict=True))
         if history is not None:
             post.update(history)
-        for filt, make_input in zip(filters, filter_inputs, strict=True):
+        for filt, make_input, w0 in zip(filters, filter_inputs, start, strict=True):
             w = np.broadcast_to(make_input(post), (n_steps, batch))
             if _filters_by_column is not None and filt.name in _filters_by_column:
-                y = np.column_stack([lfilter(f.b, f.a, w[:, b]) for b, f in
+                y = np.column_stack([_lfilter(f, w[:, b], w0[b]) for b, f in
                                      enumerate(_filters_by_column[filt.name])])
             elif skipping:
-                y = _skipping_lfilter(filt, w, finite)
+                y = _skipping_lfilter(filt, w, finite, w0)
             else:
-                y = lfilter(filt.b, filt.a, w, axis=0)
+                y = _lfilter(filt, w, w0)
             post[filt.output.name] = y
             if history is not None:
-                history.update(_filter_history(filt, w, y))
+                history.update(_filter_history(filt, w, y, w0))
         for c in post_steps:
             post[c.name] = c(post)
         result = {c.name: _full(c(post), n_steps, batch) for c in outputs}
-        raw: dict[str, object] = dict(params)
-        raw.update(zip(input_names, data, strict=True))
         status = np.zeros((n_steps, batch), dtype=np.uint32)
-        for bit, flag in enumerate(model.flags):
-            condition = _compile(sp.Symbol(flag.name), flag.condition, portable_math)
-            hit = _full(condition(raw), n_steps, batch)
+        for bit, condition in zip(flag_bits(model.flags), conditions, strict=True):
+            hit = _full(condition(post), n_steps, batch)
             status |= hit.astype(np.uint32) << np.uint32(bit)
     if skipping:
         result = {name: _hold_last_valid(values, finite) for name, values in result.items()}
@@ -274,12 +278,24 @@ def run_reference(model: StepModel, inputs: dict[str, np.ndarray],
     return ReferenceResult(result, status, history)
 
 
-def _skipping_lfilter(filt: LinearFilter, w: np.ndarray, finite: np.ndarray) -> np.ndarray:
+def _lfilter(filt: LinearFilter, w: np.ndarray, w0: np.ndarray | float) -> np.ndarray:
+    """The filter over w [T] or [T, B], started at the equilibrium of the input w0 (one per
+    column): as if it had had that input for ever."""
+    w0 = np.asarray(w0, dtype=np.float64)
+    if not np.any(w0):
+        return lfilter(filt.b, filt.a, w, axis=0)
+    zi = lfilter_zi(filt.b, filt.a)
+    zi = zi[:, None] * w0[None, :] if w.ndim == 2 else zi * w0
+    return lfilter(filt.b, filt.a, w, axis=0, zi=zi)[0]
+
+
+def _skipping_lfilter(filt: LinearFilter, w: np.ndarray, finite: np.ndarray,
+                      w0: np.ndarray) -> np.ndarray:
     """The filter over each column's taken samples only (its state waits over the others)."""
     y = np.zeros(w.shape)
     for column in range(w.shape[1]):
         taken = finite[:, column]
-        y[taken, column] = lfilter(filt.b, filt.a, w[taken, column])
+        y[taken, column] = _lfilter(filt, w[taken, column], w0[column])
     return y
 
 
@@ -353,12 +369,15 @@ def _full(value: object, n_steps: int, batch: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=np.float64), (n_steps, batch)).copy()
 
 
-def _filter_history(filt: LinearFilter, w: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
-    """Direct-form-I states before each step: the inputs and outputs 1..n steps back."""
+def _filter_history(filt: LinearFilter, w: np.ndarray, y: np.ndarray, w0: np.ndarray
+                    ) -> dict[str, np.ndarray]:
+    """Direct-form-I states before each step: the inputs and outputs 1..n steps back (before
+    the first sample, the equilibrium of w0)."""
     history = {}
-    for names, signal in zip(filt.state_names(), (w, y), strict=True):
+    before = (w0, w0 * filt.dc_gain if np.any(w0) else w0)
+    for names, signal, initial in zip(filt.state_names(), (w, y), before, strict=True):
         for k, name in enumerate(names, start=1):
-            shifted = np.zeros((w.shape[0], w.shape[1]))
+            shifted = np.broadcast_to(initial, (w.shape[0], w.shape[1])).copy()
             shifted[k:] = signal[:-k]
             history[name] = shifted
     return history
