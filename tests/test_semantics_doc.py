@@ -35,9 +35,12 @@ def tustin(num: tuple[float, ...], den: tuple[float, ...], Ts: float
     return [c / a[0] for c in b], [c / a[0] for c in a]
 
 
-def direct_form_one(b: list[float], a: list[float], w: list[float]) -> list[float]:
-    """Section 4: y = b0 w + b1 w1 + b2 w2 - a1 y1 - a2 y2, zero initial state."""
-    past_w, past_y, out = [0.0] * (len(b) - 1), [0.0] * (len(a) - 1), []
+def direct_form_one(b: list[float], a: list[float], w: list[float], w0: float = 0.0
+                    ) -> list[float]:
+    """Section 4: y = b0 w + b1 w1 + b2 w2 - a1 y1 - a2 y2, from the equilibrium of the
+    input w0 (section 11): w_k = w0, y_k = w0 sum(b) / sum(a)."""
+    y0 = w0 * sum(b) / sum(a)
+    past_w, past_y, out = [w0] * (len(b) - 1), [y0] * (len(a) - 1), []
     for value in w:
         y = b[0] * value + sum(bi * wi for bi, wi in zip(b[1:], past_w, strict=True)) \
             - sum(ai * yi for ai, yi in zip(a[1:], past_y, strict=True))
@@ -134,7 +137,9 @@ def test_hosm_from_the_page_alone_matches_the_reference(scenario):
             nexts[i].append(z[i] + Ts * (inj[i] + (z[i + 1] if i < N else 0.0)))
     b, a = tustin(config.filter.numerator, config.filter.denominator, Ts)
     _close(friction, ref.outputs["friction"][:steps, 0], "friction")
-    _close(direct_form_one(b, a, estimate), ref.outputs["force"][:steps, 0], "force")
+    # at the first sample the estimate's input is u - f - m a = u (section 11)
+    _close(direct_form_one(b, a, estimate, estimate[0]), ref.outputs["force"][:steps, 0],
+           "force")
     for i, values in nexts.items():
         _close(values[:-1], ref.states[f"z{i}_hat"][1:steps, 0], f"z{i}_hat")
 

@@ -41,7 +41,7 @@ extern "C" {
 
 /* Status bits of sta_observer_output_t.status; 0 means a clean step. */
 #define STA_OBSERVER_STATUS_INPUT_CLAMPED ((uint32_t)0x1u) /* an input was outside its declared range and was clamped to it */
-#define STA_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid */
+#define STA_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid */
 #define STA_OBSERVER_STATUS_NON_FINITE_INPUT ((uint32_t)0x4u) /* an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated */
 
 /* Estimator state: caller-owned, set by sta_observer_init. */
@@ -54,6 +54,7 @@ typedef struct {
     float fr_d; /* direction of motion, -1, 0 or +1 */
     float fr_p; /* presliding coordinate s*(displacement since reversal) */
     float conv_count; /* samples since |e| last left the sliding-set bound */
+    float conv_taint; /* 1 from |e| out of bound until the friction's presliding |p| reaches 1 */
     float chi_bar_w1; /* chi_bar filter input, 1 step(s) back */
     float chi_bar_w2; /* chi_bar filter input, 2 step(s) back */
     float chi_bar_y1; /* chi_bar filter output, 1 step(s) back */

@@ -44,7 +44,7 @@ extern "C" {
 
 /* Status bits of hosm_observer_output_t.status; 0 means a clean step. */
 #define HOSM_OBSERVER_STATUS_INPUT_CLAMPED ((uint32_t)0x1u) /* an input was outside its declared range and was clamped to it */
-#define HOSM_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 6.86e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid */
+#define HOSM_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 6.86e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid */
 #define HOSM_OBSERVER_STATUS_STATE_SATURATED ((uint32_t)0x2u) /* a state (or the force estimate) left the range derived from the declared envelope and was held at its bound */
 #define HOSM_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define HOSM_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
@@ -57,12 +57,13 @@ extern "C" {
 #define HOSM_OBSERVER_Z2_HAT_FRAC_BITS 30 /* state z2_hat: s32.30, range [-1.50147, 1.50147], LSB 9.31e-10, from envelope of d^1x/dt^1 + 50% + chattering 8.19e-07; one-step error <= 1.55e-06 */
 #define HOSM_OBSERVER_Z3_HAT_FRAC_BITS 27 /* state z3_hat: s32.27, range [-15.0158, 15.0158], LSB 7.45e-09, from envelope of d^2x/dt^2 + 50% + chattering 0.00112; one-step error <= 0.00154 */
 #define HOSM_OBSERVER_Z4_HAT_FRAC_BITS 20 /* state z4_hat: s32.20, range [-1510.45, 1510.45], LSB 9.54e-07, from envelope of d^3x/dt^3 + 50% + chattering 0.572; one-step error <= 9.82e-07 */
-#define HOSM_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5189.55, 5189.55], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.00143 */
-#define HOSM_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 2.18e-06 */
+#define HOSM_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5189.55, 5189.55], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.0107 */
+#define HOSM_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 8.95e-06 */
 #define HOSM_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 4.66e-10 */
 #define HOSM_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from direction in {-1, 0, 1}; one-step error <= 4.66e-10 */
 #define HOSM_OBSERVER_FR_P_FRAC_BITS 24 /* state fr_p: s32.24, range [-75.0732, 75.0732], LSB 5.96e-08, from s times the travel between reversals; one-step error <= 6.41e-08 */
 #define HOSM_OBSERVER_CONV_COUNT_FRAC_BITS 23 /* state conv_count: s32.23, range [-0.142578, 146.143], LSB 1.19e-07, from counts up to the window; one-step error <= 5.96e-08 */
+#define HOSM_OBSERVER_CONV_TAINT_FRAC_BITS 30 /* state conv_taint: s32.30, range [-0.000976562, 1.00098], LSB 9.31e-10, from 0 or 1; one-step error <= 4.66e-10 */
 #define HOSM_OBSERVER_FORCE_BAR_W1_FRAC_BITS 15 /* state force_bar_w1: s32.15, range [-24264.4, 37751.9], LSB 3.05e-05, from force envelope: A (p_r - n p_l) - friction - m a_hat over the ranges; one-step error <= 0.000156 */
 #define HOSM_OBSERVER_FORCE_BAR_W2_FRAC_BITS 15 /* state force_bar_w2: s32.15, range [-24264.4, 37751.9], LSB 3.05e-05, from force envelope: A (p_r - n p_l) - friction - m a_hat over the ranges; one-step error <= 1.53e-05 */
 #define HOSM_OBSERVER_FORCE_BAR_Y1_FRAC_BITS 15 /* state force_bar_y1: s32.15, range [-27074.7, 40562.2], LSB 3.05e-05, from force envelope: A (p_r - n p_l) - friction - m a_hat over the ranges, times l1 gain 1.091; one-step error <= 0.000393 */
@@ -80,6 +81,7 @@ typedef struct {
     int32_t fr_d; /* direction of motion, -1, 0 or +1 */
     int32_t fr_p; /* presliding coordinate s*(displacement since reversal) */
     int32_t conv_count; /* samples since |e| last left the sliding-set bound */
+    int32_t conv_taint; /* 1 from |e| out of bound until the friction's presliding |p| reaches 1 */
     int32_t force_bar_w1; /* force_bar filter input, 1 step(s) back */
     int32_t force_bar_w2; /* force_bar filter input, 2 step(s) back */
     int32_t force_bar_y1; /* force_bar filter output, 1 step(s) back */

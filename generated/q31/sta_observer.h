@@ -41,7 +41,7 @@ extern "C" {
 
 /* Status bits of sta_observer_output_t.status; 0 means a clean step. */
 #define STA_OBSERVER_STATUS_INPUT_CLAMPED ((uint32_t)0x1u) /* an input was outside its declared range and was clamped to it */
-#define STA_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid */
+#define STA_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid */
 #define STA_OBSERVER_STATUS_STATE_SATURATED ((uint32_t)0x2u) /* a state (or the force estimate) left the range derived from the declared envelope and was held at its bound */
 #define STA_OBSERVER_X_FRAC_BITS 32 /* input x: s32.32, range [0, 0.25], LSB 2.33e-10, from declared range */
 #define STA_OBSERVER_P_R_FRAC_BITS 6 /* input p_r: s32.6, range [0, 2.5e+07], LSB 0.0156, from declared range */
@@ -52,12 +52,13 @@ extern "C" {
 #define STA_OBSERVER_FRICTION_FRAC_BITS 18 /* output friction: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from state fr_f; one-step error <= 1.91e-06 */
 #define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.125368, 0.375368], LSB 2.33e-10, from envelope of d^0x/dt^0 + 50% + chattering 1.73e-06; one-step error <= 2.9e-08 */
 #define STA_OBSERVER_X2_HAT_FRAC_BITS 30 /* state x2_hat: s32.30, range [-1.50317, 1.50317], LSB 9.31e-10, from envelope of d^1x/dt^1 + 50% + chattering 0.00171; one-step error <= 9.87e-10 */
-#define STA_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.00143 */
-#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 2.18e-06 */
+#define STA_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.0107 */
+#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 8.95e-06 */
 #define STA_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from direction in {-1, 0, 1}; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_FR_P_FRAC_BITS 24 /* state fr_p: s32.24, range [-75.0738, 75.0738], LSB 5.96e-08, from s times the travel between reversals; one-step error <= 6.41e-08 */
 #define STA_OBSERVER_CONV_COUNT_FRAC_BITS 23 /* state conv_count: s32.23, range [-0.142578, 146.143], LSB 1.19e-07, from counts up to the window; one-step error <= 5.96e-08 */
+#define STA_OBSERVER_CONV_TAINT_FRAC_BITS 30 /* state conv_taint: s32.30, range [-0.000976562, 1.00098], LSB 9.31e-10, from 0 or 1; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_CHI_BAR_W1_FRAC_BITS 29 /* state chi_bar_w1: s32.29, range [-3.41333, 3.41333], LSB 1.86e-09, from interval analysis of the filter input; one-step error <= 3.87e-09 */
 #define STA_OBSERVER_CHI_BAR_W2_FRAC_BITS 29 /* state chi_bar_w2: s32.29, range [-3.41333, 3.41333], LSB 1.86e-09, from interval analysis of the filter input; one-step error <= 9.31e-10 */
 #define STA_OBSERVER_CHI_BAR_Y1_FRAC_BITS 29 /* state chi_bar_y1: s32.29, range [-3.72275, 3.72275], LSB 1.86e-09, from interval analysis of the filter input, times l1 gain 1.091; one-step error <= 2.46e-08 */
@@ -73,6 +74,7 @@ typedef struct {
     int32_t fr_d; /* direction of motion, -1, 0 or +1 */
     int32_t fr_p; /* presliding coordinate s*(displacement since reversal) */
     int32_t conv_count; /* samples since |e| last left the sliding-set bound */
+    int32_t conv_taint; /* 1 from |e| out of bound until the friction's presliding |p| reaches 1 */
     int32_t chi_bar_w1; /* chi_bar filter input, 1 step(s) back */
     int32_t chi_bar_w2; /* chi_bar filter input, 2 step(s) back */
     int32_t chi_bar_y1; /* chi_bar filter output, 1 step(s) back */

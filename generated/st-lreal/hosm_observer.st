@@ -31,6 +31,7 @@ VAR
     fr_d : LREAL; (* direction of motion, -1, 0 or +1 *)
     fr_p : LREAL; (* presliding coordinate s*(displacement since reversal) *)
     conv_count : LREAL; (* samples since |e| last left the sliding-set bound *)
+    conv_taint : LREAL; (* 1 from |e| out of bound until the friction's presliding |p| reaches 1 *)
     force_bar_w1 : LREAL; (* force_bar filter input, 1 step(s) back *)
     force_bar_w2 : LREAL; (* force_bar filter input, 2 step(s) back *)
     force_bar_y1 : LREAL; (* force_bar filter output, 1 step(s) back *)
@@ -67,20 +68,23 @@ VAR_TEMP
     fr_z_r_new : LREAL;
     fr_p_new : LREAL;
     t8 : LREAL;
+    t9 : BOOL;
     fr_z : LREAL;
     fr_zdot : LREAL;
-    t9 : LREAL;
+    t10 : LREAL;
     fr_S : LREAL;
     force_bar_in : LREAL;
     force_bar : LREAL;
+    t11 : BOOL;
     conv_count_new : LREAL;
+    conv_taint_new : LREAL;
     b0 : LREAL;
     b1 : LREAL;
     b2 : LREAL;
 END_VAR
 VAR CONSTANT
     STATUS_INPUT_CLAMPED : DWORD := 16#1; (* an input was outside its declared range and was clamped to it *)
-    STATUS_NOT_CONVERGED : DWORD := 16#8; (* the differentiator is outside its sliding set: |e| exceeded 6.86e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid *)
+    STATUS_NOT_CONVERGED : DWORD := 16#8; (* the differentiator is outside its sliding set: |e| exceeded 6.86e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid *)
     STATUS_NON_FINITE_INPUT : DWORD := 16#4; (* an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
 END_VAR
 IF reset OR NOT initialised THEN
@@ -131,6 +135,7 @@ IF reset OR NOT initialised THEN
     fr_d := LREAL#0.0;
     fr_p := LREAL#0.0;
     conv_count := LREAL#0.0;
+    conv_taint := LREAL#0.0;
     force_bar_w1 := i2;
     force_bar_w2 := i2;
     force_bar_y1 := i3;
@@ -207,30 +212,39 @@ IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.79769313486
     END_IF;
     fr_p_new := b0 + LREAL#0.075*z2_hat;
     t8 := ABS(fr_p_new);
+    t9 := (t8 >= LREAL#1.0);
     IF (t8 <= LREAL#0.0) THEN
         b1 := LREAL#0.0;
-    ELSIF (t8 >= LREAL#1.0) THEN
+    ELSIF t9 THEN
         b1 := LREAL#1.0;
     ELSE
         b1 := t8*(LREAL#1.0 - LN(t8));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
-    t9 := ABS(z2_hat);
-    IF (t9 > LREAL#0.09599999999999999) THEN
+    t10 := ABS(z2_hat);
+    IF (t10 > LREAL#0.09599999999999999) THEN
         b2 := LREAL#0.029744512098872956;
     ELSE
-        b2 := t9*SQRT(t9);
+        b2 := t10*SQRT(t10);
     END_IF;
     fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
     force_bar_in := -fr_f + u - LREAL#1.7*z3_hat;
     force_bar := LREAL#0.0035006462243116765*force_bar_in - LREAL#0.0028086193474270438*force_bar_w1 + LREAL#0.001430309809760777*force_bar_w2 + LREAL#1.9338326770314493*force_bar_y1 - LREAL#0.9359550137180949*force_bar_y2;
-    IF (t3 > LREAL#6.855988443703199E-6) THEN
+    t11 := (t3 > LREAL#6.855988443703199E-6);
+    IF t11 THEN
         conv_count_new := LREAL#0.0;
     ELSIF (conv_count >= LREAL#145.0) THEN
         conv_count_new := LREAL#146.0;
     ELSE
         conv_count_new := conv_count + LREAL#1.0;
+    END_IF;
+    IF t11 THEN
+        conv_taint_new := LREAL#1.0;
+    ELSIF t9 THEN
+        conv_taint_new := LREAL#0.0;
+    ELSE
+        conv_taint_new := conv_taint;
     END_IF;
     force := force_bar;
     velocity := z2_hat;
@@ -240,7 +254,7 @@ IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.79769313486
     IF (t0 OR t1 OR t2 OR (p_l < LREAL#0.0) OR (p_r < LREAL#0.0) OR (x < LREAL#0.0)) THEN
         status := status OR STATUS_INPUT_CLAMPED;
     END_IF;
-    IF (conv_count_new < LREAL#146.0) THEN
+    IF ((conv_count_new < LREAL#146.0) OR (conv_taint_new > LREAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
     z1_hat := LREAL#0.0005*inj1 + z1_hat + LREAL#0.0005*z2_hat;
@@ -250,6 +264,7 @@ IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.79769313486
     fr_d := fr_d_new;
     fr_p := fr_p_new;
     conv_count := conv_count_new;
+    conv_taint := conv_taint_new;
     force_bar_w2 := force_bar_w1;
     force_bar_y2 := force_bar_y1;
     z2_hat := LREAL#0.0005*inj2 + z2_hat + LREAL#0.0005*z3_hat;

@@ -100,6 +100,10 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
               <type><LREAL/></type>
               <documentation><xhtml:p>samples since |e| last left the sliding-set bound</xhtml:p></documentation>
             </variable>
+            <variable name="conv_taint">
+              <type><LREAL/></type>
+              <documentation><xhtml:p>1 from |e| out of bound until the friction&#39;s presliding |p| reaches 1</xhtml:p></documentation>
+            </variable>
             <variable name="force_bar_w1">
               <type><LREAL/></type>
               <documentation><xhtml:p>force_bar filter input, 1 step(s) back</xhtml:p></documentation>
@@ -210,13 +214,16 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="t8">
               <type><LREAL/></type>
             </variable>
+            <variable name="t9">
+              <type><BOOL/></type>
+            </variable>
             <variable name="fr_z">
               <type><LREAL/></type>
             </variable>
             <variable name="fr_zdot">
               <type><LREAL/></type>
             </variable>
-            <variable name="t9">
+            <variable name="t10">
               <type><LREAL/></type>
             </variable>
             <variable name="fr_S">
@@ -228,7 +235,13 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="force_bar">
               <type><LREAL/></type>
             </variable>
+            <variable name="t11">
+              <type><BOOL/></type>
+            </variable>
             <variable name="conv_count_new">
+              <type><LREAL/></type>
+            </variable>
+            <variable name="conv_taint_new">
               <type><LREAL/></type>
             </variable>
             <variable name="b0">
@@ -250,7 +263,7 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="STATUS_NOT_CONVERGED">
               <type><DWORD/></type>
               <initialValue><simpleValue value="16#8"/></initialValue>
-              <documentation><xhtml:p>the differentiator is outside its sliding set: |e| exceeded 6.86e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid</xhtml:p></documentation>
+              <documentation><xhtml:p>the differentiator is outside its sliding set: |e| exceeded 6.86e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid</xhtml:p></documentation>
             </variable>
             <variable name="STATUS_NON_FINITE_INPUT">
               <type><DWORD/></type>
@@ -308,6 +321,7 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
     fr_d := LREAL#0.0;
     fr_p := LREAL#0.0;
     conv_count := LREAL#0.0;
+    conv_taint := LREAL#0.0;
     force_bar_w1 := i2;
     force_bar_w2 := i2;
     force_bar_y1 := i3;
@@ -384,30 +398,39 @@ IF (ABS(x) &lt;= LREAL#1.7976931348623157E308) AND (ABS(p_r) &lt;= LREAL#1.79769
     END_IF;
     fr_p_new := b0 + LREAL#0.075*z2_hat;
     t8 := ABS(fr_p_new);
+    t9 := (t8 &gt;= LREAL#1.0);
     IF (t8 &lt;= LREAL#0.0) THEN
         b1 := LREAL#0.0;
-    ELSIF (t8 &gt;= LREAL#1.0) THEN
+    ELSIF t9 THEN
         b1 := LREAL#1.0;
     ELSE
         b1 := t8*(LREAL#1.0 - LN(t8));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
-    t9 := ABS(z2_hat);
-    IF (t9 &gt; LREAL#0.09599999999999999) THEN
+    t10 := ABS(z2_hat);
+    IF (t10 &gt; LREAL#0.09599999999999999) THEN
         b2 := LREAL#0.029744512098872956;
     ELSE
-        b2 := t9*SQRT(t9);
+        b2 := t10*SQRT(t10);
     END_IF;
     fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
     force_bar_in := -fr_f + u - LREAL#1.7*z3_hat;
     force_bar := LREAL#0.0035006462243116765*force_bar_in - LREAL#0.0028086193474270438*force_bar_w1 + LREAL#0.001430309809760777*force_bar_w2 + LREAL#1.9338326770314493*force_bar_y1 - LREAL#0.9359550137180949*force_bar_y2;
-    IF (t3 &gt; LREAL#6.855988443703199E-6) THEN
+    t11 := (t3 &gt; LREAL#6.855988443703199E-6);
+    IF t11 THEN
         conv_count_new := LREAL#0.0;
     ELSIF (conv_count &gt;= LREAL#145.0) THEN
         conv_count_new := LREAL#146.0;
     ELSE
         conv_count_new := conv_count + LREAL#1.0;
+    END_IF;
+    IF t11 THEN
+        conv_taint_new := LREAL#1.0;
+    ELSIF t9 THEN
+        conv_taint_new := LREAL#0.0;
+    ELSE
+        conv_taint_new := conv_taint;
     END_IF;
     force := force_bar;
     velocity := z2_hat;
@@ -417,7 +440,7 @@ IF (ABS(x) &lt;= LREAL#1.7976931348623157E308) AND (ABS(p_r) &lt;= LREAL#1.79769
     IF (t0 OR t1 OR t2 OR (p_l &lt; LREAL#0.0) OR (p_r &lt; LREAL#0.0) OR (x &lt; LREAL#0.0)) THEN
         status := status OR STATUS_INPUT_CLAMPED;
     END_IF;
-    IF (conv_count_new &lt; LREAL#146.0) THEN
+    IF ((conv_count_new &lt; LREAL#146.0) OR (conv_taint_new &gt; LREAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
     z1_hat := LREAL#0.0005*inj1 + z1_hat + LREAL#0.0005*z2_hat;
@@ -427,6 +450,7 @@ IF (ABS(x) &lt;= LREAL#1.7976931348623157E308) AND (ABS(p_r) &lt;= LREAL#1.79769
     fr_d := fr_d_new;
     fr_p := fr_p_new;
     conv_count := conv_count_new;
+    conv_taint := conv_taint_new;
     force_bar_w2 := force_bar_w1;
     force_bar_y2 := force_bar_y1;
     z2_hat := LREAL#0.0005*inj2 + z2_hat + LREAL#0.0005*z3_hat;

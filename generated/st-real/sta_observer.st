@@ -29,6 +29,7 @@ VAR
     fr_d : REAL; (* direction of motion, -1, 0 or +1 *)
     fr_p : REAL; (* presliding coordinate s*(displacement since reversal) *)
     conv_count : REAL; (* samples since |e| last left the sliding-set bound *)
+    conv_taint : REAL; (* 1 from |e| out of bound until the friction's presliding |p| reaches 1 *)
     chi_bar_w1 : REAL; (* chi_bar filter input, 1 step(s) back *)
     chi_bar_w2 : REAL; (* chi_bar filter input, 2 step(s) back *)
     chi_bar_y1 : REAL; (* chi_bar filter output, 1 step(s) back *)
@@ -53,21 +54,24 @@ VAR_TEMP
     fr_z_r_new : REAL;
     fr_p_new : REAL;
     t4 : REAL;
+    t5 : BOOL;
     fr_z : REAL;
     fr_zdot : REAL;
-    t5 : REAL;
+    t6 : REAL;
     fr_S : REAL;
     chi_bar_in : REAL;
     chi_bar : REAL;
-    t6 : REAL;
+    t7 : REAL;
+    t8 : BOOL;
     conv_count_new : REAL;
+    conv_taint_new : REAL;
     b0 : REAL;
     b1 : REAL;
     b2 : REAL;
 END_VAR
 VAR CONSTANT
     STATUS_INPUT_CLAMPED : DWORD := 16#1; (* an input was outside its declared range and was clamped to it *)
-    STATUS_NOT_CONVERGED : DWORD := 16#8; (* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid *)
+    STATUS_NOT_CONVERGED : DWORD := 16#8; (* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid *)
     STATUS_NON_FINITE_INPUT : DWORD := 16#4; (* an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
 END_VAR
 IF reset OR NOT initialised THEN
@@ -100,6 +104,7 @@ IF reset OR NOT initialised THEN
     fr_d := REAL#0.0;
     fr_p := REAL#0.0;
     conv_count := REAL#0.0;
+    conv_taint := REAL#0.0;
     chi_bar_w1 := REAL#0.0;
     chi_bar_w2 := REAL#0.0;
     chi_bar_y1 := REAL#0.0;
@@ -168,31 +173,40 @@ IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_
     END_IF;
     fr_p_new := b0 + REAL#0.075*x2_hat;
     t4 := ABS(fr_p_new);
+    t5 := (t4 >= REAL#1.0);
     IF (t4 <= REAL#0.0) THEN
         b1 := REAL#0.0;
-    ELSIF (t4 >= REAL#1.0) THEN
+    ELSIF t5 THEN
         b1 := REAL#1.0;
     ELSE
         b1 := t4*(REAL#1.0 - LN(t4));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t5 := ABS(x2_hat);
-    IF (t5 > REAL#0.096) THEN
+    t6 := ABS(x2_hat);
+    IF (t6 > REAL#0.096) THEN
         b2 := REAL#0.029744511;
     ELSE
-        b2 := t5*SQRT(t5);
+        b2 := t6*SQRT(t6);
     END_IF;
     fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
     chi_bar_in := REAL#3.41*sg;
     chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
-    t6 := ABS(e);
-    IF (t6 > REAL#8.044613E-6) THEN
+    t7 := ABS(e);
+    t8 := (t7 > REAL#8.044613E-6);
+    IF t8 THEN
         conv_count_new := REAL#0.0;
     ELSIF (conv_count >= REAL#145.0) THEN
         conv_count_new := REAL#146.0;
     ELSE
         conv_count_new := conv_count + REAL#1.0;
+    END_IF;
+    IF t8 THEN
+        conv_taint_new := REAL#1.0;
+    ELSIF t5 THEN
+        conv_taint_new := REAL#0.0;
+    ELSE
+        conv_taint_new := conv_taint;
     END_IF;
     force := -REAL#1.7*chi_bar - fr_f + u;
     velocity := x2_hat;
@@ -202,16 +216,17 @@ IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_
     IF (t0 OR t1 OR t2 OR (p_l < REAL#0.0) OR (p_r < REAL#0.0) OR (x < REAL#0.0)) THEN
         status := status OR STATUS_INPUT_CLAMPED;
     END_IF;
-    IF (conv_count_new < REAL#146.0) THEN
+    IF ((conv_count_new < REAL#146.0) OR (conv_taint_new > REAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
-    x1_hat := REAL#0.0018724712*sg*SQRT(t6) + x1_hat + REAL#0.0005*x2_hat;
+    x1_hat := REAL#0.0018724712*sg*SQRT(t7) + x1_hat + REAL#0.0005*x2_hat;
     fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
     fr_z_prev := fr_z;
     fr_z_r := fr_z_r_new;
     fr_d := fr_d_new;
     fr_p := fr_p_new;
     conv_count := conv_count_new;
+    conv_taint := conv_taint_new;
     chi_bar_w2 := chi_bar_w1;
     chi_bar_y2 := chi_bar_y1;
     x2_hat := REAL#0.001705*sg + x2_hat;

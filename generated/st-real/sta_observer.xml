@@ -92,6 +92,10 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
               <type><REAL/></type>
               <documentation><xhtml:p>samples since |e| last left the sliding-set bound</xhtml:p></documentation>
             </variable>
+            <variable name="conv_taint">
+              <type><REAL/></type>
+              <documentation><xhtml:p>1 from |e| out of bound until the friction&#39;s presliding |p| reaches 1</xhtml:p></documentation>
+            </variable>
             <variable name="chi_bar_w1">
               <type><REAL/></type>
               <documentation><xhtml:p>chi_bar filter input, 1 step(s) back</xhtml:p></documentation>
@@ -166,13 +170,16 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="t4">
               <type><REAL/></type>
             </variable>
+            <variable name="t5">
+              <type><BOOL/></type>
+            </variable>
             <variable name="fr_z">
               <type><REAL/></type>
             </variable>
             <variable name="fr_zdot">
               <type><REAL/></type>
             </variable>
-            <variable name="t5">
+            <variable name="t6">
               <type><REAL/></type>
             </variable>
             <variable name="fr_S">
@@ -184,10 +191,16 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="chi_bar">
               <type><REAL/></type>
             </variable>
-            <variable name="t6">
+            <variable name="t7">
               <type><REAL/></type>
             </variable>
+            <variable name="t8">
+              <type><BOOL/></type>
+            </variable>
             <variable name="conv_count_new">
+              <type><REAL/></type>
+            </variable>
+            <variable name="conv_taint_new">
               <type><REAL/></type>
             </variable>
             <variable name="b0">
@@ -209,7 +222,7 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="STATUS_NOT_CONVERGED">
               <type><DWORD/></type>
               <initialValue><simpleValue value="16#8"/></initialValue>
-              <documentation><xhtml:p>the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples (start-up, or motion beyond what L allows); the estimate is not valid</xhtml:p></documentation>
+              <documentation><xhtml:p>the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid</xhtml:p></documentation>
             </variable>
             <variable name="STATUS_NON_FINITE_INPUT">
               <type><DWORD/></type>
@@ -249,6 +262,7 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
     fr_d := REAL#0.0;
     fr_p := REAL#0.0;
     conv_count := REAL#0.0;
+    conv_taint := REAL#0.0;
     chi_bar_w1 := REAL#0.0;
     chi_bar_w2 := REAL#0.0;
     chi_bar_y1 := REAL#0.0;
@@ -317,31 +331,40 @@ IF (ABS(x) &lt;= REAL#3.4028234E38) AND (ABS(p_r) &lt;= REAL#3.4028234E38) AND (
     END_IF;
     fr_p_new := b0 + REAL#0.075*x2_hat;
     t4 := ABS(fr_p_new);
+    t5 := (t4 &gt;= REAL#1.0);
     IF (t4 &lt;= REAL#0.0) THEN
         b1 := REAL#0.0;
-    ELSIF (t4 &gt;= REAL#1.0) THEN
+    ELSIF t5 THEN
         b1 := REAL#1.0;
     ELSE
         b1 := t4*(REAL#1.0 - LN(t4));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t5 := ABS(x2_hat);
-    IF (t5 &gt; REAL#0.096) THEN
+    t6 := ABS(x2_hat);
+    IF (t6 &gt; REAL#0.096) THEN
         b2 := REAL#0.029744511;
     ELSE
-        b2 := t5*SQRT(t5);
+        b2 := t6*SQRT(t6);
     END_IF;
     fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
     chi_bar_in := REAL#3.41*sg;
     chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
-    t6 := ABS(e);
-    IF (t6 &gt; REAL#8.044613E-6) THEN
+    t7 := ABS(e);
+    t8 := (t7 &gt; REAL#8.044613E-6);
+    IF t8 THEN
         conv_count_new := REAL#0.0;
     ELSIF (conv_count &gt;= REAL#145.0) THEN
         conv_count_new := REAL#146.0;
     ELSE
         conv_count_new := conv_count + REAL#1.0;
+    END_IF;
+    IF t8 THEN
+        conv_taint_new := REAL#1.0;
+    ELSIF t5 THEN
+        conv_taint_new := REAL#0.0;
+    ELSE
+        conv_taint_new := conv_taint;
     END_IF;
     force := -REAL#1.7*chi_bar - fr_f + u;
     velocity := x2_hat;
@@ -351,16 +374,17 @@ IF (ABS(x) &lt;= REAL#3.4028234E38) AND (ABS(p_r) &lt;= REAL#3.4028234E38) AND (
     IF (t0 OR t1 OR t2 OR (p_l &lt; REAL#0.0) OR (p_r &lt; REAL#0.0) OR (x &lt; REAL#0.0)) THEN
         status := status OR STATUS_INPUT_CLAMPED;
     END_IF;
-    IF (conv_count_new &lt; REAL#146.0) THEN
+    IF ((conv_count_new &lt; REAL#146.0) OR (conv_taint_new &gt; REAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
-    x1_hat := REAL#0.0018724712*sg*SQRT(t6) + x1_hat + REAL#0.0005*x2_hat;
+    x1_hat := REAL#0.0018724712*sg*SQRT(t7) + x1_hat + REAL#0.0005*x2_hat;
     fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
     fr_z_prev := fr_z;
     fr_z_r := fr_z_r_new;
     fr_d := fr_d_new;
     fr_p := fr_p_new;
     conv_count := conv_count_new;
+    conv_taint := conv_taint_new;
     chi_bar_w2 := chi_bar_w1;
     chi_bar_y2 := chi_bar_y1;
     x2_hat := REAL#0.001705*sg + x2_hat;
