@@ -1,2 +1,3 @@
-"""The simulated world the generated firmware runs in: scenarios with ground truth, CSV
-recordings, and the cffi harness that runs generated C over numpy arrays."""
+"""What the generated firmware runs in and on: the simulated world (`world/`: scenarios with
+ground truth, faults, sensors) and the runners of generated code (`runners/`: the cffi harness,
+native builds, emulated cores, the Structured Text executor)."""

@@ -17,8 +17,8 @@ from codegen.config import Config, load_config
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.records.scenario import Scenario
 from codegen.reference import ReferenceResult, run_reference
-from firmware_sim.harness import CompiledEstimator, build
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.runners.harness import CompiledEstimator, build
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 # CI replays a fixed sequence of examples (a red CI is then reproducible); local runs explore
 # new ones each time and record failures in .hypothesis/.

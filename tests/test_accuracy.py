@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from firmware_sim.metrics import error_metrics
+from codegen.verify.metrics import error_metrics
 from tests.conftest import paper_scenario, reference
 
 LIMITS = {  # fraction of the peak load: RMS, |bias|

@@ -27,13 +27,13 @@ from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
 from codegen.program import build_program
 from codegen.records.duty_cycle import load_duty_cycle
+from codegen.records.recording import load_csv, save_csv
 from codegen.records.scenario import INPUT_COLUMNS, Scenario
 from codegen.reference import run_reference
 from codegen.verify.report import ACCURACY_CASE
-from firmware_sim.harness import frac_bits, quantize
-from firmware_sim.recording import load_csv, save_csv
-from firmware_sim.scenarios import MoveAndHold, simulate
+from firmware_sim.runners.harness import frac_bits, quantize
 from firmware_sim.world.plant import simulate_duty_cycle
+from firmware_sim.world.scenarios import MoveAndHold, simulate
 from tests.conftest import ROOT
 
 PRESS = ROOT / "examples" / "press" / "machine.toml"

@@ -23,9 +23,9 @@ from codegen.config import load_config
 from codegen.errors import UserError
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.output import write_files
+from codegen.records.recording import load_csv
 from codegen.reference import run_reference
-from firmware_sim.recording import load_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 HEADER = "t,x,p_r,p_l"
 
@@ -321,7 +321,7 @@ def test_the_corners_of_the_allowed_values_stay_finite_in_float32_c(tmp_path, co
     """The same in the generated float32 C, the narrowest float target, both estimators."""
     from codegen.config import config_from_dict
     from codegen.generate import generate
-    from firmware_sim.harness import build
+    from firmware_sim.runners.harness import build
 
     config = config_from_dict(CORNERS[corner], source=corner)
     generate(config, tmp_path, ["float32"])
@@ -484,7 +484,7 @@ def test_each_header_says_what_its_code_trusts(target):
 def test_a_float_state_never_initialised_gives_nan_with_status_0(tmp_path):
     """What the float headers warn of is so: a state of 0xFF bytes (NaN in every field)
     gives NaN outputs with a clean status word, step after step."""
-    from firmware_sim.harness import build
+    from firmware_sim.runners.harness import build
 
     assert main(["generate", "--target", "float64", "--estimator", "sta", "--out",
                  str(tmp_path)]) == 0

@@ -19,8 +19,8 @@ import pytest
 
 import codegen.output
 from codegen.cli.smo_codegen import main
-from firmware_sim.recording import save_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from codegen.records.recording import save_csv
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from tests.conftest import default_config
 from tests.test_bad_input import tree
 

@@ -11,8 +11,8 @@ import pytest
 
 from codegen.config import load_config
 from codegen.generate import generate
-from firmware_sim.harness import STRICT_WARNINGS
-from firmware_sim.native import run_native
+from firmware_sim.runners.harness import STRICT_WARNINGS
+from firmware_sim.runners.native import run_native
 from tests.conftest import ESTIMATOR_NAMES, GENERATED, compiled, paper_scenario
 
 STRICT = ["-std=c99", "-O2", *STRICT_WARNINGS]

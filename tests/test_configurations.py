@@ -12,8 +12,8 @@ from codegen.config import config_from_dict
 from codegen.generate import generate
 from codegen.model.estimators import build_models
 from codegen.reference import run_reference
-from firmware_sim.harness import build
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.runners.harness import build
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from tests.conftest import OUTPUTS
 from tests.test_compile import STRICT
 

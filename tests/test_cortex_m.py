@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from firmware_sim.bare_metal import run_report
-from firmware_sim.cortex_m import (
+from firmware_sim.runners.bare_metal import run_report
+from firmware_sim.runners.cortex_m import (
     CORES,
     DIVISION_HELPER,
     FLOAT_HELPER,
@@ -28,7 +28,7 @@ from firmware_sim.cortex_m import (
     linked_library_routines,
     missing_tools,
 )
-from firmware_sim.harness import build
+from firmware_sim.runners.harness import build
 from tests.conftest import GENERATED, compiled, paper_scenario, require_debian_tools
 from tests.test_q31 import _lowered, _stress, assert_closed_loop_is_the_integer_models
 

@@ -13,8 +13,8 @@ from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.model.friction import StaticFriction, stribeck_curve, v
 from codegen.reference import run_reference
-from firmware_sim.harness import build
-from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
+from firmware_sim.runners.harness import build
+from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load
 from tests.test_compile import STRICT
 
 Fc, Fs, Vs, sigma = sp.symbols("Fc_user Fs_user V_user sigma_user", positive=True)

@@ -561,8 +561,8 @@ def _power(value: float) -> str:
 
 def test_the_doc_quotes_the_code_constants():
     from codegen.records import duty_cycle as reader
-    from firmware_sim.scenarios import PRESSURE_MARGIN, simulate
     from firmware_sim.world.plant import DUTY_CYCLE_SEED
+    from firmware_sim.world.scenarios import PRESSURE_MARGIN, simulate
 
     oversample = inspect.signature(simulate).parameters["oversample"].default
     for quoted in (f"more than {reader.MAX_DURATION:g} s (`MAX_DURATION`)",

@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import pytest
 
-from firmware_sim.envelope_check import batches, envelope_scenario
-from firmware_sim.envelope_scenarios import (
+from codegen.bench.envelope_check import batches, envelope_scenario
+from firmware_sim.world.envelope_scenarios import (
     ENVELOPE_SCENARIOS,
     MEASURES,
     PLANTS,

@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from codegen.quoting import c_comment, cmake_comment, printable, shell_word, st_comment, xml_text
-from firmware_sim.recording import save_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from codegen.records.recording import save_csv
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from tests.conftest import default_config
 from tests.test_bad_input import tree
 

@@ -13,8 +13,8 @@ import pytest
 from codegen.config import load_config
 from codegen.model.estimators import build_models
 from codegen.reference import run_reference
-from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
-from firmware_sim.scenarios import trapezoid_scenario
+from firmware_sim.world.faults import CATALOGUE, apply_faults, recovery_time
+from firmware_sim.world.scenarios import trapezoid_scenario
 from tests.conftest import compiled
 
 CLAMPED, NON_FINITE = 0x1, 0x4

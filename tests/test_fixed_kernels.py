@@ -15,7 +15,7 @@ from codegen.fixed import Rounding
 from codegen.fixed import kernels as py
 from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
 from codegen.fixed.coefficients import ERROR_BOUNDS, LOG_FRAC
-from firmware_sim.harness import compile_cached
+from firmware_sim.runners.harness import compile_cached
 
 I32 = st.integers(-(2**31), 2**31 - 1)
 EDGES = np.array([-(2**31), -(2**31) + 1, -(2**30), -3, -2, -1, 0, 1, 2, 3, 2**30,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from codegen.printers.c_float import FLOAT32, FloatCPrinter
-from firmware_sim.harness import compile_cached
+from firmware_sim.runners.harness import compile_cached
 
 
 @cache

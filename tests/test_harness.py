@@ -6,7 +6,7 @@ import shutil
 
 import numpy as np
 
-from firmware_sim.harness import build, cache_dir
+from firmware_sim.runners.harness import build, cache_dir
 from tests.conftest import GENERATED
 
 

@@ -13,7 +13,7 @@ from codegen.model.differentiators import levant, super_twisting
 from codegen.model.friction import PaperFriction, stribeck_curve, stribeck_speed_cap
 from codegen.model.lowpass import discretise
 from codegen.model.plant import hydraulic_force, load_force
-from firmware_sim.truth import true_friction
+from firmware_sim.world.truth import true_friction
 
 
 def _stribeck(config, v: float) -> float:

@@ -111,7 +111,7 @@ def test_an_accepted_corner_case_parses_in_blark(name):
     from blark import parse_source_code
 
     from codegen.config.names import check_name
-    from firmware_sim.st_executor import _parser
+    from firmware_sim.runners.st_executor import _parser
 
     assert check_name("sta.name", name, "test") == name
     source = (f"FUNCTION_BLOCK {name}\nVAR_INPUT x : REAL; END_VAR\nVAR_OUTPUT y : REAL; "

@@ -13,9 +13,9 @@ import pytest
 from codegen.cli.smo_codegen import main
 from codegen.config import SensorConfig, load_config
 from codegen.design.placement import measured, predicted, pressure_noise
-from firmware_sim.recording import save_csv
-from firmware_sim.scenarios import saw_scenario
-from firmware_sim.standstill_scenarios import press_scenario
+from codegen.records.recording import save_csv
+from firmware_sim.world.scenarios import saw_scenario
+from firmware_sim.world.standstill_scenarios import press_scenario
 
 
 def _noise_on_u(sensors: SensorConfig) -> float:

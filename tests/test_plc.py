@@ -1,4 +1,4 @@
-"""The PLC targets: generated ST parsed by blark and executed by firmware_sim/st_executor.py
+"""The PLC targets: generated ST parsed by blark and executed by firmware_sim/runners/st_executor.py
 (from the parse tree, REAL in float32, LREAL in float64) against the float64 reference one
 step at a time and against the truth in closed loop; the test benches; PLCopen XML."""
 
@@ -17,14 +17,14 @@ from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.reference import run_reference
 from codegen.verify.tolerance import per_step_tolerance
-from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
-from firmware_sim.st_executor import (
+from firmware_sim.runners.st_executor import (
     EstimatorBlock,
     Library,
     StError,
     load_block,
     run_testbench,
 )
+from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load
 from tests.conftest import ESTIMATOR_NAMES, GENERATED, OUTPUTS, model, paper_scenario, reference
 from tests.test_custom_friction import LAW
 
@@ -378,8 +378,8 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     """Other plants, rates and orders (HOSM N = 3 and 5 print their cube and fifth roots as
     guarded EXP(LN(.) / n)): LREAL one step within 1e-12, REAL closed loop within 1 % (+1 N)
     of float64 against the truth."""
-    from firmware_sim.envelope_check import VARIANTS, envelope_scenario
-    from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
+    from codegen.bench.envelope_check import VARIANTS, envelope_scenario
+    from firmware_sim.world.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
 
     case = ENVELOPE_SCENARIOS[scenario]
     config = envelope_config(PLANTS[plant], case.config, VARIANTS[variant], source=plant)
@@ -404,7 +404,7 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
 
 def test_readme_figures_are_the_generated_blocks():
     """Lines and variables in README's PLC table are those of the committed blocks."""
-    from firmware_sim.st_figures import SECTIONS, figures
+    from codegen.bench.st_figures import SECTIONS, figures
     from tests.conftest import ROOT
 
     readme = (ROOT / "README.md").read_text()

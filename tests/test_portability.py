@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from firmware_sim import avr, riscv
-from firmware_sim.bare_metal import run_report
+from firmware_sim.runners import avr, riscv
+from firmware_sim.runners.bare_metal import run_report
 from tests.conftest import require_debian_tools
 from tests.test_cortex_m import Q31_KEYS, _q31_case, assert_q31_bit_exact
 

@@ -19,9 +19,9 @@ from codegen.model.estimators import build_models
 from codegen.program import build_program
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
-from firmware_sim.harness import build
-from firmware_sim.metrics import error_metrics
-from firmware_sim.native import run_native
+from codegen.verify.metrics import error_metrics
+from firmware_sim.runners.harness import build
+from firmware_sim.runners.native import run_native
 from tests.conftest import GENERATED, compiled, default_config, paper_scenario, reference
 
 ORDERS = {"sta": {}, "sta_floor": {"q31": {"rounding": "floor"}}, "hosm4": {},

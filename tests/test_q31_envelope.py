@@ -1,5 +1,5 @@
 """q31 inside the declared envelope (docs/semantics.md section 9, issue 10), on scenarios of our own
-that touch each of its edges (firmware_sim/envelope_scenarios.py), for STA and HOSM of orders
+that touch each of its edges (firmware_sim/world/envelope_scenarios.py), for STA and HOSM of orders
 3, 4 and 5, on the paper's cylinder and a heavier one. On every scenario the q31 integer
 model must raise no STATE_SATURATED, stay within 1 % (+1 N) of float64's error against the
 truth, and have state ranges that hold every value the float64 reference takes.
@@ -8,7 +8,7 @@ Formats fitted to the paper's two scenarios fail all three; `smo-codegen bench` 
 `envelope`) prints the figures, and the ratio of each state's float64 hull to its range.
 Each case runs about 12 s (four q31 lowerings, the float64 reference over 25 000 samples,
 and the integer model's closed loop, which the C of the same lowering computes and the model
-checks step by step: firmware_sim/envelope_check.py, integer_closed_loop), hence `slow`.
+checks step by step: codegen/bench/envelope_check.py, integer_closed_loop), hence `slow`.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from functools import cache
 
 import pytest
 
-from firmware_sim.envelope_check import VARIANTS, EnvelopeResult, run_envelope
-from firmware_sim.envelope_scenarios import PLANTS
+from codegen.bench.envelope_check import VARIANTS, EnvelopeResult, run_envelope
+from firmware_sim.world.envelope_scenarios import PLANTS
 
 pytestmark = pytest.mark.slow
 

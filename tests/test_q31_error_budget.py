@@ -15,11 +15,11 @@ from functools import cache
 
 import pytest
 
+from codegen.bench.budget import check_budget
 from codegen.fixed.explain import explain
 from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
 from codegen.program import build_program
-from firmware_sim.budget import check_budget
 from tests.conftest import GENERATED, default_config, paper_scenario, reference
 
 #: How much larger than the largest error seen a bound may be.

@@ -18,7 +18,7 @@ import pytest
 from codegen.config import load_config
 from codegen.model.estimators import build_models
 from codegen.reference import run_reference
-from firmware_sim.harness import build
+from firmware_sim.runners.harness import build
 from tests.cli_run import one_line_refusal, smo_codegen
 
 STEPS = 100_000

@@ -12,7 +12,7 @@ import pytest
 
 from codegen.config import load_config
 from codegen.records.duty_cycle import load_duty_cycle
-from firmware_sim.recording import load_csv
+from codegen.records.recording import load_csv
 from tests.cli_run import one_line_refusal, smo_codegen
 from tests.test_bad_input import tree
 

@@ -13,7 +13,7 @@ import numpy as np
 from codegen.config import load_config
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.reference import float64, run_reference
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 
 def test_portable_functions_are_the_c_librarys():

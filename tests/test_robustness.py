@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_sim.metrics import error_metrics
-from firmware_sim.native import native_program
+from codegen.verify.metrics import error_metrics
+from firmware_sim.runners.native import native_program
 from tests.conftest import GENERATED, compiled, paper_scenario
 
 INT32 = (-(2**31), 2**31 - 1)

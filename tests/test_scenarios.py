@@ -8,8 +8,8 @@ import pytest
 
 from codegen.config import SensorConfig
 from codegen.errors import UserError
-from firmware_sim.recording import load_csv, save_csv
-from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
+from codegen.records.recording import load_csv, save_csv
+from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load
 from tests.conftest import paper_scenario
 
 

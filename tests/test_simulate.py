@@ -9,7 +9,7 @@ import re
 import pytest
 
 from codegen.cli.smo_codegen import main
-from firmware_sim.recording import save_csv
+from codegen.records.recording import save_csv
 from tests.conftest import ROOT, assert_nontrivial_png, paper_scenario
 
 ROW = re.compile(r"^\| (STA|HOSM \(N = 4\)) \| (trapezoid|saw) \| (\d+) N \| ([\d.]+) N \| "

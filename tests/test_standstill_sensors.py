@@ -6,7 +6,7 @@ worse than the paper's semantics, holding or moving (within 2 % or 2 N, whicheve
 larger), and from 14 bits up it holds within twice its moving error.
 
 The figures are `codegen.design.score.force_score` of the float64 reference, one batch per
-estimator and semantics (`firmware_sim.variants_check.sensor_scores`), the same the bench
+estimator and semantics (`codegen.bench.variants_check.sensor_scores`), the same the bench
 prints (section standstill_sensors).
 """
 
@@ -19,6 +19,7 @@ from functools import cache
 import numpy as np
 import pytest
 
+from codegen.bench.variants_check import sensor_scores, varied
 from codegen.config import load_config
 from codegen.design.score import ForceScore
 from codegen.model.estimators import (
@@ -29,9 +30,8 @@ from codegen.model.estimators import (
 )
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.reference import run_reference, run_variants
-from firmware_sim.standstill_scenarios import HEAVY_PRESS, creep_scenario
-from firmware_sim.variants_check import sensor_scores, varied
 from firmware_sim.world.sensors import GRADES, MATCHING_NOISE, with_grade
+from firmware_sim.world.standstill_scenarios import HEAVY_PRESS, creep_scenario
 from tests.conftest import ROOT
 
 PRESS = ROOT / "examples" / "press"

@@ -14,8 +14,8 @@ from scipy.signal import freqs
 
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
-from firmware_sim.recording import save_csv
-from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
+from codegen.records.recording import save_csv
+from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load
 from tests.conftest import assert_nontrivial_png
 
 #: The recording's motion: 0.1 m minimum-jerk moves in 0.6 s, so |x''| <= 5.7735 * 0.1 / 0.6^2.

@@ -18,8 +18,8 @@ from codegen.config import load_config
 from codegen.design.score import force_score, objective
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.records.duty_cycle import load_duty_cycle
+from codegen.records.recording import save_csv
 from codegen.reference import run_reference
-from firmware_sim.recording import save_csv
 from firmware_sim.world.plant import simulate_duty_cycle
 
 PRESS = Path(__file__).resolve().parents[1] / "examples" / "press" / "machine.toml"

@@ -14,8 +14,8 @@ import pytest
 
 from codegen.config import load_config
 from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L
+from codegen.records.recording import save_csv
 from codegen.records.scenario import Scenario
-from firmware_sim.recording import save_csv
 from tests.cli_run import one_line_refusal, smo_codegen
 from tests.test_bad_input import tree
 

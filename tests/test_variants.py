@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 from scipy.signal import bilinear, butter, lfilter
 
+from codegen.bench.envelope_check import integer_closed_loop
+from codegen.bench.variants_check import rms
 from codegen.cli.smo_codegen import main
 from codegen.config import UserError, config_from_dict, load_config
 from codegen.generate import fixed_programs, generate
@@ -32,21 +34,19 @@ from codegen.model.friction import PaperFriction, Standstill
 from codegen.model.lowpass import discretise
 from codegen.program import build_program
 from codegen.reference import run_reference
-from firmware_sim import avr, riscv
-from firmware_sim.bare_metal import run_report
-from firmware_sim.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
-from firmware_sim.envelope_check import integer_closed_loop
-from firmware_sim.harness import build
-from firmware_sim.scenarios import trapezoid_scenario
-from firmware_sim.st_executor import load_block
-from firmware_sim.standstill_scenarios import (
+from firmware_sim.runners import avr, riscv
+from firmware_sim.runners.bare_metal import run_report
+from firmware_sim.runners.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
+from firmware_sim.runners.harness import build
+from firmware_sim.runners.st_executor import load_block
+from firmware_sim.world.scenarios import trapezoid_scenario
+from firmware_sim.world.standstill_scenarios import (
     creep_scenario,
     hard_stop_scenario,
     press_scenario,
     segments,
     short_long_scenario,
 )
-from firmware_sim.variants_check import rms
 from tests.conftest import assert_nontrivial_png, require_debian_tools
 
 HOLD = {"friction": {"standstill": "hold"}}

@@ -22,18 +22,18 @@ from codegen.cli.smo_codegen import main
 from codegen.config import config_from_dict
 from codegen.generate import generate
 from codegen.model.estimators import build_models
+from codegen.records.recording import save_csv
 from codegen.reference import run_reference
 from codegen.verify import references
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
 from codegen.verify.run import verify
 from codegen.verify.testbench import DEFAULT_SAMPLES
-from firmware_sim import pil
-from firmware_sim.bare_metal import absent_tools
-from firmware_sim.cortex_m import PACKAGES, missing_tools
-from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
-from firmware_sim.recording import save_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.runners import pil
+from firmware_sim.runners.bare_metal import absent_tools
+from firmware_sim.runners.cortex_m import PACKAGES, missing_tools
+from firmware_sim.world.envelope_scenarios import ENVELOPE_SCENARIOS
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from tests.conftest import ROOT, default_config, require_debian_tools
 
 TARGETS = ("float64", "float32", "q31")
@@ -85,7 +85,7 @@ def _fresh(target: str) -> Path:
 
 @cache
 def _recording(seconds: float = 1.0) -> Path:
-    """The trapezoid scenario's first seconds through firmware_sim.recording.save_csv."""
+    """The trapezoid scenario's first seconds through codegen.records.recording.save_csv."""
     path = Path(tempfile.mkdtemp(prefix="smo-recording-")) / "trapezoid.csv"
     save_csv(PAPER_SCENARIOS["trapezoid"](default_config(), duration=seconds), path)
     return path

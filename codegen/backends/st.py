@@ -193,7 +193,7 @@ def function_block(program: StepProgram, config: Config, st_type: StType
 @lru_cache(maxsize=4)
 def _testbench_scenario(config: Config) -> Scenario:
     """The bench's scenario, simulated once for both estimators and both types."""
-    from firmware_sim.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
+    from firmware_sim.world.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
 
     duration = TESTBENCH_SAMPLES / config.fs
     return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)

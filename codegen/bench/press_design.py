@@ -32,7 +32,7 @@ from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
-from firmware_sim.harness import build
+from firmware_sim.runners.harness import build
 from firmware_sim.world.plant import simulate_duty_cycle
 from firmware_sim.world.sensors import GRADES, stroke_grade
 

@@ -14,16 +14,17 @@ q31 formats: per estimator, output and state, the format and LSB under the range
 from the envelope against those of the earlier simulated rule, and the bits given up.
 q31: `generate --target q31` wall time (range analysis included), the Python integer model
 (sample-steps/s at batch 256), the q31 C through cffi, and the operations of one step.
-Faults: per sensor fault of firmware_sim/faults.py, the status bits, largest estimate and
-recovery time. Cortex-M: per target, estimator and core, the figures of firmware_sim/cortex_m.py.
-RISC-V: per estimator, q31 on RV32IMC (firmware_sim/riscv.py): instructions per step, code.
+Faults: per sensor fault of firmware_sim/world/faults.py, the status bits, largest estimate
+and recovery time. Cortex-M: per target, estimator and core, the figures of
+firmware_sim/runners/cortex_m.py. RISC-V: per estimator, q31 on RV32IMC
+(firmware_sim/runners/riscv.py): instructions per step, code.
 Envelope: per estimator (STA, HOSM N = 3, 4, 5) and plant (paper, heavy), on the scenarios of
-firmware_sim/envelope_scenarios.py with their own configurations (not --config): RMS of
+firmware_sim/world/envelope_scenarios.py with their own configurations (not --config): RMS of
 F_hat - F for the float64 reference and the q31 integer model, their ratio, the samples with
 STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's.
 Variants (issue 14; alone with --variants): `standstill`, every standstill rule against the
 paper's friction machine, RMS by holding, moving and reversing samples of the scenarios of
-firmware_sim/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
+firmware_sim/world/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
 no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass);
 `standstill_sensors`, the paper's semantics and "hold" on stroke sensors of 12 to 18 bits
 with matching noise on examples/press (not --config; its duty cycle, long holds and the
@@ -52,7 +53,17 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.bench.budget import check_budget
+from codegen.bench.envelope_check import VARIANTS, run_envelope
 from codegen.bench.press_design import press_design
+from codegen.bench.variants_check import (
+    hosm_filter,
+    press_example,
+    standstill,
+    standstill_sensors,
+    standstill_unseen,
+    variants_q31,
+)
 from codegen.cli.common import dump_json
 from codegen.config import Config, load_config
 from codegen.fixed.analysis import input_intervals, simulated_ranges
@@ -64,21 +75,11 @@ from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.program import build_program
 from codegen.reference import run_reference
-from firmware_sim.budget import check_budget
-from firmware_sim.envelope_check import VARIANTS, run_envelope
-from firmware_sim.envelope_scenarios import PLANTS
-from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
-from firmware_sim.harness import build
-from firmware_sim.metrics import error_metrics
-from firmware_sim.scenarios import PAPER_SCENARIOS
-from firmware_sim.variants_check import (
-    hosm_filter,
-    press_example,
-    standstill,
-    standstill_sensors,
-    standstill_unseen,
-    variants_q31,
-)
+from codegen.verify.metrics import error_metrics
+from firmware_sim.runners.harness import build
+from firmware_sim.world.envelope_scenarios import PLANTS
+from firmware_sim.world.faults import CATALOGUE, apply_faults, recovery_time
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
                "q31 integer model), accuracy against the simulated truth, equivalence of the "
@@ -267,8 +268,8 @@ def cortex_m(config: Config, generated: Path) -> dict:
     QEMU, per function), the estimator's code and data bytes, its state, worst-case stack
     from -fstack-usage and the call graph, the painted stack's high-water mark of the whole
     test program, the library routines linked, and each goal met or not."""
-    from firmware_sim import bare_metal as bm
-    from firmware_sim import cortex_m as cm
+    from firmware_sim.runners import bare_metal as bm
+    from firmware_sim.runners import cortex_m as cm
 
     problem = cm.missing_tools()
     if problem:
@@ -337,7 +338,7 @@ def _ratio_goal(table: dict, estimator: str, core: str, limit: float) -> None:
 
 def faults(config: Config) -> dict:
     """Per estimator and fault of the catalogue (10 s trapezoid, float64 reference): the
-    status bits seen, the largest |F_hat| and the recovery time (firmware_sim/faults.py)."""
+    status bits seen, the largest |F_hat| and the recovery time (firmware_sim/world/faults.py)."""
     clean = PAPER_SCENARIOS["trapezoid"](config, duration=10.0)
     table = {}
     for estimator, make in BUILDERS.items():
@@ -354,7 +355,7 @@ def faults(config: Config) -> dict:
 
 
 def envelope() -> dict:
-    """Per estimator and plant, on every envelope scenario (firmware_sim/envelope_check.py):
+    """Per estimator and plant, on every envelope scenario (codegen/bench/envelope_check.py):
     RMS of F_hat - F of the float64 reference and of the q31 integer model, their ratio and
     the samples with STATE_SATURATED; per state, the largest ratio over the scenarios of the
     float64 hull's magnitude to the q31 range's (1: the range is all used; 1/2^k: k bits of
@@ -428,8 +429,8 @@ def riscv(config: Config, generated: Path) -> dict:
     """Per estimator, q31 on RV32IMC: instructions per step (runs of 100 and 200 steps on
     QEMU, per function), the estimator's code bytes and the test program's stack high-water
     mark."""
-    from firmware_sim import bare_metal as bm
-    from firmware_sim import riscv as rv
+    from firmware_sim.runners import bare_metal as bm
+    from firmware_sim.runners import riscv as rv
 
     problem = rv.missing_tools()
     if problem:
@@ -497,7 +498,7 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
 
 
 def variants(config: Config) -> dict:
-    """The sections of the variants of issue 14 (firmware_sim/variants_check.py); the
+    """The sections of the variants of issue 14 (codegen/bench/variants_check.py); the
     sensor grades on examples/press, whatever the configuration."""
     return {"standstill": standstill(config), "standstill_unseen": standstill_unseen(config),
             "standstill_sensors": standstill_sensors(*press_example()),

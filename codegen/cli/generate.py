@@ -94,7 +94,7 @@ def _paper_scenarios_fit(config: Config) -> bool:
     the declared input ranges; when not, the column would be the hull of clamped inputs and
     says "-" instead, and one note on stderr says why."""
     from codegen.verify.recordings import outside_ranges  # the simulated world, on demand
-    from firmware_sim.scenarios import PAPER_SCENARIOS
+    from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
     for name, make in PAPER_SCENARIOS.items():
         problem = outside_ranges(config, make(config, duration=SIMULATED_SECONDS))

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from codegen.bench.variants_check import paper_semantics
 from codegen.cli.common import dump_json
 from codegen.config import AccuracyConfig, Config, load_config
 from codegen.design.l_search import reference_derivative
@@ -23,14 +24,13 @@ from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.printers.st import ST_TYPES
+from codegen.records.recording import csv_text, declared_ranges, load_csv
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
+from codegen.verify.metrics import error_metrics
 from codegen.verify.recordings import built_in, duty_cycle
-from firmware_sim.harness import build
-from firmware_sim.metrics import error_metrics
-from firmware_sim.recording import csv_text, declared_ranges, load_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
-from firmware_sim.variants_check import paper_semantics
+from firmware_sim.runners.harness import build
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 SUMMARY = "run an estimator on a scenario or recording: metrics and plots"
 DESCRIPTION = ("Run an estimator, the float64 Python reference or generated C targets "
@@ -62,8 +62,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--target", nargs="+", choices=RUNNERS, default=["reference"],
                    metavar="TARGET", help="what runs the estimator: reference (Python float64) "
                    "or a generated target float64, float32, q31 (C, compiled here), st-lreal, "
-                   "st-real (Structured Text, run by firmware_sim/st_executor.py); several are "
-                   "overlaid "
+                   "st-real (Structured Text, run by firmware_sim/runners/st_executor.py); several "
+                   "are overlaid "
                    "(default: reference)")
     p.add_argument("--out", metavar="DIR", default="simulation",
                    help="where metrics.csv and the plots go (default: ./simulation)")
@@ -138,7 +138,7 @@ def estimate(config: Config, estimator: str, runner: str, data: Scenario,
         return {**{k: v[:, 0] for k, v in result.outputs.items()}, "status": result.status[:, 0]}
     generate(config, workdir, [runner], estimator)
     if runner in ST_TYPES:  # the Structured Text, run by the executor of its subset
-        from firmware_sim.st_executor import load_block  # blark's parser, only for ST
+        from firmware_sim.runners.st_executor import load_block  # blark's parser, only for ST
 
         return load_block(str(workdir / runner / f"{model.name}.st"),
                           ST_TYPES[runner].name).run(data.inputs())

@@ -35,8 +35,8 @@ from codegen.design.search import search as design_search
 from codegen.errors import UserError
 from codegen.model.lowpass import discretise
 from codegen.output import check_not_inputs, check_writable, write_files
+from codegen.records.recording import declared_ranges, load_csv
 from codegen.records.scenario import Scenario
-from firmware_sim.recording import declared_ranges, load_csv
 
 SUMMARY = "design the estimators for the declared machine: on a duty cycle, every choice"
 DESCRIPTION = ("Design the estimators for the declared machine. With --duty-cycle (run on the "

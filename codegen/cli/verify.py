@@ -37,7 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     source = p.add_mutually_exclusive_group()
     source.add_argument("--recording", metavar="CSV",
                         help="columns t, x, p_r, p_l and, when known, F, v, a, f (a recording "
-                        "of your machine, or firmware_sim.recording.save_csv's)")
+                        "of your machine, or codegen.records.recording.save_csv's)")
     source.add_argument("--duty-cycle", metavar="FILE",
                         help="the machine's response to this duty cycle (CSV t, x, F or TOML "
                         "segments), simulated with the configuration's plant, friction and "

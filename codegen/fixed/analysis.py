@@ -134,7 +134,7 @@ def simulated_hulls(config: Config, model: StepModel) -> dict[str, Interval]:
     """Each state's extremes over the first seconds of the paper scenarios (float64
     reference): the cross-check that `--explain` prints beside the derived range."""
     from codegen.reference import run_reference
-    from firmware_sim.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
+    from firmware_sim.world.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
 
     runs = [make(config, duration=SIMULATED_SECONDS) for make in PAPER_SCENARIOS.values()]
     library = {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in ("x", "p_r", "p_l")}

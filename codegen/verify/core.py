@@ -1,6 +1,6 @@
 """The generated C of one estimator on an emulated Cortex-M (processor in the loop): the same
 runs as codegen/verify/host.py, built by arm-none-eabi-gcc and run on QEMU, the records
-streamed through semihosting files (firmware_sim/pil.py). The structs have the same layout
+streamed through semihosting files (firmware_sim/runners/pil.py). The structs have the same layout
 on the cores as on the host (AAPCS aligns double to 8 bytes, as x86-64 and AArch64 do)."""
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ import numpy as np
 from codegen.errors import UserError
 from codegen.verify.directory import Found
 from codegen.verify.references import Columns
-from firmware_sim import pil
-from firmware_sim.cortex_m import missing_tools
-from firmware_sim.harness import CompiledEstimator
+from firmware_sim.runners import pil
+from firmware_sim.runners.cortex_m import missing_tools
+from firmware_sim.runners.harness import CompiledEstimator
 
 
 class CoreRunner:

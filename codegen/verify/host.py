@@ -9,7 +9,7 @@ import numpy as np
 
 from codegen.verify.directory import Found
 from codegen.verify.references import Columns
-from firmware_sim.harness import CompiledEstimator, compile_cached, declarations, frac_bits
+from firmware_sim.runners.harness import CompiledEstimator, compile_cached, declarations, frac_bits
 
 
 def _driver(name: str) -> str:

@@ -10,11 +10,11 @@ from codegen.backends.c_common import INPUT_UNITS
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.records.duty_cycle import load_duty_cycle
+from codegen.records.recording import declared_ranges, load_csv
 from codegen.records.scenario import Scenario
-from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
-from firmware_sim.recording import declared_ranges, load_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.envelope_scenarios import ENVELOPE_SCENARIOS
 from firmware_sim.world.plant import simulate_duty_cycle
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 SCENARIOS = (*PAPER_SCENARIOS, *ENVELOPE_SCENARIOS)
 PAPER_DURATION = 20.0  # s

@@ -111,7 +111,10 @@ def _context(program: StepProgram, config: Config, target: str, data: Scenario,
 def q31_vectors(program: StepProgram, fixed: FixedProgram, config: Config, header: str,
                 data: Scenario, samples: int, regenerate: str) -> dict[str, str]:
     """{file name: text} of the q31 test bench: closed loop, exact."""
-    from firmware_sim.harness import frac_bits, quantize  # a runner's, only for a test bench
+    from firmware_sim.runners.harness import (  # a runner's, only for a test bench
+        frac_bits,
+        quantize,
+    )
 
     words = quantize(_window(data, samples, 0), frac_bits(header, program.name))
     model = IntegerModel(fixed)

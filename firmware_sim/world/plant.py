@@ -11,7 +11,7 @@ from __future__ import annotations
 from codegen.config import Config
 from codegen.records.duty_cycle import DutyCycle
 from codegen.records.scenario import Scenario
-from firmware_sim.scenarios import simulate
+from firmware_sim.world.scenarios import simulate
 
 #: The seed of a duty cycle's sensor noise unless the caller picks one.
 DUTY_CYCLE_SEED = 21

@@ -4,7 +4,7 @@ the paper").
 
 - Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` ("hold" with and
   without its rest detector) against the paper's friction machine, RMS of F_hat - F over the
-  holding, moving and reversing samples (`firmware_sim.standstill_scenarios.segments`) of
+  holding, moving and reversing samples (`firmware_sim.world.standstill_scenarios.segments`) of
   each scenario; and on runs no rule was tuned on (`standstill_unseen`).
 - HOSM filter: eq. (29)'s G on the whole estimate against G on m z3 alone ("inertia"), beside
   STA, on scenarios of varied motion and load, with the project's sensors and with noisier
@@ -46,9 +46,11 @@ from codegen.program import build_program
 from codegen.records.duty_cycle import DutyCycle, load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference, run_variants
-from firmware_sim.harness import quantize
-from firmware_sim.scenarios import saw_scenario, trapezoid_scenario
-from firmware_sim.standstill_scenarios import (
+from firmware_sim.runners.harness import quantize
+from firmware_sim.world.plant import simulate_duty_cycle
+from firmware_sim.world.scenarios import saw_scenario, trapezoid_scenario
+from firmware_sim.world.sensors import GRADES, with_grade
+from firmware_sim.world.standstill_scenarios import (
     HEAVY_PRESS,
     HOLD_START,
     Workload,
@@ -59,8 +61,6 @@ from firmware_sim.standstill_scenarios import (
     segments,
     short_long_scenario,
 )
-from firmware_sim.world.plant import simulate_duty_cycle
-from firmware_sim.world.sensors import GRADES, with_grade
 
 BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 
@@ -210,7 +210,7 @@ def standstill_unseen(config: Config) -> dict[str, Any]:
     return table
 
 
-#: How much noisier than the project's (firmware_sim.scenarios.SensorConfig) the pressure
+#: How much noisier than the project's (firmware_sim.world.scenarios.SensorConfig) the pressure
 #: sensors of the noisy runs are: the saw ten times, the press (slow loads) a hundred.
 NOISIER = {"saw": 10.0, "press": 100.0}
 
@@ -309,7 +309,7 @@ SENSOR_RUN_SECONDS = 21.0
 #: The semantics the sensor check compares.
 SENSOR_SEMANTICS = ("paper", "hold")
 #: The machine the sensor check runs on by default: README's worked example, an 80 kg press.
-PRESS_EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "press"
+PRESS_EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "press"
 
 
 def press_example() -> tuple[Config, DutyCycle]:

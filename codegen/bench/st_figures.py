@@ -1,5 +1,5 @@
 """The PLC targets' figures in README: lines and variables of each generated block, and the
-executor's throughput. `python -m firmware_sim.st_figures [GENERATED]`."""
+executor's throughput. `python -m codegen.bench.st_figures [GENERATED]`."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import time
 from pathlib import Path
 
 from codegen.config import load_config
-from firmware_sim.scenarios import PAPER_SCENARIOS
-from firmware_sim.st_executor import load_block
+from firmware_sim.runners.st_executor import load_block
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 TYPES = {"st-lreal": "LREAL", "st-real": "REAL"}
 SECTIONS = ("input", "output", "var", "temp", "constant")

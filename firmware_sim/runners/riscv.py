@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import Firmware, absent_tools, build_program
-from firmware_sim.harness import CompiledEstimator
+from firmware_sim.runners.bare_metal import Firmware, absent_tools, build_program
+from firmware_sim.runners.harness import CompiledEstimator
 
 SOURCES = Path(__file__).with_name("riscv")
 PACKAGES = ("gcc-riscv64-unknown-elf", "picolibc-riscv64-unknown-elf", "qemu-system-misc")

@@ -16,14 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import (
+from firmware_sim.runners.bare_metal import (
     Firmware,
     absent_tools,
     build_program,
     function_sizes,
     run_tool,
 )
-from firmware_sim.harness import CompiledEstimator
+from firmware_sim.runners.harness import CompiledEstimator
 
 SOURCES = Path(__file__).with_name("cortex_m")
 PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-arm")

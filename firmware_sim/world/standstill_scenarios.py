@@ -19,7 +19,7 @@ import numpy as np
 
 from codegen.config import Config, SensorConfig
 from codegen.records.scenario import Scenario
-from firmware_sim.scenarios import MoveAndHold, simulate
+from firmware_sim.world.scenarios import MoveAndHold, simulate
 
 #: How long after a reversal a sample counts as "reversing", s.
 REVERSAL_WINDOW = 0.15

@@ -3,7 +3,7 @@ the one window `smo-codegen bench` measures (the trapezoid's first 0.2 s): the c
 on the data (the square root's unit steps, the friction machine's branches), so a goal must
 hold on motion, holds, hard stops and reversals alike, and for the worst single step, not
 only on average. Each window restarts the estimator (init at its first sample) and runs 200
-steps. `python -m firmware_sim.cost_windows [CORES [TARGETS]]`, e.g. `m0,m4 q31,float32`."""
+steps. `python -m codegen.bench.cost_windows [CORES [TARGETS]]`, e.g. `m0,m4 q31,float32`."""
 
 from __future__ import annotations
 
@@ -16,11 +16,11 @@ import numpy as np
 from codegen.config import load_config
 from codegen.generate import generate
 from codegen.records.scenario import Scenario
-from firmware_sim import bare_metal as bm
-from firmware_sim import cortex_m as cm
-from firmware_sim import standstill_scenarios as standstill
-from firmware_sim.harness import build
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.runners import bare_metal as bm
+from firmware_sim.runners import cortex_m as cm
+from firmware_sim.runners.harness import build
+from firmware_sim.world import standstill_scenarios as standstill
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
 WINDOW = 200  # samples, one step each
 WINDOWS_PER_SCENARIO = 3

@@ -1,6 +1,6 @@
-"""What the bare-metal test programs share, whatever the core (firmware_sim/cortex_m.py,
-firmware_sim/riscv.py): the scenario put into flash as a C table, the test program that feeds
-it through NAME_step (bare_metal/), running it on QEMU with its semihosting output kept
+"""What the bare-metal test programs share, whatever the core (runners/cortex_m.py,
+runners/riscv.py): the scenario put into flash as a C table, the test program that feeds it
+through NAME_step (bare_metal/), running it on QEMU with its semihosting output kept
 apart from QEMU's own messages, decoding what it reports, and counting the instructions it
 executes. Only the compiler, the startup code and the emulator's machine differ per core."""
 
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.harness import (
+from firmware_sim.runners.harness import (
     STRICT_WARNINGS,
     CompiledEstimator,
     cache_dir,

@@ -1,5 +1,5 @@
 """Programs of any C sources on an emulated Cortex-M, with the core's startup, vectors and
-semihosting (cortex_m/), built by firmware_sim/cortex_m.py's compiler, flags and linker
+semihosting (cortex_m/), built by firmware_sim/runners/cortex_m.py's compiler, flags and linker
 script: the processor-in-the-loop runner of `smo-codegen verify --core` (pil/main.c, fed
 through semihosting files), and a generated test bench with its printf sent to the
 emulator's semihosting output (pil/newlib_stubs.c)."""
@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import OPTIMISE, OWN_WARNINGS, Firmware, emulate, run_tool
-from firmware_sim.bare_metal import SOURCES as BARE_METAL
-from firmware_sim.cortex_m import CORES, LINK_FLAGS, emulator, linker_script
-from firmware_sim.cortex_m import SOURCES as CORTEX_M
-from firmware_sim.harness import STRICT_WARNINGS, cache_dir, publish_directory
+from firmware_sim.runners.bare_metal import OPTIMISE, OWN_WARNINGS, Firmware, emulate, run_tool
+from firmware_sim.runners.bare_metal import SOURCES as BARE_METAL
+from firmware_sim.runners.cortex_m import CORES, LINK_FLAGS, emulator, linker_script
+from firmware_sim.runners.cortex_m import SOURCES as CORTEX_M
+from firmware_sim.runners.harness import STRICT_WARNINGS, cache_dir, publish_directory
 
 PIL = Path(__file__).with_name("pil")
 COMPILER = "arm-none-eabi-gcc"

@@ -10,8 +10,14 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.bare_metal import Firmware, Report, absent_tools, build_program, decode_report
-from firmware_sim.harness import CompiledEstimator
+from firmware_sim.runners.bare_metal import (
+    Firmware,
+    Report,
+    absent_tools,
+    build_program,
+    decode_report,
+)
+from firmware_sim.runners.harness import CompiledEstimator
 
 SOURCES = Path(__file__).with_name("avr")
 PACKAGES = ("gcc-avr", "avr-libc", "simavr")

@@ -19,7 +19,7 @@ from codegen.config import Config, SensorConfig
 from codegen.errors import UserError
 from codegen.model.friction import FrictionLaw, PaperFriction
 from codegen.records.scenario import Scenario
-from firmware_sim.truth import true_friction
+from firmware_sim.world.truth import true_friction
 
 
 @dataclass(frozen=True)

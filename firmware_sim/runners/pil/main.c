@@ -4,7 +4,7 @@
  * struct layout. ONE_STEP 1: each input record is a state and an input, and one step from that
  * state writes the output and the next state. ONE_STEP 0: the records are inputs; init with
  * the first, write the state, then step each and write its output and the state after it.
- * ESTIMATOR, ESTIMATOR_HEADER and ONE_STEP come from the build (firmware_sim/pil.py). */
+ * ESTIMATOR, ESTIMATOR_HEADER and ONE_STEP come from the build (firmware_sim/runners/pil.py). */
 #include <stddef.h>
 #include <stdint.h>
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_sim.harness import build, cache_dir
+from firmware_sim.runners.harness import build, cache_dir
 
 SANITIZE_FLAGS = ("-fsanitize=undefined,address", "-fno-sanitize-recover=all", "-g", "-O1",
                   "-ffp-contract=off")

@@ -1,5 +1,5 @@
 /* The scenario table that main.c feeds through ESTIMATOR_step, written into table.c by
- * firmware_sim/bare_metal.py. It lives in flash. AVR's flash is not in its data address space
+ * firmware_sim/runners/bare_metal.py. It lives in flash. AVR's flash is not in its data address space
  * (const data would be copied into its 8 KiB of RAM), so there it is put in program memory and
  * each row is copied out before its step (scenario_row). ESTIMATOR and ESTIMATOR_HEADER come
  * from the build. */

@@ -1,6 +1,6 @@
 """Scenarios of our own that drive the cylinder to each edge of its declared envelope.
 
-The paper's two experiments (firmware_sim/scenarios.py) are what the first q31 formats were
+The paper's two experiments (firmware_sim/world/scenarios.py) are what the first q31 formats were
 fitted to. These move and load the cylinder to the edges a configuration declares (stroke,
 velocity, acceleration, chamber pressures), on a longer and a heavier cylinder and at other
 sampling rates, and stay inside the envelope while they do, so that formats derived from the
@@ -27,7 +27,7 @@ import numpy as np
 from codegen.config import Config, config_from_dict
 from codegen.config.schema import SCHEMA
 from codegen.records.scenario import Scenario
-from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
+from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load
 
 #: The declared envelope every configuration here starts from, written out (it is the
 #: README's default) so that the scenarios stay where they are if a default moves.

@@ -31,9 +31,9 @@ from codegen.records.scenario import INPUT_COLUMNS, Scenario
 from codegen.reference import run_reference
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
-from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
-from firmware_sim.harness import quantize
-from firmware_sim.metrics import error_metrics
+from codegen.verify.metrics import error_metrics
+from firmware_sim.runners.harness import quantize
+from firmware_sim.world.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
 
 #: The estimators checked, as configuration layers: STA and HOSM of orders 3, 4 and 5 (order
 #: 3 with an L suited to it, as tests/test_q31.py).
