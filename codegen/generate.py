@@ -19,6 +19,7 @@ from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
 from codegen.printers.st import ST_TYPES
 from codegen.program import StepProgram, build_program
+from codegen.records.scenario import Scenario
 
 TARGETS = (*FLOAT_TYPES, "q31", *ST_TYPES)
 ESTIMATORS = ("sta", "hosm")
@@ -37,11 +38,15 @@ def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedPro
 
 def render_all(config: Config, targets: list[str], estimator: str = "all",
                friction: FrictionLaw | None = None,
-               lowered: list[tuple[StepModel, StepProgram, FixedProgram]] | None = None
-               ) -> dict[Path, str]:
+               lowered: list[tuple[StepModel, StepProgram, FixedProgram]] | None = None,
+               st_bench: Scenario | None = None) -> dict[Path, str]:
     """{relative path: text} of every file of the selection (`<target>/<name>.h`, `.c`,
     `.st`, ...), nothing written. With q31 among the targets, `lowered` (if given) receives
-    each estimator's model, program and q31 lowering, so that `--explain` lowers once."""
+    each estimator's model, program and q31 lowering, so that `--explain` lowers once. The
+    ST targets need `st_bench`, their test bench's scenario, which the caller simulates
+    (firmware_sim.world.scenarios.st_bench_scenario): generating imports no simulator."""
+    if st_bench is None and any(t in ST_TYPES for t in targets):
+        raise ValueError("the ST targets need st_bench, the scenario of their test bench")
     config = selecting(config, estimator)
     models = build_models(config, estimator, friction)
     programs = [build_program(m) for m in models]
@@ -54,7 +59,8 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
             rendered = [render_q31_target(p, f, config) for p, f in zip(programs, fixed,
                                                                          strict=True)]
         elif target in ST_TYPES:
-            rendered = [render_st_target(p, m, config, target)
+            assert st_bench is not None
+            rendered = [render_st_target(p, m, config, target, st_bench)
                         for p, m in zip(programs, models, strict=True)]
         else:
             rendered = [render_float_target(p, config, target) for p in programs]
@@ -71,8 +77,9 @@ def selecting(config: Config, estimator: str) -> Config:
 
 
 def generate(config: Config, out_dir: str | Path, targets: list[str], estimator: str = "all",
-             friction: FrictionLaw | None = None) -> list[Path]:
+             friction: FrictionLaw | None = None, st_bench: Scenario | None = None
+             ) -> list[Path]:
     """Render, then write into out_dir atomically; returns the files that changed."""
-    files = render_all(config, targets, estimator, friction)
+    files = render_all(config, targets, estimator, friction, st_bench=st_bench)
     out = Path(out_dir)
     return write_files({out / rel: text for rel, text in files.items()})

@@ -5,13 +5,14 @@ from __future__ import annotations
 import difflib
 
 from codegen.generate import TARGETS, render_all
+from firmware_sim.world.scenarios import st_bench_scenario
 from tests.conftest import GENERATED
 
 UPDATE_HINT = "generated/ is stale: run `python -m codegen --target all` and commit generated/"
 
 
 def test_generated_directory_matches_a_fresh_run(config):
-    fresh = render_all(config, list(TARGETS))
+    fresh = render_all(config, list(TARGETS), st_bench=st_bench_scenario(config))
     committed = {p.relative_to(GENERATED): p for p in GENERATED.rglob("*") if p.is_file()}
     problems = []
     for rel in sorted(set(fresh) | set(committed)):

@@ -24,7 +24,12 @@ from firmware_sim.runners.st_executor import (
     load_block,
     run_testbench,
 )
-from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load
+from firmware_sim.world.scenarios import (
+    MoveAndHold,
+    simulate,
+    st_bench_scenario,
+    trapezoid_load,
+)
 from tests.conftest import ESTIMATOR_NAMES, GENERATED, OUTPUTS, model, paper_scenario, reference
 from tests.test_custom_friction import LAW
 
@@ -132,9 +137,10 @@ def test_absolute_tolerances_are_fractions_of_the_peak_without_a_floor():
     peak is 0.21 m/s): no hidden max(peak, 1)."""
     from codegen.backends.st import testbench_vectors
     from codegen.printers.st import LREAL
+    from firmware_sim.world.scenarios import st_bench_scenario
     from tests.conftest import default_config
 
-    _, expected, _ = testbench_vectors(model("sta"), default_config(), LREAL)
+    _, expected, _ = testbench_vectors(model("sta"), st_bench_scenario(default_config()), LREAL)
     constants = _bench_constants(_source("st-lreal", "sta_observer_testbench.st"))
     for field, values in expected.items():
         peak = float(np.max(np.abs(values)))
@@ -148,7 +154,8 @@ def _bench_of(config_text: str, estimator: str, target: str) -> dict:
     from codegen.generate import render_all
 
     config = config_from_dict(read_toml(config_text, "test"), "test")
-    files = {str(k): v for k, v in render_all(config, [target], estimator).items()}
+    files = {str(k): v for k, v in render_all(config, [target], estimator,
+                                              st_bench=st_bench_scenario(config)).items()}
     name = ESTIMATOR_NAMES[estimator]
     return run_testbench(files[f"{target}/{name}.st"], files[f"{target}/{name}_testbench.st"])
 
@@ -317,7 +324,7 @@ def test_plcopen_xml_is_well_formed_and_declares_the_interface(target, estimator
 @pytest.fixture(scope="module")
 def custom_st(tmp_path_factory, config):
     out = tmp_path_factory.mktemp("custom_st")
-    generate(config, out, ["st-lreal"], "all", friction=LAW)
+    generate(config, out, ["st-lreal"], "all", friction=LAW, st_bench=st_bench_scenario(config))
     return out / "st-lreal"
 
 
@@ -347,7 +354,8 @@ def test_a_function_st_cannot_express_is_refused_naming_it(config, tmp_path):
 
     law = StaticFriction(300.0 * sp.atan(v / 0.001))
     with pytest.raises(UserError, match="cannot express atan"):
-        generate(config, tmp_path, ["st-real"], "sta", friction=law)
+        generate(config, tmp_path, ["st-real"], "sta", friction=law,
+                 st_bench=st_bench_scenario(config))
     assert not any(tmp_path.iterdir())
 
 
@@ -384,7 +392,7 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     case = ENVELOPE_SCENARIOS[scenario]
     config = envelope_config(PLANTS[plant], case.config, VARIANTS[variant], source=plant)
     estimator = "sta" if variant == "sta" else "hosm"
-    generate(config, tmp_path, list(TARGETS), estimator)
+    generate(config, tmp_path, list(TARGETS), estimator, st_bench=st_bench_scenario(config))
     data = envelope_scenario(plant, scenario, min(case.duration, 2.0))
     builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
     ref = run_reference(builder(config), data.inputs(), record_states=True)

@@ -13,7 +13,7 @@ import numpy as np
 from codegen.config import load_config
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.reference import float64, run_reference
-from firmware_sim.world.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.scenarios import PAPER_SCENARIOS, st_bench_scenario
 
 
 def test_portable_functions_are_the_c_librarys():
@@ -66,6 +66,7 @@ def test_the_plc_test_bench_vectors_take_the_portable_functions(monkeypatch):
     inputs = PAPER_SCENARIOS["saw"](config, duration=0.05).inputs()
     run_reference(sta_estimator(config), inputs)
     assert not calls
-    st._testbench_scenario.cache_clear()
-    st.testbench_vectors(sta_estimator(config), config, st.ST_TYPES["st-lreal"])
+    bench = st_bench_scenario(config)  # simulated before the count starts
+    calls.clear()
+    st.testbench_vectors(sta_estimator(config), bench, st.ST_TYPES["st-lreal"])
     assert calls

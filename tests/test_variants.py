@@ -39,7 +39,7 @@ from firmware_sim.runners.bare_metal import run_report
 from firmware_sim.runners.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
 from firmware_sim.runners.harness import build
 from firmware_sim.runners.st_executor import load_block
-from firmware_sim.world.scenarios import trapezoid_scenario
+from firmware_sim.world.scenarios import st_bench_scenario, trapezoid_scenario
 from firmware_sim.world.standstill_scenarios import (
     creep_scenario,
     hard_stop_scenario,
@@ -550,7 +550,8 @@ def test_st_blocks_compute_the_rest_detector(tmp_path, key, estimator):
     reference's states within 1e-12 of the peak, REAL closed loop within 1 % (+1 N) of
     float64 against the truth."""
     config = _config(key)
-    generate(config, tmp_path, ["st-lreal", "st-real"], estimator)
+    generate(config, tmp_path, ["st-lreal", "st-real"], estimator,
+             st_bench=st_bench_scenario(config))
     full = _scenario("short_long")
     rows = slice(0, round(2.2 * config.fs))
     inputs = {k: v[rows] for k, v in full.inputs().items()}

@@ -13,7 +13,6 @@ calls) as they were and reports NON_FINITE_INPUT alone.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import sympy as sp
@@ -190,21 +189,16 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     return blocks, body
 
 
-@lru_cache(maxsize=4)
-def _testbench_scenario(config: Config) -> Scenario:
-    """The bench's scenario, simulated once for both estimators and both types."""
-    from firmware_sim.world.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
-
-    duration = TESTBENCH_SAMPLES / config.fs
-    return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
-
-
-def testbench_vectors(model: StepModel, config: Config, st_type: StType
+def testbench_vectors(model: StepModel, scenario: Scenario, st_type: StType
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
-    """Inputs as the PLC's type holds them, and the float64 reference's outputs and status
-    on exactly those inputs."""
+    """Inputs as the PLC's type holds them (the first TESTBENCH_SAMPLES of `scenario`, which
+    the caller simulates: the targets import nothing of the simulated world), and the float64
+    reference's outputs and status on exactly those inputs."""
+    if len(scenario.t) < TESTBENCH_SAMPLES:
+        raise ValueError(f"the ST test bench needs {TESTBENCH_SAMPLES} samples, "
+                         f"{scenario.name} has {len(scenario.t)}")
     inputs = {n: v[:TESTBENCH_SAMPLES].astype(st_type.numpy).astype(np.float64)
-              for n, v in _testbench_scenario(config).inputs().items()}
+              for n, v in scenario.inputs().items()}
     ref = run_reference(model, inputs, portable_math=True)
     return inputs, {n: v[:, 0] for n, v in ref.outputs.items()}, ref.status[:, 0]
 
@@ -315,10 +309,10 @@ def _window_check(window: Window) -> str:
     return " AND ".join(checks)
 
 
-def testbench(program: StepProgram, model: StepModel, config: Config, st_type: StType
+def testbench(program: StepProgram, model: StepModel, scenario: Scenario, st_type: StType
               ) -> tuple[list[VarBlock], list[str], list[Window]]:
     """A PROGRAM that feeds one stored sample per call to the block and compares."""
-    inputs, expected, status = testbench_vectors(model, config, st_type)
+    inputs, expected, status = testbench_vectors(model, scenario, st_type)
     bench_windows = windows(model, st_type, inputs, expected)
     count = len(status)
     array = f"ARRAY[1..{count}] OF {st_type.name}"
@@ -423,16 +417,17 @@ def _check_pou_names(config: Config, name: str, blocks: list[VarBlock]) -> None:
                 "ST ignores case); choose another name")
 
 
-def render_st_target(program: StepProgram, model: StepModel, config: Config, target: str
-                     ) -> dict[str, str]:
-    """{file name: text} for one estimator in one PLC target."""
+def render_st_target(program: StepProgram, model: StepModel, config: Config, target: str,
+                     bench: Scenario) -> dict[str, str]:
+    """{file name: text} for one estimator in one PLC target; `bench` is the test bench's
+    scenario (TESTBENCH_SCENARIO, at least TESTBENCH_SAMPLES long)."""
     st_type = ST_TYPES[target]
     number_type = np.dtype(st_type.numpy).name  # "float32" for REAL, "float64" for LREAL
     check_dc_gain(config.filter, config.Ts, number_type)  # the same limits as the C targets
     check_stroke_resolution(config, number_type)
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
-    tb_blocks, tb_body, bench_windows = testbench(program, model, config, st_type)
+    tb_blocks, tb_body, bench_windows = testbench(program, model, bench, st_type)
     tb_name = f"{program.name}_testbench"
     _check_pou_names(config, program.name, fb_blocks + tb_blocks)
     notes = [f"Test bench of {program.name}: {TESTBENCH_SAMPLES} samples of the "

@@ -66,7 +66,7 @@ from codegen.bench.variants_check import (
 )
 from codegen.cli.common import dump_json
 from codegen.config import Config, load_config
-from codegen.fixed.analysis import input_intervals, simulated_ranges
+from codegen.fixed.analysis import input_intervals
 from codegen.fixed.formats import Rounding
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower import lower_program
@@ -79,7 +79,8 @@ from codegen.verify.metrics import error_metrics
 from firmware_sim.runners.harness import build
 from firmware_sim.world.envelope_scenarios import PLANTS
 from firmware_sim.world.faults import CATALOGUE, apply_faults, recovery_time
-from firmware_sim.world.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.scenarios import PAPER_SCENARIOS, st_bench_scenario
+from firmware_sim.world.state_hulls import simulated_ranges
 
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
                "q31 integer model), accuracy against the simulated truth, equivalence of the "
@@ -525,7 +526,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         with tempfile.TemporaryDirectory() as work:
             generated = Path(work)
-            generate(config, generated, list(TARGETS))
+            generate(config, generated, list(TARGETS), st_bench=st_bench_scenario(config))
             report = measure(config, args.config, generated, args.quick)
     text = dump_json(report)
     if args.out:

@@ -10,13 +10,15 @@ from codegen.backends.c_common import regenerate_command
 from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
-from codegen.fixed.analysis import SIMULATED_SECONDS, force_envelope, simulated_hulls
+from codegen.fixed.analysis import force_envelope
 from codegen.fixed.explain import explain
 from codegen.generate import ESTIMATORS, TARGETS, fixed_programs, render_all, selecting
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
+from codegen.printers.st import ST_TYPES
 from codegen.program import build_program
 from codegen.quoting import shell_word
+from codegen.records.scenario import Scenario
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
@@ -73,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
         if args.recording or args.duty_cycle or args.scenario or args.samples is not None:
             raise UserError("--recording, --duty-cycle, --scenario and --samples choose the "
                             "test bench's samples: use them with --testbench")
-        files = render_all(config, targets, args.estimator, lowered=lowered)
+        files = render_all(config, targets, args.estimator, lowered=lowered,
+                           st_bench=st_bench(config, targets))
         written = _write(args, {Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
     if args.explain:
@@ -81,6 +84,8 @@ def run(args: argparse.Namespace) -> int:
             models = build_models(config, args.estimator)
             programs = [build_program(m) for m in models]
             lowered = list(zip(models, programs, fixed_programs(config, programs), strict=True))
+        from firmware_sim.world.state_hulls import simulated_hulls  # the simulated world
+
         paper_fits = _paper_scenarios_fit(config)
         print("\n\n".join(explain(f, simulated_hulls(config, m) if paper_fits else None,
                                     force_envelope(config, p))
@@ -95,6 +100,7 @@ def _paper_scenarios_fit(config: Config) -> bool:
     says "-" instead, and one note on stderr says why."""
     from codegen.verify.recordings import outside_ranges  # the simulated world, on demand
     from firmware_sim.world.scenarios import PAPER_SCENARIOS
+    from firmware_sim.world.state_hulls import SIMULATED_SECONDS
 
     for name, make in PAPER_SCENARIOS.items():
         problem = outside_ranges(config, make(config, duration=SIMULATED_SECONDS))
@@ -111,6 +117,16 @@ def written_summary(written: int, total: int) -> str:
         return f"up to date ({total} file(s) unchanged)"
     unchanged = total - written
     return f"{written} file(s) written" + (f", {unchanged} unchanged" if unchanged else "")
+
+
+def st_bench(config: Config, targets: list[str]) -> Scenario | None:
+    """The ST targets' test bench scenario when one of them is generated: only then is the
+    simulated world imported."""
+    if not any(t in ST_TYPES for t in targets):
+        return None
+    from firmware_sim.world.scenarios import st_bench_scenario
+
+    return st_bench_scenario(config)
 
 
 def _generate_with_testbench(args: argparse.Namespace, config: Config,
@@ -132,7 +148,7 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
                                     "--testbench", source, f"--samples {samples}")
     models = build_models(config, args.estimator)
     programs = [build_program(m) for m in models]
-    rendered = render_all(config, targets, args.estimator)
+    rendered = render_all(config, targets, args.estimator, st_bench=st_bench(config, targets))
     benches = testbench_files(config, rendered, targets, models, programs, data, samples,
                               regenerate)
     out = Path(args.out)

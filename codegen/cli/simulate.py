@@ -16,6 +16,7 @@ import numpy as np
 
 from codegen.bench.variants_check import paper_semantics
 from codegen.cli.common import dump_json
+from codegen.cli.generate import st_bench
 from codegen.config import AccuracyConfig, Config, load_config
 from codegen.design.l_search import reference_derivative
 from codegen.design.score import force_score, unmet, verdict
@@ -136,7 +137,7 @@ def estimate(config: Config, estimator: str, runner: str, data: Scenario,
     if runner == "reference":
         result = run_reference(model, data.inputs())
         return {**{k: v[:, 0] for k, v in result.outputs.items()}, "status": result.status[:, 0]}
-    generate(config, workdir, [runner], estimator)
+    generate(config, workdir, [runner], estimator, st_bench=st_bench(config, [runner]))
     if runner in ST_TYPES:  # the Structured Text, run by the executor of its subset
         from firmware_sim.runners.st_executor import load_block  # blark's parser, only for ST
 

@@ -7,8 +7,9 @@ states from its input: its input states hold the input's bound, its output state
 bound times the filter's l1 gain. The force filter's input is the load estimate itself and
 holds the force envelope `ranges.F` (declared, or derived from the pressures and areas, the
 friction bound and m*a). Every other signal: interval analysis of one step
-(`codegen.fixed.intervals`). Simulating the paper scenarios (`simulated_hulls`) is only a
-cross-check that `--explain` prints beside the derived range.
+(`codegen.fixed.intervals`). Simulating the paper scenarios
+(`firmware_sim.world.state_hulls`) is only a cross-check that `--explain` prints beside the
+derived range.
 """
 
 from __future__ import annotations
@@ -16,20 +17,16 @@ from __future__ import annotations
 import contextlib
 from dataclasses import dataclass
 
-import numpy as np
 import sympy as sp
 
 from codegen.config import Config
 from codegen.fixed.intervals import Interval, UnboundedError, bound
-from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
 
 #: Every derived state range is widened by this fraction of its magnitude: room for the q31
 #: rounding of a value that the law keeps exactly at its bound (z = +-1), so that a state
 #: store never saturates on a value inside the envelope.
 ROUNDING_SLACK = 2.0**-10
-#: Seconds of each paper scenario simulated for the cross-check of `--explain`.
-SIMULATED_SECONDS = 6.0
 
 
 @dataclass(frozen=True)
@@ -128,34 +125,3 @@ def output_ranges(config: Config, program: StepProgram) -> dict[str, DerivedRang
     if config.ranges.F is None or filtered:
         return {}
     return {"force": force_envelope(config, program)}
-
-
-def simulated_hulls(config: Config, model: StepModel) -> dict[str, Interval]:
-    """Each state's extremes over the first seconds of the paper scenarios (float64
-    reference): the cross-check that `--explain` prints beside the derived range."""
-    from codegen.reference import run_reference
-    from firmware_sim.world.scenarios import PAPER_SCENARIOS  # the simulated world, on demand
-
-    runs = [make(config, duration=SIMULATED_SECONDS) for make in PAPER_SCENARIOS.values()]
-    library = {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in ("x", "p_r", "p_l")}
-    history = run_reference(model, library, record_states=True).states
-    return {name: Interval(float(np.min(seen)), float(np.max(seen)))
-            for name, seen in history.items()}
-
-
-def simulated_ranges(config: Config, model: StepModel, program: StepProgram
-                     ) -> dict[str, DerivedRange]:
-    """The rule q31 followed before the envelope: each state's simulated hull, with its
-    initial value over the declared inputs and 0, widened by `q31.margin` of its magnitude.
-    Kept for `smo-codegen bench`, which prints what the soundness of the derived ranges
-    costs against it."""
-    hulls = simulated_hulls(config, model)
-    inputs = {sp.Symbol(n, real=True): i for n, i in input_intervals(config, program).items()}
-    initial = dict(program.init.results)
-    ranges = {}
-    for state in program.states:
-        hull = hulls[state.name].hull(bound(initial[state.name], inputs)).hull(Interval(0, 0))
-        margin = config.q31.margin * max(hull.magnitude, 1e-9)
-        ranges[state.name] = DerivedRange(Interval(hull.low - margin, hull.high + margin),
-                                          f"simulation + {config.q31.margin:.0%}")
-    return ranges

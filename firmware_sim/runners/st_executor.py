@@ -555,12 +555,15 @@ def bench_margins(config_text: str, estimator: str) -> list[tuple[str, int, int,
     from codegen.generate import render_all
     from codegen.model.estimators import hosm_estimator, sta_estimator
     from codegen.printers.st import REAL
+    from firmware_sim.world.scenarios import st_bench_scenario
 
     config = config_from_dict(read_toml(config_text, "margins"), "margins")
     model = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator](config)
     name = config.sta.name if estimator == "sta" else config.hosm.name
-    files = {str(k): v for k, v in render_all(config, ["st-real"], estimator).items()}
-    inputs, expected, _ = testbench_vectors(model, config, REAL)
+    bench = st_bench_scenario(config)
+    files = {str(k): v
+             for k, v in render_all(config, ["st-real"], estimator, st_bench=bench).items()}
+    inputs, expected, _ = testbench_vectors(model, bench, REAL)
     out = EstimatorBlock(Library().load(files[f"st-real/{name}.st"])[0], "REAL").run(inputs)
     rows = []
     for window in windows(model, REAL, inputs, expected):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -162,3 +163,12 @@ PAPER_SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "trapezoid": trapezoid_scenario,
     "saw": saw_scenario,
 }
+
+
+@lru_cache(maxsize=4)
+def st_bench_scenario(config: Config) -> Scenario:
+    """The ST targets' test bench scenario (their TESTBENCH_SCENARIO, TESTBENCH_SAMPLES long),
+    simulated once a configuration for both estimators and both types."""
+    from codegen.backends.st import TESTBENCH_SAMPLES, TESTBENCH_SCENARIO
+
+    return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=TESTBENCH_SAMPLES / config.fs)
