@@ -23,8 +23,8 @@ from codegen.cli.smo_codegen import main
 from codegen.config import load_config
 from codegen.design.score import force_score
 from codegen.fixed.integer_model import IntegerModel
-from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.recording import load_csv, save_csv

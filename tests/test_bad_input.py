@@ -320,7 +320,7 @@ def test_the_corners_of_the_allowed_values_stay_finite(corner, builder):
 def test_the_corners_of_the_allowed_values_stay_finite_in_float32_c(tmp_path, corner):
     """The same in the generated float32 C, the narrowest float target, both estimators."""
     from codegen.config import config_from_dict
-    from codegen.generate import generate
+    from codegen.pipeline import generate
     from firmware_sim.runners.harness import build
 
     config = config_from_dict(CORNERS[corner], source=corner)
@@ -469,7 +469,7 @@ def test_generate_on_any_configuration_text_succeeds_or_refuses(tmp_path_factory
 
 @pytest.mark.parametrize("target", ["float64", "float32", "q31"])
 def test_each_header_says_what_its_code_trusts(target):
-    from codegen.generate import render_all
+    from codegen.pipeline import render_all
 
     for estimator, name in (("sta", "sta_observer"), ("hosm", "hosm_observer")):
         header = render_all(load_config(), [target], estimator)[Path(target) / f"{name}.h"]

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from codegen.generate import generate
+from codegen.pipeline import generate
 from firmware_sim.runners.harness import STRICT_WARNINGS
 from firmware_sim.runners.native import run_native
 from tests.conftest import ESTIMATOR_NAMES, GENERATED, compiled, paper_scenario

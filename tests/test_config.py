@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from codegen.config import config_from_dict, load_config
-from codegen.design.gains import binomial_gains
+from codegen.config.gains import binomial_gains
 from codegen.errors import UserError
 
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from codegen.config import config_from_dict
-from codegen.generate import generate
 from codegen.model.estimators import build_models
+from codegen.pipeline import generate
 from codegen.reference import run_reference
 from firmware_sim.runners.harness import build
 from firmware_sim.world.scenarios import PAPER_SCENARIOS

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.model.friction import StaticFriction, stribeck_curve, v
+from codegen.pipeline import generate
 from codegen.reference import run_reference
 from firmware_sim.runners.harness import build
 from firmware_sim.world.scenarios import MoveAndHold, simulate, trapezoid_load

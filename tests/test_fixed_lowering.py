@@ -9,7 +9,7 @@ import sympy as sp
 from codegen.fixed import QFormat, Rounding
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.intervals import Interval
-from codegen.fixed.lower import lower_program
+from codegen.fixed.lower_program import lower_program
 from codegen.program import Section, StepProgram
 from codegen.program.powers import Sqrt
 

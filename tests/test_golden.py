@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 
-from codegen.generate import TARGETS, render_all
+from codegen.pipeline import TARGETS, render_all
 from firmware_sim.world.scenarios import st_bench_scenario
 from tests.conftest import GENERATED
 

@@ -11,7 +11,7 @@ from codegen.config import config_from_dict
 from codegen.model.blocks import signal
 from codegen.model.differentiators import levant, super_twisting
 from codegen.model.friction import PaperFriction, stribeck_curve, stribeck_speed_cap
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
 from codegen.model.plant import hydraulic_force, load_force
 from firmware_sim.world.truth import true_friction
 

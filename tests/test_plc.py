@@ -13,8 +13,8 @@ import sympy as sp
 from lxml import etree
 
 from codegen.backends.st import LREAL_FRACTION, TESTBENCH_SAMPLES
-from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.pipeline import generate
 from codegen.reference import run_reference
 from codegen.verify.tolerance import per_step_tolerance
 from firmware_sim.runners.st_executor import (
@@ -151,7 +151,7 @@ def test_absolute_tolerances_are_fractions_of_the_peak_without_a_floor():
 
 def _bench_of(config_text: str, estimator: str, target: str) -> dict:
     from codegen.config import config_from_dict, read_toml
-    from codegen.generate import render_all
+    from codegen.pipeline import render_all
 
     config = config_from_dict(read_toml(config_text, "test"), "test")
     files = {str(k): v for k, v in render_all(config, [target], estimator,

@@ -14,8 +14,8 @@ import pytest
 
 from codegen.config import config_from_dict
 from codegen.fixed.integer_model import IntegerModel
-from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner

@@ -15,9 +15,9 @@ import sympy as sp
 
 from codegen.config import Config, load_config
 from codegen.config.schema import SCHEMA
-from codegen.generate import render_all
 from codegen.model.estimators import rest_detector, standstill_band
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
+from codegen.pipeline import render_all
 
 ESTIMATORS = {"sta": "sta_observer", "hosm": "hosm_observer"}
 #: a constant where it is used: word /* [expr = ...] value [unit], s32.F */

@@ -17,8 +17,8 @@ import pytest
 
 from codegen.bench.budget import check_budget
 from codegen.fixed.explain import explain
-from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 from tests.conftest import GENERATED, default_config, paper_scenario, reference
 

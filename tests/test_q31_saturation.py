@@ -16,9 +16,9 @@ import pytest
 
 from codegen.config import config_from_dict
 from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import FixedProgram, Op
-from codegen.generate import fixed_programs
+from codegen.fixed.lower_program import FixedProgram, Op
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L
+from codegen.config.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L
 from codegen.records.recording import save_csv
 from codegen.records.scenario import Scenario
 from tests.cli_run import one_line_refusal, smo_codegen

@@ -22,7 +22,6 @@ from codegen.bench.envelope_check import integer_closed_loop
 from codegen.bench.variants_check import rms
 from codegen.cli.smo_codegen import main
 from codegen.config import UserError, config_from_dict, load_config
-from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import (
     build_models,
     hosm_estimator,
@@ -31,7 +30,8 @@ from codegen.model.estimators import (
     standstill_band,
 )
 from codegen.model.friction import PaperFriction, Standstill
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
+from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.reference import run_reference
 from firmware_sim.runners import avr, riscv

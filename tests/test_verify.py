@@ -20,8 +20,8 @@ import pytest
 
 from codegen.cli.smo_codegen import main
 from codegen.config import config_from_dict
-from codegen.generate import generate
 from codegen.model.estimators import build_models
+from codegen.pipeline import generate
 from codegen.records.recording import save_csv
 from codegen.reference import run_reference
 from codegen.verify import references

@@ -16,7 +16,7 @@ from codegen.backends.c_common import Field, header_context
 from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
-from codegen.model.lowpass import check_dc_gain
+from codegen.model.lowpass_filter import check_dc_gain
 from codegen.printers.c_float import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render

@@ -26,7 +26,7 @@ from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
-from codegen.model.lowpass import check_dc_gain
+from codegen.model.lowpass_filter import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
 from codegen.quoting import st_comment

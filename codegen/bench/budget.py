@@ -9,7 +9,7 @@ import numpy as np
 import sympy as sp
 
 from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import FixedProgram
+from codegen.fixed.lower_program import FixedProgram
 from codegen.program import StepProgram
 from codegen.reference import ReferenceResult
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen.config import load_config
-from codegen.generate import generate
+from codegen.pipeline import generate
 from codegen.records.scenario import Scenario
 from firmware_sim.runners import bare_metal as bm
 from firmware_sim.runners import cortex_m as cm

@@ -22,10 +22,10 @@ from codegen.backends.c_q31 import render_q31_target
 from codegen.config import Config
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.intervals import Interval
-from codegen.fixed.lower import FixedProgram
-from codegen.generate import fixed_programs
+from codegen.fixed.lower_program import FixedProgram
 from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs
 from codegen.program import StepProgram, build_program
 from codegen.records.scenario import INPUT_COLUMNS, Scenario
 from codegen.reference import run_reference

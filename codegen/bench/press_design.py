@@ -27,8 +27,8 @@ import numpy as np
 from codegen.config import Config, config_from_dict
 from codegen.design.score import force_score
 from codegen.design.search import applied, search
-from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.pipeline import generate
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference

@@ -29,7 +29,6 @@ from codegen.config import Config, SensorConfig, load_config
 from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.design.score import ForceScore, force_score
 from codegen.fixed.integer_model import IntegerModel
-from codegen.generate import fixed_programs
 from codegen.model.estimators import (
     hosm_estimator,
     rest_detector,
@@ -41,7 +40,8 @@ from codegen.model.friction import (
     PaperFriction,
     Standstill,
 )
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
+from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 from codegen.records.duty_cycle import DutyCycle, load_duty_cycle
 from codegen.records.scenario import Scenario

@@ -69,10 +69,10 @@ from codegen.config import Config, load_config
 from codegen.fixed.analysis import input_intervals
 from codegen.fixed.formats import Rounding
 from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import lower_program
-from codegen.generate import TARGETS, fixed_programs, generate
+from codegen.fixed.lower_program import lower_program
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.output import check_not_inputs, check_writable, write_files
+from codegen.pipeline import TARGETS, fixed_programs, generate
 from codegen.program import build_program
 from codegen.reference import run_reference
 from codegen.verify.metrics import error_metrics

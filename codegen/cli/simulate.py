@@ -21,9 +21,9 @@ from codegen.config import AccuracyConfig, Config, load_config
 from codegen.design.l_search import reference_derivative
 from codegen.design.score import force_score, unmet, verdict
 from codegen.errors import UserError
-from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, check_writable, write_files
+from codegen.pipeline import TARGETS, generate
 from codegen.printers.st import ST_TYPES
 from codegen.records.recording import csv_text, declared_ranges, load_csv
 from codegen.records.scenario import Scenario

@@ -23,17 +23,17 @@ from scipy.signal import lfilter
 
 from codegen.cli.common import dump_json, progress_bar
 from codegen.config import Config, config_from_dict, load_config, read_toml
-from codegen.design.actuator import chattering
+from codegen.config.actuator import chattering
+from codegen.config.gains import binomial_gains, levant_gains, sta_gains
 from codegen.design.envelope import envelope_L, envelope_warnings
-from codegen.design.gains import binomial_gains, levant_gains, sta_gains
 from codegen.design.l_search import EXPECTED_SEARCH_STEPS, LSearch, search_L
-from codegen.design.lowpass import butterworth, gain_at
 from codegen.design.placement import placement_report
 from codegen.design.score import unmet
 from codegen.design.search import MIN_SECONDS, Keys, Outcome, applied, expected_candidates
 from codegen.design.search import search as design_search
 from codegen.errors import UserError
-from codegen.model.lowpass import discretise
+from codegen.model.butterworth import butterworth, gain_at
+from codegen.model.lowpass_filter import discretise
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.records.recording import declared_ranges, load_csv
 from codegen.records.scenario import Scenario

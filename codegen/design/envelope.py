@@ -10,7 +10,7 @@ one below over the actuator's time constant mu), so the N-th is the (N-1)-th ove
 from __future__ import annotations
 
 from codegen.config import Config
-from codegen.design.actuator import chattering
+from codegen.config.actuator import chattering
 
 
 def envelope_L(config: Config, estimator: str) -> float:

@@ -20,7 +20,7 @@ from scipy.optimize import minimize_scalar
 from scipy.signal import butter, sosfiltfilt
 
 from codegen.config import Config
-from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L
+from codegen.config.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L
 from codegen.errors import UserError
 from codegen.model.blocks import Block, StepModel, signal
 from codegen.model.differentiators import levant, super_twisting

@@ -21,9 +21,9 @@ import numpy as np
 from scipy.signal import lfilter
 
 from codegen.config import Config
-from codegen.design.lowpass import butterworth
+from codegen.model.butterworth import butterworth
 from codegen.model.estimators import hosm_estimator
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 

@@ -34,14 +34,14 @@ from typing import Any
 import numpy as np
 
 from codegen.config import Config, config_from_dict
-from codegen.design.actuator import chattering
+from codegen.config.actuator import chattering
+from codegen.config.gains import sta_gains
 from codegen.design.envelope import envelope_L
-from codegen.design.gains import sta_gains
-from codegen.design.lowpass import butterworth
 from codegen.design.placement import PRESSURE_CUTOFFS, PRESSURE_ORDER
 from codegen.design.score import ForceScore, force_scores, objective
 from codegen.errors import UserError
 from codegen.model.blocks import LinearFilter, StepModel
+from codegen.model.butterworth import butterworth
 from codegen.model.estimators import hosm_estimator, rest_detector, sta_estimator
 from codegen.records.scenario import Scenario
 from codegen.reference import run_variants

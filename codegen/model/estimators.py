@@ -16,8 +16,8 @@ import math
 import sympy as sp
 
 from codegen.config import Config, FilterConfig
-from codegen.design.lowpass import butterworth
 from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
+from codegen.model.butterworth import butterworth
 from codegen.model.differentiators import (
     levant,
     levant_velocity_step,
@@ -33,7 +33,7 @@ from codegen.model.friction import (
     Standstill,
     smoothed_error,
 )
-from codegen.model.lowpass import lowpass
+from codegen.model.lowpass_filter import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
 

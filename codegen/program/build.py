@@ -14,8 +14,8 @@ import sympy as sp
 
 from codegen.model.blocks import Definition, LinearFilter, State, StepModel, signal
 from codegen.program.ir import ProgramFilter, ProgramFlag, ProgramState, Section, StepProgram
+from codegen.program.number_sources import Coefficient, Sources, Traced, carried, record, strip
 from codegen.program.powers import lower_powers
-from codegen.program.provenance import Coefficient, Sources, Traced, carried, record, strip
 
 #: An expression folded twice: with plain numbers (the program) and with traced ones.
 Folded = tuple[sp.Basic, sp.Basic]

@@ -56,7 +56,7 @@ class ProgramFlag:
 @dataclass(frozen=True)
 class Section:
     """Temporaries followed by the named results that use them, and what their numbers were
-    folded from (`codegen.program.provenance`)."""
+    folded from (`codegen.program.number_sources`)."""
 
     temporaries: tuple[tuple[sp.Symbol, sp.Expr], ...]
     results: tuple[tuple[str, sp.Basic], ...]

@@ -18,7 +18,7 @@ import sympy as sp
 
 from codegen.config import Config
 from codegen.config.schema import SCHEMA
-from codegen.program.provenance import Coefficient
+from codegen.program.number_sources import Coefficient
 
 _UNIT_SYMBOLS = {name: sp.Symbol(name, positive=True) for name in ("m", "s", "kg", "N", "Pa",
                                                                      "rad")}

@@ -23,7 +23,7 @@ from typing import Protocol
 import numpy as np
 
 from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import FixedProgram
+from codegen.fixed.lower_program import FixedProgram
 from codegen.model.blocks import StepModel
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference

@@ -9,8 +9,8 @@ from pathlib import Path
 
 from codegen.config import AccuracyConfig, Config
 from codegen.design.score import ForceScore, force_score, unmet
-from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 from codegen.records.scenario import Scenario
 from codegen.verify.compare import Row

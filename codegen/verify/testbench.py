@@ -22,9 +22,9 @@ from codegen.backends.c_common import preamble
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import FixedProgram
-from codegen.generate import fixed_programs
+from codegen.fixed.lower_program import FixedProgram
 from codegen.model.blocks import StepModel
+from codegen.pipeline import fixed_programs
 from codegen.program import StepProgram
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference

@@ -552,8 +552,8 @@ def bench_margins(config_text: str, estimator: str) -> list[tuple[str, int, int,
     largest |executor REAL - float64 reference| in it, its tolerance)."""
     from codegen.backends.st import testbench_vectors, windows
     from codegen.config import config_from_dict, read_toml
-    from codegen.generate import render_all
     from codegen.model.estimators import hosm_estimator, sta_estimator
+    from codegen.pipeline import render_all
     from codegen.printers.st import REAL
     from firmware_sim.world.scenarios import st_bench_scenario
 

@@ -12,7 +12,7 @@ from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
 from codegen.fixed.formats import Rounding
-from codegen.fixed.lower import FixedProgram, FormatError, lower_program
+from codegen.fixed.lower_program import FixedProgram, FormatError, lower_program
 from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw

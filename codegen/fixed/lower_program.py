@@ -1,4 +1,4 @@
-"""The q31 lowering of a step program: init and step lowered (`lowering.py`), their
+"""The q31 lowering of a step program: init and step lowered (`lower_section.py`), their
 results stored into the interface's formats, then tidied (a named signal's op carries its
 name, unused ops are dropped) and checked against the refusal policy (`refusal.py`).
 
@@ -16,7 +16,7 @@ import sympy as sp
 from codegen.fixed.analysis import DerivedRange
 from codegen.fixed.formats import QFormat, Rounding
 from codegen.fixed.intervals import Interval, UnboundedError, UnsupportedError
-from codegen.fixed.lowering import Lowering
+from codegen.fixed.lower_section import Lowering
 from codegen.fixed.ops import KINDS, Op, Operand
 from codegen.fixed.program import FixedProgram, Signal
 from codegen.fixed.refusal import FormatError, refuse_imprecise, refuse_unsteady

@@ -10,7 +10,7 @@ from scipy.signal import butter, freqs
 
 from codegen.config import FilterConfig
 from codegen.errors import UserError
-from codegen.model.lowpass import check_dc_gain, discretise
+from codegen.model.lowpass_filter import check_dc_gain, discretise
 
 
 @dataclass(frozen=True)

@@ -50,8 +50,8 @@ from codegen.fixed.ops import (
 from codegen.fixed.program import Constant, Decision, Signal
 from codegen.fixed.refusal import FormatError
 from codegen.program.ir import Section, is_boolean
+from codegen.program.number_sources import source_of
 from codegen.program.powers import Cbrt, RootN, Sqrt
-from codegen.program.provenance import source_of
 
 #: Exponents below this are clamped to it: e^-64 < 2^-92 is 0 in every 32-bit format.
 EXP_FLOOR = -64.0
@@ -139,7 +139,8 @@ class Lowering(OneSignalBounds):
                 f"{self.context}: {operand.name} in {operand.fmt} can reach "
                 f"[{reached.low:.6g}, {reached.high:.6g}], beyond its 32-bit word, and the "
                 "lowering cannot prove otherwise; narrow the declared [ranges] that feed it "
-                "(if they are physical, this is a bug of codegen/fixed/lowering.py: report it)")
+                "(if they are physical, this is a bug of codegen/fixed/lower_section.py: "
+                "report it)")
 
     # --- error bounds ----------------------------------------------------------------------
     def _rounding(self, fmt: QFormat | None, shift: int) -> float:
@@ -260,7 +261,7 @@ class Lowering(OneSignalBounds):
         integer = fmt.quantize(value, Rounding.NEAREST)
         if abs(fmt.to_float(integer) - value) > fmt.lsb:
             raise FormatError(f"{self.context}: the constant {value:.6g} does not fit {fmt}; "
-                              "this is a bug of codegen/fixed/lowering.py: report it")
+                              "this is a bug of codegen/fixed/lower_section.py: report it")
         return integer
 
     def constant(self, value: float, fmt: QFormat | None = None,
@@ -364,7 +365,7 @@ class Lowering(OneSignalBounds):
             return self._select(expr, fmt, interval)
         raise NotImplementedError(
             f"the q31 lowering has no rule for {type(expr).__name__} in {expr}; add one to "
-            "codegen/fixed/lowering.py (and, for a new kind of op, its record to ops.py)"
+            "codegen/fixed/lower_section.py (and, for a new kind of op, its record to ops.py)"
         )
 
     def _exp_argument(self, operand: Operand) -> Operand:
