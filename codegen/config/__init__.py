@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from codegen.config.actuator import chattering
 from codegen.config.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.config.names import check_name, check_pair
 from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
@@ -454,8 +455,6 @@ def _resolve_ranges(values: dict[str, Any], order: int, actuator: ActuatorConfig
     needed = order - 3
     derivatives = values["derivatives"]
     if derivatives is None:
-        from codegen.config.actuator import chattering  # design imports config: not at the top
-
         mu = chattering(actuator).mu
         bound = max(abs(b) for b in values["a"])
         derivatives = []

@@ -1,10 +1,25 @@
-"""The actuator's time constant and the chattering frequency it causes (eqs. 18-22)."""
+"""The actuator's time constant and the chattering frequency it causes (eqs. 18-22): the
+rule `ranges.derivatives` defaults by, so it sits below the configuration it serves."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
-from codegen.config import ActuatorConfig
+
+class Actuator(Protocol):
+    """The servo-valve's and the hydraulic circuit's lags ([actuator], `ActuatorConfig`)."""
+
+    @property
+    def omega_v(self) -> float: ...
+    @property
+    def zeta_v(self) -> float: ...
+    @property
+    def omega_h(self) -> float: ...
+    @property
+    def zeta_h(self) -> float: ...
+    @property
+    def K_omega(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -19,7 +34,7 @@ class Chattering:
     omega_c: float
 
 
-def chattering(actuator: ActuatorConfig) -> Chattering:
+def chattering(actuator: Actuator) -> Chattering:
     """The slower of the two second-order lags sets mu, and mu sets the chattering frequency."""
     mu_v = 1.0 / (actuator.zeta_v * actuator.omega_v)
     mu_h = 1.0 / (actuator.zeta_h * actuator.omega_h)
