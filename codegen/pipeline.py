@@ -71,9 +71,9 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
 
 
 def selecting(config: Config, estimator: str) -> Config:
-    """The configuration with the run's estimator selection in its provenance, for the
+    """The configuration with the run's estimator selection in its invocation, for the
     preamble's regenerate command."""
-    return replace(config, provenance=replace(config.provenance, estimator=estimator))
+    return replace(config, invocation=replace(config.invocation, estimator=estimator))
 
 
 def generate(config: Config, out_dir: str | Path, targets: list[str], estimator: str = "all",

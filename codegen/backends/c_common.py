@@ -57,11 +57,11 @@ def regenerate_command(config: Config, target: str, *extra: str) -> str:
     all, then `extra` options. The one definition every target's preamble uses; the same
     request gives the same bytes."""
     words = ["generate", "--target", target]
-    path = config.provenance.path
+    path = config.invocation.path
     if path is not None:
         words += ["--config", shell_word(path)]
-    if config.provenance.estimator != "all":
-        words += ["--estimator", config.provenance.estimator]
+    if config.invocation.estimator != "all":
+        words += ["--estimator", config.invocation.estimator]
     return " ".join([*words, *extra])
 
 

@@ -173,7 +173,7 @@ class Ranges:
 
 
 @dataclass(frozen=True)
-class Provenance:
+class Invocation:
     """How the generated files were asked for: what the preamble's regenerate command repeats
     (`codegen.backends.c_common.regenerate_command`). Not a value the code depends on, so not
     in the digest."""
@@ -200,7 +200,7 @@ class Config:
     tune: TuneConfig
     source: str
     standstill: StandstillConfig = StandstillConfig("paper", None)
-    provenance: Provenance = Provenance()
+    invocation: Invocation = Invocation()
     sensors: SensorConfig = SensorConfig()
     accuracy: AccuracyConfig = AccuracyConfig()
 
@@ -212,7 +212,7 @@ class Config:
         """A short hash of the values the generated code depends on (not the design data of
         [actuator] and [tune]): the same values give the same generated files."""
         values = {k: v for k, v in asdict(self).items()
-                  if k not in ("source", "actuator", "tune", "provenance", "accuracy")}
+                  if k not in ("source", "actuator", "tune", "invocation", "accuracy")}
         # The variants enter only when switched on: the paper's configuration keeps the
         # digest, and so the generated files, that it had before they existed. The sensors
         # enter the code only through the standstill rule's derived band and travel.
@@ -238,7 +238,7 @@ def load_config(path: str | Path | None = None) -> Config:
     except UnicodeDecodeError:
         raise UserError(f"{path}: not UTF-8 text; a TOML file is needed") from None
     config = config_from_dict(read_toml(text, str(path)), source=path.name)
-    return replace(config, provenance=Provenance(path=given))
+    return replace(config, invocation=Invocation(path=given))
 
 
 def read_toml(text: str, source: str) -> dict[str, Any]:
