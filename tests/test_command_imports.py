@@ -15,7 +15,8 @@ import pytest
 from tests.conftest import ROOT
 
 #: Run a command's main with the arguments after the first, then write the names of the
-#: loaded top-level packages to the file named by the first.
+#: loaded top-level packages, and of firmware_sim's loaded layers (firmware_sim.world,
+#: firmware_sim.runners), to the file named by the first.
 PROBE = """
 import json, sys
 from {module} import main
@@ -24,7 +25,9 @@ try:
 except SystemExit as end:
     status = end.code
 with open(sys.argv[1], "w") as out:
-    json.dump(sorted({{name.split(".")[0] for name in sys.modules}}), out)
+    json.dump(sorted({{part for name in sys.modules
+                       for part in (name.split(".")[0], ".".join(name.split(".")[:2]))
+                       if "." not in part or part.startswith("firmware_sim.")}}), out)
 sys.exit(status)
 """
 
@@ -40,6 +43,9 @@ CASES = [
     ("codegen.cli.generate", ["--target", "float64", "--out", "out"], GENERATOR_NEVER),
     ("codegen.cli.generate", ["--target", "q31", "--estimator", "hosm", "--out", "out"],
      GENERATOR_NEVER),
+    # the ST test bench's scenario is simulated (firmware_sim.world), nothing else of it
+    ("codegen.cli.generate", ["--target", "st-real", "--out", "out"],
+     {"blark", "lark", "matplotlib", "cffi", "firmware_sim.runners"}),
     ("codegen.cli.smo_codegen", ["tune"], {"matplotlib", "blark", "lark", "cffi"}),
     ("codegen.cli.smo_codegen", ["simulate", "--duration", "0.5", "--target", "reference"],
      {"blark", "lark"}),

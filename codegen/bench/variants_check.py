@@ -293,13 +293,6 @@ def variants_q31(config: Config) -> dict[str, Any]:
     return table
 
 
-def paper_semantics(config: Config) -> Config:
-    """`config` with every variant of issue 14 switched off: what `simulate --paper`
-    overlays."""
-    return varied(config, "paper", filter="estimate", pressure_filter_order=0,
-                  pressure_cutoff=None)
-
-
 #: How long each run of the sensor check lasts, s: the creep's 2 s legs and its load's
 #: 0.3 Hz swing meet again every 20 s, so that the scored runs (after the first second) cover
 #: whole periods of both; over a shorter run the swing correlates with the direction, and

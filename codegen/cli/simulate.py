@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from codegen.bench.variants_check import paper_semantics
 from codegen.cli.common import dump_json
 from codegen.cli.generate import st_bench
 from codegen.config import AccuracyConfig, Config, load_config
+from codegen.config.variants import paper_semantics
 from codegen.design.l_search import reference_derivative
 from codegen.design.score import force_score, unmet, verdict
 from codegen.errors import UserError
