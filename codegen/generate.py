@@ -5,9 +5,6 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from codegen.backends.c_float import FLOAT_TYPES, render_float_target
-from codegen.backends.c_q31 import render_q31_target
-from codegen.backends.st import render_st_target
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
@@ -17,8 +14,11 @@ from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
-from codegen.printers.st import ST_TYPES
 from codegen.program import StepProgram, build_program
+from codegen.targets.c_float.backend import FLOAT_TYPES, render_float_target
+from codegen.targets.q31.backend import render_q31_target
+from codegen.targets.st.backend import render_st_target
+from codegen.targets.st.printer import ST_TYPES
 
 TARGETS = (*FLOAT_TYPES, "q31", *ST_TYPES)
 ESTIMATORS = ("sta", "hosm")

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.backends.c_q31 import render_q31_target
 from codegen.config import Config
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.intervals import Interval
@@ -29,6 +28,7 @@ from codegen.model.estimators import build_models
 from codegen.program import StepProgram, build_program
 from codegen.records.scenario import INPUT_COLUMNS, Scenario
 from codegen.reference import run_reference
+from codegen.targets.q31.backend import render_q31_target
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
 from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config

@@ -13,7 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
+from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
 
 SOURCE = Path(__file__).with_name("isqrt_check") / "exhaustive.c"
 

@@ -1,4 +1,4 @@
-"""An executor of exactly the Structured Text subset that codegen/printers/st.py emits, driven
+"""An executor of exactly the Structured Text subset that targets/st/printer.py emits, driven
 by blark's parse tree (never by the step program, or a printer bug would hide in both).
 
 Each FUNCTION_BLOCK or PROGRAM is compiled once from blark's tree into a Python function over
@@ -550,11 +550,11 @@ def bench_margins(config_text: str, estimator: str) -> list[tuple[str, int, int,
                                                                   float]]:
     """Per window and output of the REAL test bench: (window, first, last, output, the
     largest |executor REAL - float64 reference| in it, its tolerance)."""
-    from codegen.backends.st import testbench_vectors, windows
     from codegen.config import config_from_dict, read_toml
     from codegen.generate import render_all
     from codegen.model.estimators import hosm_estimator, sta_estimator
-    from codegen.printers.st import REAL
+    from codegen.targets.st.backend import testbench_vectors, windows
+    from codegen.targets.st.printer import REAL
 
     config = config_from_dict(read_toml(config_text, "margins"), "margins")
     model = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator](config)

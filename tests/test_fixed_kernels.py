@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 
 from codegen.fixed import Rounding
 from codegen.fixed import kernels as py
-from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
 from codegen.fixed.coefficients import ERROR_BOUNDS, LOG_FRAC
+from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
 from firmware_sim.harness import compile_cached
 
 I32 = st.integers(-(2**31), 2**31 - 1)

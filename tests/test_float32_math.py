@@ -1,4 +1,4 @@
-"""The float32 target's own expf and logf (codegen/printers/float32_math.py) against float64
+"""The float32 target's own expf and logf (codegen/targets/c_float/float32_math.py) against float64
 numpy, densely over the ranges they cover, within the ULP bounds their module states."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from functools import cache
 import numpy as np
 import pytest
 
-from codegen.printers.c_float import FLOAT32, FloatCPrinter
+from codegen.targets.c_float.printer import FLOAT32, FloatCPrinter
 from firmware_sim.harness import compile_cached
 
 

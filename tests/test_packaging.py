@@ -18,7 +18,7 @@ def test_non_editable_install_generates_identical_files(tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
                     "--target", str(target), str(ROOT)],
                    check=True, capture_output=True)
-    assert (target / "codegen" / "templates" / "estimator.h.jinja").is_file()
+    assert (target / "codegen" / "templates" / "c_common" / "estimator.h.jinja").is_file()
     work = tmp_path / "elsewhere"
     work.mkdir()
     code = ("import sys; sys.path.insert(0, sys.argv[1]); from codegen.cli.generate import main; "

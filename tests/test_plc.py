@@ -12,10 +12,10 @@ import pytest
 import sympy as sp
 from lxml import etree
 
-from codegen.backends.st import LREAL_FRACTION, TESTBENCH_SAMPLES
 from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.reference import run_reference
+from codegen.targets.st.backend import LREAL_FRACTION, TESTBENCH_SAMPLES
 from codegen.verify.tolerance import per_step_tolerance
 from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
 from firmware_sim.st_executor import (
@@ -130,8 +130,8 @@ def _bench_constants(text: str) -> dict[str, float]:
 def test_absolute_tolerances_are_fractions_of_the_peak_without_a_floor():
     """LREAL: ABS_TOL = 1e-6 of each output's peak over the bench, also below 1 (velocity's
     peak is 0.21 m/s): no hidden max(peak, 1)."""
-    from codegen.backends.st import testbench_vectors
-    from codegen.printers.st import LREAL
+    from codegen.targets.st.backend import testbench_vectors
+    from codegen.targets.st.printer import LREAL
     from tests.conftest import default_config
 
     _, expected, _ = testbench_vectors(model("sta"), default_config(), LREAL)
@@ -416,8 +416,8 @@ def test_readme_figures_are_the_generated_blocks():
 
 def test_a_comment_cannot_close_itself():
     """A meaning or preamble text with `*)` in it would end the ST comment early."""
-    from codegen.backends.st import StVariable
     from codegen.quoting import st_comment
+    from codegen.targets.st.backend import StVariable
 
     assert st_comment("s*(x) (*note*)") == "s*(x) ( *note* )"
     assert StVariable("v", "REAL", "a *) b").comment == "a * ) b"

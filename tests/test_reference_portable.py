@@ -52,7 +52,7 @@ def test_portable_reference_computes_the_same_estimates():
 def test_the_plc_test_bench_vectors_take_the_portable_functions(monkeypatch):
     """The committed vectors go through the C library's functions, not numpy's: a portable
     exp that is never called, or one the numpy path calls, fails here."""
-    from codegen.backends import st
+    from codegen.targets.st import backend as st
 
     calls = []
     portable_exp = float64._PORTABLE[0]["exp"]

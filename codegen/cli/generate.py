@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from codegen.backends.c_common import regenerate_command
 from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
@@ -17,6 +16,7 @@ from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
 from codegen.quoting import shell_word
+from codegen.targets.c_common import regenerate_command
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "

@@ -22,9 +22,9 @@ from codegen.errors import UserError
 from codegen.generate import TARGETS, generate
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, check_writable, write_files
-from codegen.printers.st import ST_TYPES
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
+from codegen.targets.st.printer import ST_TYPES
 from codegen.verify.recordings import built_in, duty_cycle
 from firmware_sim.harness import build
 from firmware_sim.metrics import error_metrics

@@ -174,7 +174,7 @@ class Ranges:
 @dataclass(frozen=True)
 class Provenance:
     """How the generated files were asked for: what the preamble's regenerate command repeats
-    (`codegen.backends.c_common.regenerate_command`). Not a value the code depends on, so not
+    (`codegen.targets.c_common.regenerate_command`). Not a value the code depends on, so not
     in the digest."""
 
     #: the configuration file as the user named it (no absolute path added); None: built in

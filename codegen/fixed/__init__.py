@@ -1,5 +1,5 @@
 """Fixed-point arithmetic for the q31 target: formats, rounding, and the kernels that exist
-twice, in C (templates/smo_fixed.h.jinja) and in Python (codegen.fixed.kernels), bit for bit."""
+twice, in C (templates/q31/smo_fixed.h.jinja) and in Python (codegen.fixed.kernels), bit for bit."""
 
 from codegen.fixed.formats import QFormat, Rounding
 

@@ -51,7 +51,7 @@ LN2_Q31 = 1488522236
 LN2_HI_Q26 = 46516320
 LN2_LO_Q52 = -8577800
 #: 1/sqrt(u) in s.14 (16-bit words) at the midpoints u = (i + 1/2)/16, i = 4..15: the seeds
-#: of the integer square root's two Newton steps (templates/smo_fixed.h.jinja, smo_isqrt_top).
+#: of the integer square root's two Newton steps (templates/q31/smo_fixed.h.jinja, smo_isqrt_top).
 RSQRT_SEED_Q14 = tuple(round(2**14 / math.sqrt((i + 0.5) / 16)) for i in range(4, 16))
 #: sqrt(u) in s.16 at the same midpoints: the seeds of the hardware-divide square root's two
 #: integer Newton steps (within 2^11 of sqrt(u 2^32) / 2^16 over each sixteenth).

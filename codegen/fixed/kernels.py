@@ -1,4 +1,4 @@
-"""The Python twins of the C kernels in templates/smo_fixed.h.jinja, vectorised on numpy int64.
+"""The Python twins of the C kernels in templates/q31/smo_fixed.h.jinja, vectorised on numpy int64.
 
 Each function does exactly the integer operations of its C twin, so the two agree bit for bit
 (tests/test_fixed_kernels.py proves it on edge values and on hypothesis-generated inputs).

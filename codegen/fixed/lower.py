@@ -2,7 +2,7 @@
 results stored into the interface's formats, then tidied (a named signal's op carries its
 name, unused ops are dropped) and checked against the refusal policy (`refusal.py`).
 
-The C printer (`backends/c_q31.py`) and the Python integer model (`integer_model.py`) both
+The C printer (`targets/q31/backend.py`) and the Python integer model (`integer_model.py`) both
 execute the result, each reading the kinds' records in `ops.py`.
 """
 

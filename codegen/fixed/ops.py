@@ -2,7 +2,7 @@
 
 A lowered program is a list of `Op`s, `target = kind(args)`. Everything that depends on the
 kind lives in its `OpKind` here, read by every pass: the C the printer emits
-(`backends/c_q31.py`), the Python the integer model runs (`integer_model.py`, over the twins
+(`targets/q31/backend.py`), the Python the integer model runs (`integer_model.py`, over the twins
 in `kernels.py`), the enclosure of the exact value and the error rule the lowering proves
 its formats with (`lowering.py`), and the enclosure of the value computed that the overflow
 proof needs. A new kind is one new record.

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from codegen.backends.c_common import INPUT_UNITS
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
+from codegen.targets.c_common import INPUT_UNITS
 from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS
 from firmware_sim.recording import declared_ranges, load_csv
 from firmware_sim.scenarios import PAPER_SCENARIOS

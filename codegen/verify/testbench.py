@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.backends.c_common import preamble
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.integer_model import IntegerModel
@@ -29,6 +28,7 @@ from codegen.program import StepProgram
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
+from codegen.targets.c_common import preamble
 from codegen.verify.tolerance import ULPS, injection_differences, per_step_tolerance
 
 DEFAULT_SAMPLES = 2000
@@ -158,9 +158,9 @@ def float_vectors(model: StepModel, program: StepProgram, config: Config, target
 
 
 def _render(name: str, context: dict) -> dict[str, str]:
-    return {f"{name}_testbench.c": render("testbench.c.jinja", **context),
-            f"{name}_vectors.h": render("vectors.h.jinja", **context),
-            f"{name}_vectors.c": render("vectors.c.jinja", **context)}
+    return {f"{name}_testbench.c": render("testbench/testbench.c.jinja", **context),
+            f"{name}_vectors.h": render("testbench/vectors.h.jinja", **context),
+            f"{name}_vectors.c": render("testbench/vectors.c.jinja", **context)}
 
 
 def testbench_files(config: Config, rendered: dict[Path, str], targets: list[str],
@@ -186,6 +186,6 @@ def testbench_files(config: Config, rendered: dict[Path, str], targets: list[str
         lines = preamble(programs[0], config, target)
         lines[-1] = f"Regenerate with: {regenerate}"
         files[Path(target) / "CMakeLists.txt"] = render(
-            "CMakeLists.txt.jinja", preamble=lines, target=target,
+            "testbench/CMakeLists.txt.jinja", preamble=lines, target=target,
             names=[p.name for p in programs], needs_libm=target != "q31")
     return files

@@ -12,14 +12,14 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.backends.c_common import Field, header_context
-from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
 from codegen.model.lowpass import check_dc_gain
-from codegen.printers.c_float import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
+from codegen.targets.c_common import Field, header_context
+from codegen.targets.c_float.printer import FLOAT32, FLOAT64, FloatCPrinter, FloatType
+from codegen.targets.float_limits import check_stroke_resolution
 
 FLOAT_TYPES = {"float64": FLOAT64, "float32": FLOAT32}
 NON_FINITE = ("NON_FINITE_INPUT", "an input was NaN or infinite: the step was skipped, the "
@@ -97,7 +97,7 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
     step = step_statements(printer, program, ftype.c_name)
     init = init_statements(printer, program, ftype.c_name, config)
     source = render(
-        "estimator_float.c.jinja",
+        "c_float/estimator.c.jinja",
         **context,
         includes=["<math.h>"],
         source_notes=[*([f"libm functions used: {', '.join(sorted(printer.libm_used))}."]
@@ -108,5 +108,5 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
         init_statements=init,
         step_statements=step,
     )
-    header = render("estimator.h.jinja", **context, format_macros=[])
+    header = render("c_common/estimator.h.jinja", **context, format_macros=[])
     return {f"{program.name}.h": header, f"{program.name}.c": source}

@@ -16,8 +16,8 @@ import sympy as sp
 from sympy.printing.c import C99CodePrinter, known_functions_C99
 
 from codegen.errors import UserError
-from codegen.printers import float32_math
 from codegen.program.powers import Cbrt, RootN, Sqrt
+from codegen.targets.c_float import float32_math
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ class FloatCPrinter(C99CodePrinter):
         return self._own_or_libm("log", expr.args[0])
 
     def _own_or_libm(self, name: str, argument: sp.Basic) -> str:
-        """float32 computes exp and log itself (codegen/printers/float32_math.py), so that
+        """float32 computes exp and log itself (codegen/targets/c_float/float32_math.py), so that
         every target agrees to the bit; float64 calls libm."""
         if self.ftype is not FLOAT32:
             return self._libm(name, argument)

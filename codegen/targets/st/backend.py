@@ -20,20 +20,20 @@ import sympy as sp
 from scipy.signal import lfilter
 
 from codegen import __version__
-from codegen.backends.c_common import INPUT_UNITS, OUTPUT_UNITS
-from codegen.backends.c_common import preamble as c_preamble
-from codegen.backends.c_float import NON_FINITE
-from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
 from codegen.model.lowpass import check_dc_gain
-from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
 from codegen.quoting import st_comment
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
+from codegen.targets.c_common import INPUT_UNITS, OUTPUT_UNITS
+from codegen.targets.c_common import preamble as c_preamble
+from codegen.targets.c_float.backend import NON_FINITE
+from codegen.targets.float_limits import check_stroke_resolution
+from codegen.targets.st.printer import ST_TYPES, StStatements, StType
 
 #: Samples of the test bench (at fs): the first second of the paper's trapezoid scenario
 #: at 2 kHz, which starts a move under a rising load.
@@ -441,18 +441,18 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
              "output, and the status word equal; absolute tolerances are fractions of each "
              "output's peak over the bench.", *window_notes(bench_windows)]
     head = [st_comment(line) for line in head]
-    fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
+    fb_text = render("st/estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
                      notes=[f"Standard functions used: only SQRT, EXP, LN and ABS; "
                             "non-finite inputs are detected as ABS(v) > the largest "
                             f"{st_type.name} (IEEE 754 comparison)."])
-    tb_text = render("estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
+    tb_text = render("st/estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
                      blocks=tb_blocks, body=tb_body, notes=[st_comment(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,
              "body": "\n".join(fb_body), "documentation": program.description},
             {"name": tb_name, "type": "program", "blocks": tb_blocks,
              "body": "\n".join(tb_body), "documentation": notes[0]}]
-    xml = render("plcopen.xml.jinja", preamble=head, project=program.name, pous=pous,
+    xml = render("st/plcopen.xml.jinja", preamble=head, project=program.name, pous=pous,
                  version=__version__, xml_type=_xml_type)
     return {f"{program.name}.st": fb_text, f"{tb_name}.st": tb_text,
             f"{program.name}.xml": xml}

@@ -6,15 +6,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from codegen.backends.c_common import header_context
 from codegen.config import Config
-from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
 from codegen.fixed.formats import QFormat
 from codegen.fixed.ops import KINDS, CForm, Op, c_integer
 from codegen.fixed.program import Constant, FixedProgram
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
+from codegen.targets.c_common import header_context
+from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
 
 
 def _literal(op: Op, constant: Constant, notes: ParameterNotes) -> str:
@@ -132,7 +132,7 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     step.append("out->status = status;")
     step += [f"s->{n} = {literals.get(fixed.step_states[n], fixed.step_states[n])};"
              for n in state_names]
-    source = render("estimator_q31.c.jinja", **context, kernel_header=HEADER_NAME,
+    source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
                     init_statements=init, step_statements=step)
-    header = render("estimator.h.jinja", **context, format_macros=format_macros)
+    header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
     return {f"{program.name}.h": header, f"{program.name}.c": source, HEADER_NAME: kernel_header()}
