@@ -23,7 +23,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("core", ("codegen", "codegen.errors", "codegen.output", "codegen.quoting",
               "codegen.rendering", "codegen.config", "codegen.records", "codegen.model",
               "codegen.reference", "codegen.design", "codegen.program", "codegen.fixed")),
-    ("targets", ("codegen.printers", "codegen.backends", "codegen.targets")),
+    ("targets", ("codegen.targets",)),
     ("pipeline", ("codegen.pipeline",)),
     ("world and runners", ("firmware_sim",)),
     ("verify and commands", ("codegen.verify", "codegen.cli", "codegen.__main__")),
@@ -131,7 +131,7 @@ def test_every_module_has_a_layer():
 
 @pytest.mark.parametrize(("importer", "imported"), [
     ("codegen.config", "codegen.design.search"),  # core, up the core's order
-    ("codegen.backends.st", "firmware_sim.world.scenarios"),  # targets -> world
+    ("codegen.targets.st.backend", "firmware_sim.world.scenarios"),  # targets -> world
     ("codegen.fixed.analysis", "firmware_sim.world.scenarios"),  # core -> world
     ("codegen.pipeline", "codegen.verify.compare"),  # pipeline -> verify
     ("firmware_sim.world.scenarios", "firmware_sim.runners.harness"),  # world -> runner

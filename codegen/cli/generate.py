@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from codegen.backends.c_common import regenerate_command
 from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
@@ -15,10 +14,11 @@ from codegen.fixed.explain import explain
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
 from codegen.pipeline import ESTIMATORS, TARGETS, fixed_programs, render_all, selecting
-from codegen.printers.st import ST_TYPES
 from codegen.program import build_program
 from codegen.quoting import shell_word
 from codegen.records.scenario import Scenario
+from codegen.targets.c_common import regenerate_command
+from codegen.targets.st.printer import ST_TYPES
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "

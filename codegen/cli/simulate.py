@@ -24,10 +24,10 @@ from codegen.errors import UserError
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.pipeline import TARGETS, generate
-from codegen.printers.st import ST_TYPES
 from codegen.records.recording import csv_text, declared_ranges, load_csv
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
+from codegen.targets.st.printer import ST_TYPES
 from codegen.verify.metrics import error_metrics
 from codegen.verify.recordings import built_in, duty_cycle
 from firmware_sim.runners.harness import build

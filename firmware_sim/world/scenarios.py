@@ -169,6 +169,6 @@ PAPER_SCENARIOS: dict[str, Callable[..., Scenario]] = {
 def st_bench_scenario(config: Config) -> Scenario:
     """The ST targets' test bench scenario (their TESTBENCH_SCENARIO, TESTBENCH_SAMPLES long),
     simulated once a configuration for both estimators and both types."""
-    from codegen.backends.st import TESTBENCH_SAMPLES, TESTBENCH_SCENARIO
+    from codegen.targets.st.backend import TESTBENCH_SAMPLES, TESTBENCH_SCENARIO
 
     return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=TESTBENCH_SAMPLES / config.fs)
