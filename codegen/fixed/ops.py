@@ -1,11 +1,11 @@
 """What each kind of fixed-point operation means, in one record per kind.
 
 A lowered program is a list of `Op`s, `target = kind(args)`. Everything that depends on the
-kind lives in its `OpKind` here, read by every pass: the C the printer emits
-(`targets/q31/backend.py`), the Python the integer model runs (`integer_model.py`, over the twins
-in `kernels.py`), the enclosure of the exact value and the error rule the lowering proves
-its formats with (`lowering.py`), and the enclosure of the value computed that the overflow
-proof needs. A new kind is one new record.
+kind lives in its `OpKind` here, read by every pass: the Python the integer model runs
+(`integer_model.py`, over the twins in `kernels.py`), the enclosure of the exact value and the
+error rule the lowering proves its formats with (`lowering.py`), and the enclosure of the
+value computed that the overflow proof needs. A new kind is one new record here and its C
+spelling in `codegen/targets/q31/spellings.py` (tests/test_q31_spellings.py: the same keys).
 """
 
 from __future__ import annotations
@@ -99,28 +99,6 @@ class Facts:
         return KINDS[self.op.kind].error(self)
 
 
-@dataclass(frozen=True)
-class CForm:
-    """What the C printer passes a kind's form: the rounding macro and the status bit."""
-
-    rounding: str
-    saturated: str
-
-
-def c_integer(value: int) -> str:
-    """An integer literal that is valid C for every int32/int64 value."""
-    if value == -(2**31):
-        return "INT32_MIN"
-    if -(2**31) < value < 2**31:
-        return str(value)
-    return f"INT64_C({value})"
-
-
-def _scaled(name: str, shift: int) -> str:
-    """A word brought to a common format for a comparison: widened, times 2^shift."""
-    return name if shift == 0 else f"(int64_t){name} * {c_integer(1 << shift)}"
-
-
 _COMPARE = {"<": "np.less", "<=": "np.less_equal", ">": "np.greater",
             ">=": "np.greater_equal", "==": "np.equal", "!=": "np.not_equal"}
 
@@ -129,8 +107,8 @@ _COMPARE = {"<": "np.less", "<=": "np.less_equal", ">": "np.greater",
 class OpKind:
     """One kind of operation.
 
-    c / python: its expression in C (args already printed: names or literals) and in the
-    integer model (args as its variable names). exact: an enclosure of the exact value from
+    python: its expression in the integer model (args as its variable names; the C target's
+    spelling is codegen/targets/q31/spellings.py). exact: an enclosure of the exact value from
     the operands' intervals (None: the op's own interval). error: its error bound from its
     operands'. reach: an enclosure of the computed value from where the operands' computed
     values can be, for kinds whose image is not `exact` of those (None: `exact` widened by
@@ -139,7 +117,6 @@ class OpKind:
     integer arguments stand for, printed beside the C (given the formats of the names), so
     that a reviewer can check bounds and thresholds against the equations."""
 
-    c: Callable[[tuple, CForm], str]
     python: Callable[[tuple], str]
     exact: Callable[[Facts], Interval] | None
     error: Callable[[Facts], float]
@@ -247,86 +224,70 @@ def _v(name: str) -> str:
 
 KINDS: dict[str, OpKind] = {
     "const": OpKind(
-        c=lambda a, _: c_integer(a[0]), python=lambda a: f"np.int64({a[0]})",
+        python=lambda a: f"np.int64({a[0]})",
         exact=None, error=_no_error, reach=_const_reach),
     "copy": OpKind(
-        c=lambda a, _: a[0], python=lambda a: _v(a[0]),
+        python=lambda a: _v(a[0]),
         exact=lambda f: f.interval(0), error=_first_error),
     # proven inside the word: plain int32 arithmetic
     "add": OpKind(
-        c=lambda a, _: f"{a[0]} + {a[1]}", python=lambda a: f"k.add({_v(a[0])}, {_v(a[1])})",
+        python=lambda a: f"k.add({_v(a[0])}, {_v(a[1])})",
         exact=lambda f: f.interval(0) + f.interval(1), error=lambda f: f.err(0) + f.err(1)),
     "neg": OpKind(
-        c=lambda a, _: f"-{a[0]}", python=lambda a: f"k.neg({_v(a[0])})",
+        python=lambda a: f"k.neg({_v(a[0])})",
         exact=lambda f: -f.interval(0), error=_first_error),
     "mul": OpKind(
-        c=lambda a, c: f"smo_mul({a[0]}, {a[1]}, {a[2]}u, {c.rounding})",
         python=lambda a: f"k.mul({_v(a[0])}, {_v(a[1])}, {a[2]}, R)",
         exact=lambda f: f.interval(0) * f.interval(1), error=_mul_error),
     "requant": OpKind(
-        c=lambda a, c: f"smo_requant({a[0]}, {a[1]}, {c.rounding})",
         python=lambda a: f"k.requant({_v(a[0])}, {a[1]}, R)",
         exact=lambda f: f.interval(0), error=lambda f: f.err(0) + f.shifted(f.op.args[1])),
     "store": OpKind(
-        c=lambda a, c: (f"smo_store({a[0]}, {a[1]}, {c_integer(a[2])}, {c_integer(a[3])}, "
-                        f"{c.rounding}, &status, {c.saturated})"),
         python=lambda a: f"k.store({_v(a[0])}, {a[1]}, {a[2]}, {a[3]}, R)",
         exact=lambda f: f.interval(0), error=lambda f: f.err(0) + f.shifted(f.op.args[1]),
         reach=lambda f: _held(f, 2, 3), sets_status=True, note=_bounds_note("held in", 2, 3)),
     "clamp": OpKind(
-        c=lambda a, _: f"smo_clamp({a[0]}, {c_integer(a[1])}, {c_integer(a[2])})",
         python=lambda a: f"k.clamp({_v(a[0])}, {a[1]}, {a[2]})",
         exact=lambda f: intersect(f.interval(0), f.own_interval()), error=_first_error,
         reach=lambda f: _held(f, 1, 2), note=_bounds_note("clamped to", 1, 2)),
     "abs": OpKind(
-        c=lambda a, _: f"smo_abs({a[0]})", python=lambda a: f"k.abs_sat({_v(a[0])})",
+        python=lambda a: f"k.abs_sat({_v(a[0])})",
         exact=lambda f: f.interval(0).absolute(), error=_first_error, nonnegative=True),
     "sign": OpKind(
-        c=lambda a, _: f"smo_sign({a[0]}) * {1 << a[1]}",
         python=lambda a: f"k.sign({_v(a[0])}) * {1 << a[1]}",
         exact=lambda f: f.interval(0).monotone(lambda x: float(np.sign(x))), error=_no_error),
     "sqrt": OpKind(
-        c=lambda a, c: f"smo_sqrt({a[0]}, {a[1]}u, {c.rounding})",
         python=lambda a: f"k.sqrt({_v(a[0])}, {a[1]}, R)",
         exact=lambda f: f.interval(0).clip(0.0, math.inf).monotone(math.sqrt),
         error=_sqrt_error, nonnegative=True),
     "exp": OpKind(
-        c=lambda a, c: f"smo_exp({a[0]}, {a[1]}u, {a[2]}u, {c.rounding})",
         python=lambda a: f"k.exp({_v(a[0])}, {a[1]}, {a[2]}, R)",
         exact=lambda f: f.interval(0).monotone(math.exp), error=_exp_error, nonnegative=True),
     "ln": OpKind(
-        c=lambda a, _: f"smo_ln({a[0]}, {a[1]}u)", python=lambda a: f"k.ln({_v(a[0])}, {a[1]})",
+        python=lambda a: f"k.ln({_v(a[0])}, {a[1]})",
         exact=None, error=_ln_error, reach=_ln_reach),
     "power": OpKind(
-        c=lambda a, c: f"smo_power({a[0]}, {a[1]}u, {a[2]}, {a[3]}u, {c.rounding})",
         python=lambda a: f"k.power({_v(a[0])}, {a[1]}, {a[2]}, {a[3]}, R)",
         exact=None, error=_power_error, reach=_power_reach, nonnegative=True),
     "select": OpKind(
-        c=lambda a, _: f"{a[0]} ? {a[1]} : {a[2]}",
         python=lambda a: f"np.where({_v(a[0])}, {_v(a[1])}, {_v(a[2])})",
         exact=lambda f: f.interval(1).hull(f.interval(2)),
         error=lambda f: max(f.err(1), f.err(2))),
     "cmpc": OpKind(
-        c=lambda a, _: (f"{a[1] if -(2**31) <= a[2] < 2**31 else f'(int64_t){a[1]}'} {a[0]} "
-                        f"{c_integer(a[2])}"),
         python=lambda a: f"{_COMPARE[a[0]]}({_v(a[1])}, {a[2]})",
         exact=None, error=_no_error, note=_threshold_note),
     "cmp": OpKind(
-        c=lambda a, _: (f"{_scaled(a[1], max(a[2], a[4]) - a[2])} {a[0]} "
-                        f"{_scaled(a[3], max(a[2], a[4]) - a[4])}"),
         python=lambda a: (f"{_COMPARE[a[0]]}(np.int64({_v(a[1])}) << {max(a[2], a[4]) - a[2]}, "
                           f"np.int64({_v(a[3])}) << {max(a[2], a[4]) - a[4]})"),
         exact=None, error=_no_error),
     "and": OpKind(
-        c=lambda a, _: " && ".join(a),
         python=lambda a: f"np.logical_and.reduce([{', '.join(map(_v, a))}])",
         exact=None, error=_no_error),
     "or": OpKind(
-        c=lambda a, _: " || ".join(a),
         python=lambda a: f"np.logical_or.reduce([{', '.join(map(_v, a))}])",
         exact=None, error=_no_error),
     "not": OpKind(
-        c=lambda a, _: f"!{a[0]}", python=lambda a: f"np.logical_not({_v(a[0])})",
+        python=lambda a: f"np.logical_not({_v(a[0])})",
         exact=None, error=_no_error),
 }
 

@@ -8,13 +8,14 @@ from collections.abc import Mapping
 
 from codegen.config import Config
 from codegen.fixed.formats import QFormat
-from codegen.fixed.ops import KINDS, CForm, Op, c_integer
+from codegen.fixed.ops import KINDS, Op
 from codegen.fixed.program import Constant, FixedProgram
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
 from codegen.targets.c_common import header_context
 from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
+from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
 
 
 def _literal(op: Op, constant: Constant, notes: ParameterNotes) -> str:
@@ -28,7 +29,7 @@ def _literal(op: Op, constant: Constant, notes: ParameterNotes) -> str:
 def _expression(op: Op, form: CForm, literals: dict[str, str]) -> str:
     """The op's C, from its kind's record, with constants printed where they are used."""
     args = tuple(literals.get(a, a) if isinstance(a, str) else a for a in op.args)
-    return KINDS[op.kind].c(args, form)
+    return SPELLINGS[op.kind](args, form)
 
 
 def _statements(ops: list[Op], form: CForm, literals: dict[str, str],
