@@ -8,18 +8,16 @@ from functools import cache
 import numpy as np
 import pytest
 
-from codegen.targets.c_float.printer import FLOAT32, FloatCPrinter
+from codegen.targets.c_float import float32_math
+from codegen.targets.c_float.printer import FLOAT32
 from firmware_sim.harness import compile_cached
 
 
 @cache
 def _helpers():
-    printer = FloatCPrinter(FLOAT32, helper_prefix="t_")
-    printer.helpers_used |= {"expf", "logf"}
-    source = ("#include <stdbool.h>\n#include <stdint.h>\n"
-              + "\n\n".join(printer.helper_definitions())
+    source = (float32_math.header(FLOAT32.literal)
               + "\nvoid each(const float *x, float *e, float *l, size_t n)\n{\n    size_t i;\n"
-              "    for (i = 0u; i < n; ++i) { e[i] = t_expf(x[i]); l[i] = t_logf(x[i]); }\n}\n")
+              "    for (i = 0u; i < n; ++i) { e[i] = smo_expf(x[i]); l[i] = smo_logf(x[i]); }\n}\n")
     return compile_cached("f32math", "void each(const float *x, float *e, float *l, size_t n);",
                           source, [], [])
 

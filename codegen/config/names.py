@@ -71,8 +71,8 @@ FIELDS = ("X", "P_R", "P_L", "FORCE", "VELOCITY", "ACCELERATION", "FRICTION", "X
 MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
                   "STATUS_NON_FINITE_INPUT", *(f"{f}_FRAC_BITS" for f in FIELDS))
 FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
-#: The support file of a target beside the estimators' files.
-SUPPORT_FILES = ("smo_fixed.h",)
+#: The support files of a target beside the estimators' files.
+SUPPORT_FILES = ("smo_fixed.h", "smo_float32.h")
 #: The ST block's own interface and the test bench's instance of it.
 ST_INTERFACE = ("x", "p_r", "p_l", "reset", "force", "velocity", "acceleration", "friction",
                 "status", "initialised", "observer")
@@ -134,8 +134,9 @@ def check_name(label: str, value: object, where: str) -> str:
                         f"({', '.join(ST_INTERFACE)}, ST ignores case); choose another name")
     for file in file_names(value):
         if file.lower() in SUPPORT_FILES:
-            raise UserError(f"{where}: {label} = {value!r} writes {file}, the file q31's "
-                            "kernels are in; choose another name")
+            raise UserError(f"{where}: {label} = {value!r} writes {file}, a support file "
+                            "of the targets (q31's kernels, float32's expf and logf); choose "
+                            "another name")
     for identifier in c_identifiers(value):
         for pattern, rule in C99_RESERVED:
             if pattern.match(identifier):

@@ -10,55 +10,7 @@
 
 #include <stdbool.h>
 #include <math.h>
-
-/* e^x in float alone, the same bits on every target: x = k ln2 + r
- * (Cody-Waite), e^r by its Taylor polynomial to r^7, times 2^k set in the exponent bits.
- * 0 below -87.33 (no subnormal results); x is held at 88 above (e^88 < FLT_MAX). */
-static float sta_observer_expf(float x)
-{
-    float result = 0.0f;
-    if (x >= -87.33f) {
-        const float held = (x > 88.0f) ? 88.0f : x;
-        const float half = (held < 0.0f) ? -0.5f : 0.5f;
-        const float k = (float)(int32_t)(held * 1.442695f + half);
-        const float r = (held - k * 0.69314575f) - k * 1.4286068e-06f;
-        const int32_t biased = (int32_t)k + 127;
-        union { uint32_t bits; float value; } scale; /* 2^k: C99 reads a union as either */
-        scale.bits = (uint32_t)biased << 23;
-        result = (1.0f + r * (1.0f + r * (0.5f + r * (0.16666667f + r * (0.041666668f + r * (0.008333334f + r * (0.0013888889f + r * (0.0001984127f)))))))) * scale.value;
-    }
-    return result;
-}
-
-/* ln x for x > 0 in float alone, the same bits on every target: x = m 2^e
- * with m in [sqrt(1/2), sqrt(2)), ln m = t q(t) with t = m - 1 and q of degree 9, plus
- * e ln2 in two parts; subnormal x is scaled first. x <= 0 gives -FLT_MAX. */
-static float sta_observer_logf(float x)
-{
-    float result = -3.4028235e+38f;
-    if (x > 0.0f) {
-        const bool subnormal = x < 1.1754944e-38f;
-        union { uint32_t bits; float value; } word;
-        uint32_t field;
-        int32_t exponent;
-        float m;
-        word.value = subnormal ? x * 8388608.0f : x;
-        field = (word.bits >> 23) & 0xFFu;
-        exponent = (int32_t)field - (subnormal ? 150 : 127);
-        word.bits = (word.bits & 0x007FFFFFu) | 0x3F800000u;
-        m = word.value;
-        if (m > 1.4142135f) {
-            m = m * 0.5f;
-            exponent = exponent + 1;
-        }
-        {
-            const float t = m - 1.0f;
-            result = (float)exponent * 0.69314575f
-                     + (t * (1.0f + t * (-0.49999988f + t * (0.33333325f + t * (-0.25001585f + t * (0.20002072f + t * (-0.16609126f + t * (0.14180079f + t * (-0.13240843f + t * (0.1291417f + t * (-0.07638592f)))))))))) + (float)exponent * 1.4286068e-06f);
-        }
-    }
-    return result;
-}
+#include "smo_float32.h"
 
 /* sign(v): -1, 0 or +1; sign(0) = 0 as docs/semantics.md requires. */
 static float sta_observer_sign(float v)
@@ -117,10 +69,10 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
         const float fr_z_r_new = (t3 ? fr_z_prev : fr_z_r);
         const float fr_p_new = 0.075f*x2_hat + (t3 ? 0.0f : fr_p);
         const float t4 = fabsf(fr_p_new);
-        const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t4 <= 0.0f) ? 0.0f : ((t4 >= 1.0f) ? 1.0f : t4*(1.0f - sta_observer_logf(t4))));
+        const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t4 <= 0.0f) ? 0.0f : ((t4 >= 1.0f) ? 1.0f : t4*(1.0f - smo_logf(t4))));
         const float fr_zdot = 2000.0f*fr_z - 2000.0f*fr_z_prev;
         const float t5 = fabsf(x2_hat);
-        const float fr_S = 135.0f + 225.0f*sta_observer_expf(-2151.6575f*((t5 > 0.096f) ? 0.029744511f : t5*sqrtf(t5)));
+        const float fr_S = 135.0f + 225.0f*smo_expf(-2151.6575f*((t5 > 0.096f) ? 0.029744511f : t5*sqrtf(t5)));
         const float chi_bar_in = 3.41f*sg;
         const float chi_bar = 0.0035006462f*chi_bar_in - 0.0028086193f*chi_bar_w1 + 0.0014303098f*chi_bar_w2 + 1.9338326f*chi_bar_y1 - 0.935955f*chi_bar_y2;
         out->force = -1.7f*chi_bar - fr_f + u;

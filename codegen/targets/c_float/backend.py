@@ -18,6 +18,7 @@ from codegen.model.lowpass import check_dc_gain
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
 from codegen.targets.c_common import Field, header_context
+from codegen.targets.c_float import float32_math
 from codegen.targets.c_float.printer import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.targets.float_limits import check_stroke_resolution
 
@@ -96,10 +97,11 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
                                 "non-finite") for o in program.outputs]
     step = step_statements(printer, program, ftype.c_name)
     init = init_statements(printer, program, ftype.c_name, config)
+    shared = printer.shared_header()
     source = render(
         "c_float/estimator.c.jinja",
         **context,
-        includes=["<math.h>"],
+        includes=["<math.h>", *([f'"{shared}"'] if shared else [])],
         source_notes=[*([f"libm functions used: {', '.join(sorted(printer.libm_used))}."]
                         if printer.libm_used else []),
                       "Non-finite inputs are caught with isfinite(): do not build this file "
@@ -109,4 +111,7 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
         step_statements=step,
     )
     header = render("c_common/estimator.h.jinja", **context, format_macros=[])
-    return {f"{program.name}.h": header, f"{program.name}.c": source}
+    files = {f"{program.name}.h": header, f"{program.name}.c": source}
+    if shared:
+        files[shared] = float32_math.header(ftype.literal)
+    return files

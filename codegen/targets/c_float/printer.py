@@ -118,7 +118,7 @@ class FloatCPrinter(C99CodePrinter):
         if self.ftype is not FLOAT32:
             return self._libm(name, argument)
         self.helpers_used.add(f"{name}f")
-        return f"{self.helper_prefix}{name}f({self._print(argument)})"
+        return f"{float32_math.PREFIX}{name}f({self._print(argument)})"
 
     def _print_Abs(self, expr: sp.Abs) -> str:
         return self._libm("fabs", expr.args[0])
@@ -189,9 +189,14 @@ class FloatCPrinter(C99CodePrinter):
                 f": {lit(0.0)});\n}}"
             ),
         }
-        if self.ftype is FLOAT32:
-            definitions.update(float32_math.definitions(self.helper_prefix, lit))
-        return [definitions[name] for name in sorted(self.helpers_used)]
+        return [definitions[name] for name in sorted(self.helpers_used) if name in definitions]
+
+    def shared_header(self) -> str | None:
+        """The name of the target's shared header (float32's expf and logf) where this
+        estimator calls them, else None."""
+        if self.ftype is FLOAT32 and self.helpers_used & {"expf", "logf"}:
+            return float32_math.HEADER_NAME
+        return None
 
 
 
