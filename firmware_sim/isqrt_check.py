@@ -13,7 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
+from codegen.targets.q31.kernel_header import kernel_headers
 
 SOURCE = Path(__file__).with_name("isqrt_check") / "exhaustive.c"
 
@@ -33,7 +33,8 @@ def check(hardware_divide: int, part: tuple[int, int] | None = None) -> int:
     argument or on the arguments [first, end) of `part`."""
     with tempfile.TemporaryDirectory() as scratch:
         directory = Path(scratch)
-        (directory / HEADER_NAME).write_text(kernel_header())
+        for header, text in kernel_headers().items():
+            (directory / header).write_text(text)
         program = directory / "exhaustive"
         subprocess.run([os.environ.get("CC", "gcc"), "-std=gnu99", "-O2", f"-I{directory}",
                         f"-DSMO_HARDWARE_DIVIDE={hardware_divide}", str(SOURCE), "-o",

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from codegen.fixed import Rounding
 from codegen.fixed import kernels as py
 from codegen.fixed.coefficients import ERROR_BOUNDS, LOG_FRAC
-from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
+from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
 from firmware_sim.harness import compile_cached
 
 I32 = st.integers(-(2**31), 2**31 - 1)
@@ -52,7 +52,8 @@ WRAPPERS = {
 def compile_kernels(tmp_path_factory, prefix: str, defines: str = ""):
     """Every kernel behind a vectorised wrapper, with `defines` before the header."""
     directory = tmp_path_factory.mktemp(prefix)
-    (directory / HEADER_NAME).write_text(kernel_header())
+    for header, text in kernel_headers().items():
+        (directory / header).write_text(text)
     cdefs, bodies = [], []
     for name, expr in WRAPPERS.items():
         signature = (f"void v_{name}(const int64_t *x, const int32_t *a, const int32_t *b, "
@@ -91,7 +92,8 @@ SQRT_FORMS = ["c", "c_hardware_divide"]
 def c_armv6m(tmp_path_factory):
     """The ARMv6-M (Cortex-M0) branches of the products, compiled on the host."""
     directory = tmp_path_factory.mktemp("kernels_armv6m")
-    (directory / HEADER_NAME).write_text(kernel_header())
+    for header, text in kernel_headers().items():
+        (directory / header).write_text(text)
     cdef = ("int32_t mulhi_round(int32_t a, int32_t b); int32_t mulhi_floor(int32_t a, "
             "int32_t b); int64_t smul32(int32_t a, int32_t b);")
     source = (f'#define __ARM_ARCH_6M__ 1\n#include "{HEADER_NAME}"\n'

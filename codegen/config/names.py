@@ -72,7 +72,7 @@ MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
                   "STATUS_NON_FINITE_INPUT", *(f"{f}_FRAC_BITS" for f in FIELDS))
 FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
 #: The support files of a target beside the estimators' files.
-SUPPORT_FILES = ("smo_fixed.h", "smo_float32.h")
+SUPPORT_FILES = ("smo_fixed.h", "smo_fixed_tables.h", "smo_float32.h")
 #: The ST block's own interface and the test bench's instance of it.
 ST_INTERFACE = ("x", "p_r", "p_l", "reset", "force", "velocity", "acceleration", "friction",
                 "status", "initialised", "observer")

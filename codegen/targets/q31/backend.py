@@ -1,6 +1,6 @@
 """The q31 C target: the lowered fixed-point program printed into the C API of
-docs/semantics.md (section 9), with int32_t fields, *_FRAC_BITS macros and the kernel header
-smo_fixed.h beside it."""
+docs/semantics.md (section 9), with int32_t fields, *_FRAC_BITS macros and the kernel headers
+smo_fixed.h and smo_fixed_tables.h beside it."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
 from codegen.targets.c_common import header_context
-from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_header
+from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
 from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
 
 
@@ -136,4 +136,4 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
                     init_statements=init, step_statements=step)
     header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
-    return {f"{program.name}.h": header, f"{program.name}.c": source, HEADER_NAME: kernel_header()}
+    return {f"{program.name}.h": header, f"{program.name}.c": source, **kernel_headers()}

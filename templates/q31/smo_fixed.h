@@ -1,7 +1,8 @@
 /*
-{% for line in preamble %}
- * {{ line | c_comment }}
-{% endfor %}
+ * The fixed-point kernels of smo-codegen's q31 target, copied beside the generated estimators
+ * as they are (templates/q31/smo_fixed.h): do not edit the copy. The tables and polynomial
+ * coefficients they use are generated from codegen/fixed/coefficients.py into
+ * smo_fixed_tables.h, which also quotes the measured error bounds.
  *
  * Fixed-point kernels of the q31 target: integers only, no floating point, no libm, no
  * division. A format s32.f is a signed 32-bit word whose value is the integer / 2^f.
@@ -16,6 +17,8 @@
 
 #include <stdbool.h>
 #include <stdint.h>
+
+#include "smo_fixed_tables.h"
 
 /* How a right shift drops bits, chosen per operation by the generator. */
 typedef enum {
@@ -339,7 +342,7 @@ static inline int32_t smo_signed_difference(uint32_t x)
  * 3. (root 2^16 + digit)^2 exceeds u 2^32 by at most one step: then digit - 1. */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
-    static const uint16_t root_seed[12] = { {{ root_seed | join(", ") }} };
+    static const uint16_t root_seed[12] = SMO_ROOT_SEED_Q16;
     uint32_t root = root_seed[(u >> 28) - 4u]; /* sqrt(u) at the middle of u's sixteenth */
     uint32_t rest;
     uint32_t digit;
@@ -375,7 +378,7 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
  * (tests/test_isqrt_exhaustive.py). Internal to smo_sqrt, which normalises u. */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
-    static const uint16_t rsqrt_seed[12] = { {{ rsqrt_seed | join(", ") }} };
+    static const uint16_t rsqrt_seed[12] = SMO_RSQRT_SEED_Q14;
     const uint32_t u16 = u >> 16;            /* u / 2^32 in s.16 */
     uint32_t y = rsqrt_seed[(u >> 28) - 4u]; /* 1/sqrt(u / 2^32) in (1, 2], s.14 */
     uint32_t root;
@@ -457,17 +460,11 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
 
 /* log2's and exp2's polynomials (below) run by Horner's rule in 32-bit words: with
  * coefficients c0 ... cd, p = cd, then p = ck + round(p t / 2^32) for k = d - 1 ... 0 (one
- * SMMULR each on ARMv7E-M), printed as one nested expression with the coefficients as
- * literals, so that no compiler keeps a loop over a table. With t in s32.(32 + d) each step
+ * SMMULR each on ARMv7E-M), printed into smo_fixed_tables.h as one nested expression with
+ * the coefficients as literals (SMO_LOG2_POLY, SMO_EXP2_POLY), so that no compiler keeps a
+ * loop over a table. With t in s32.(32 + d) each step
  * raises the format by d bits, so coefficient k is stored in s32.(f0 - d k) and keeps the bits
  * its term t^k needs (codegen/fixed/coefficients.py). */
-{% macro horner(c, t) -%}
-{%- set ns = namespace(expr=c[-1] | string) -%}
-{%- for k in range(c | length - 2, -1, -1) -%}
-{%- set ns.expr = c[k] ~ " + smo_mulhi_round(" ~ ns.expr ~ ", " ~ t ~ ")" -%}
-{%- endfor -%}
-{{ ns.expr }}
-{%- endmacro %}
 
 /* Index of the highest set bit of a > 0: one CLZ of the word. */
 static inline uint32_t smo_msb(int32_t a)
@@ -476,26 +473,26 @@ static inline uint32_t smo_msb(int32_t a)
 }
 
 /* log2(a) for a > 0 in frac f_in (f_in in [0, 31]) as *exponent + the returned mantissa log
- * in s32.30, in [0, 1]. The mantissa m in [1, 2) falls in one of {{ log2_inv | length }} bins; m times the
+ * in s32.30, in [0, 1]. The mantissa m in [1, 2) falls in one of SMO_LOG2_BINS bins; m times the
  * bin's 1/c is 1 + r with |r| < 0.0304 (r in s32.36, exact to 2^-36), log2(1 + r) is r times a
- * degree-{{ log2_poly | length - 1 }} polynomial, and the table adds log2(c). */
+ * polynomial (SMO_LOG2_POLY), and the table adds log2(c). */
 static inline int32_t smo_log2_split(int32_t a, uint32_t f_in, int32_t *exponent)
 {
-    static const uint32_t inverse[{{ log2_inv | length }}] = { {{ log2_inv | join(", ") }} };
-    static const int32_t log2_c[{{ log2_table | length }}] = { {{ log2_table | join(", ") }} };
+    static const uint32_t inverse[SMO_LOG2_BINS] = SMO_LOG2_INV_Q32;
+    static const int32_t log2_c[SMO_LOG2_BINS] = SMO_LOG2_TABLE_Q30;
     const uint32_t b = smo_msb(a);
     const uint32_t x = ((uint32_t)a << (31u - b)) << 1; /* m - 1 in unsigned s32.32 */
     const uint32_t i = x >> 28;
     const uint64_t scaled = ((uint64_t)inverse[i] << 4) + (smo_umul32(x, inverse[i]) >> 28);
     const int32_t r = (int32_t)((int64_t)scaled - ((int64_t)1 << 36));
     /* log2(1 + r) = r poly(r), s32.34 */
-    const int32_t p = smo_mulhi_round({{ horner(log2_poly, 'r') }}, r);
+    const int32_t p = smo_mulhi_round(SMO_LOG2_POLY(r), r);
     *exponent = (int32_t)b - (int32_t)f_in;
     return log2_c[i] + (int32_t)smo_floor_shr((int64_t)p + 8, 4u);
 }
 
-/* log2(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.{{ log_frac }}; a <= 0 gives
- * INT32_MIN. Worst-case error {{ log2_error }} (measured, tests/test_fixed_kernels.py). */
+/* log2(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.SMO_LOG_FRAC; a <= 0 gives
+ * INT32_MIN. Worst-case error: smo_fixed_tables.h (measured, tests/test_fixed_kernels.py). */
 static inline int32_t smo_log2(int32_t a, uint32_t f_in)
 {
     int32_t exponent;
@@ -504,22 +501,23 @@ static inline int32_t smo_log2(int32_t a, uint32_t f_in)
         return INT32_MIN;
     }
     mantissa_log = smo_log2_split(a, f_in, &exponent);
-    return (exponent * ((int32_t)1 << {{ log_frac }}))
-           + (int32_t)smo_shr_round((int64_t)mantissa_log, {{ 30 - log_frac }}u,
+    return (exponent * ((int32_t)1 << SMO_LOG_FRAC))
+           + (int32_t)smo_shr_round((int64_t)mantissa_log, SMO_LOG_DROP,
                                     SMO_ROUND_NEAREST);
 }
 
-/* ln(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.{{ log_frac }}, rounded once from
- * exponent ln 2 (exact to 2^-48: ln 2 = ({{ ln2_hi_q26 }} {{ '-' if ln2_lo_q52 < 0 else '+' }} {{ ln2_lo_q52 | abs }} / 2^26) / 2^26) plus the
- * mantissa log times ln 2; a <= 0 gives INT32_MIN. Worst-case error {{ ln_error }} (measured). */
+/* ln(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.SMO_LOG_FRAC, rounded once from
+ * exponent ln 2 (exact to 2^-48: ln 2 = (SMO_LN2_HI_Q26 + SMO_LN2_LO_Q52 / 2^26) / 2^26) plus
+ * the mantissa log times ln 2; a <= 0 gives INT32_MIN. Worst-case error:
+ * smo_fixed_tables.h (measured). */
 static inline int32_t smo_ln(int32_t a, uint32_t f_in)
 {
     int32_t exponent;
     const int32_t mantissa_log = smo_log2_split((a > 0) ? a : 1, f_in, &exponent);
-    const int32_t exponent_lo = exponent * {{ ln2_lo_q52 }};
-    const int64_t rest = smo_floor_shr(smo_smul32(mantissa_log, {{ ln2_q31 }}), 9u)
+    const int32_t exponent_lo = exponent * SMO_LN2_LO_Q52;
+    const int64_t rest = smo_floor_shr(smo_smul32(mantissa_log, SMO_LN2_Q31), 9u)
                          + (int64_t)exponent_lo; /* s64.52 */
-    const int32_t result = (exponent * {{ ln2_hi_q26 }})
+    const int32_t result = (exponent * SMO_LN2_HI_Q26)
                            + (int32_t)smo_shr_round(rest, 26u, SMO_ROUND_NEAREST);
     return (a > 0) ? result : INT32_MIN;
 }
@@ -547,12 +545,12 @@ static inline int32_t smo_exp2_scale(uint32_t fraction, uint32_t k, smo_rounding
 
 /* 2^(y / 2^f_y) for int64 y, f_y in [0, 62], in frac f_out, rounded as r; saturated to
  * INT32_MAX when too large, 0 when below the format. The fraction f in [0, 1) splits into
- * j/{{ exp2_table | length }} (a table of 2^(j/{{ exp2_table | length }}) - 1) and g in [0, 1/{{ exp2_table | length }}), whose 2^g - 1 is g times a
- * degree-{{ exp2_poly | length - 1 }} polynomial; 2^f (2^31 + fraction, in units of 2^-31) has a worst-case error of {{ exp2_error }} before the final
- * shift (measured). */
+ * j/SMO_EXP2_BINS (a table of 2^(j/SMO_EXP2_BINS) - 1) and g in [0, 1/SMO_EXP2_BINS), whose
+ * 2^g - 1 is g times a polynomial (SMO_EXP2_POLY); 2^f (2^31 + fraction, in units of 2^-31)
+ * has the worst-case error smo_fixed_tables.h quotes before the final shift (measured). */
 static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_rounding_t r)
 {
-    static const int32_t table[{{ exp2_table | length }}] = { {{ exp2_table | join(", ") }} };
+    static const int32_t table[SMO_EXP2_BINS] = SMO_EXP2_TABLE_Q31;
     const int64_t n = smo_floor_shr(y, f_y);
     const uint32_t up = 63u - f_y;
     const uint64_t t63 = (uint64_t)y << up; /* f in s64.63, below bit 63 */
@@ -560,8 +558,9 @@ static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_roun
     const uint32_t g_bits = (uint32_t)(t63 >> 28) & 0x7FFFFFFFu;
     const int32_t g = (int32_t)g_bits; /* s32.35 */
     /* 2^g - 1 = g poly(g), s32.34 */
-    const int32_t e = smo_mulhi_round({{ horner(exp2_poly, 'g') }}, g);
-    const int32_t d = e + (2 * smo_mulhi_round(table[j], e)); /* 2^(j/{{ exp2_table | length }}) (2^g - 1), s32.34 */
+    const int32_t e = smo_mulhi_round(SMO_EXP2_POLY(g), g);
+    /* 2^(j/SMO_EXP2_BINS) (2^g - 1), s32.34 */
+    const int32_t d = e + (2 * smo_mulhi_round(table[j], e));
     /* 2^f = (2^31 + fraction) / 2^31 with fraction in [0, 2^31] (measured: 2^f rounds up to
      * 2 at the top of the last bin) */
     const uint32_t fraction = (uint32_t)table[j] + (uint32_t)((d + 4) >> 3);
@@ -583,12 +582,12 @@ static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_roun
 /* e^(x / 2^f_x) for f_x in [0, 32], in frac f_out, rounded as r: exp2 of x log2(e). */
 static inline int32_t smo_exp(int32_t x, uint32_t f_x, uint32_t f_out, smo_rounding_t r)
 {
-    return smo_exp2(smo_smul32(x, {{ log2e_q30 }}), f_x + 30u, f_out, r);
+    return smo_exp2(smo_smul32(x, SMO_LOG2E_Q30), f_x + 30u, f_out, r);
 }
 
 /* a^(k / 2^30) for a > 0 in frac f_in, |k| < 2^31, in frac f_out, rounded as r; a <= 0
  * gives 0. The general root: |e|^(i/N) with k = round(i/N 2^30), as exp2(k log2 a) with the
- * exponent product formed in s64.56. Worst-case error {{ power_error }} (measured). */
+ * exponent product formed in s64.56. Worst-case error: smo_fixed_tables.h (measured). */
 static inline int32_t smo_power(int32_t a, uint32_t f_in, int32_t k, uint32_t f_out,
                                 smo_rounding_t r)
 {
