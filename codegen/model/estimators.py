@@ -17,7 +17,6 @@ from dataclasses import replace
 import sympy as sp
 
 from codegen.config import Config, FilterConfig
-from codegen.design.lowpass import butterworth
 from codegen.model.blocks import (
     INPUT_NAMES,
     Block,
@@ -26,6 +25,7 @@ from codegen.model.blocks import (
     StepModel,
     signal,
 )
+from codegen.model.butterworth import butterworth
 from codegen.model.convergence import convergence_flag, error_bound, filter_memory
 from codegen.model.differentiators import (
     levant,
@@ -42,7 +42,7 @@ from codegen.model.friction import (
     Standstill,
     smoothed_error,
 )
-from codegen.model.lowpass import lowpass
+from codegen.model.lowpass_filter import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
 
