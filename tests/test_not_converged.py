@@ -26,8 +26,8 @@ from codegen.model.convergence import (
 from codegen.model.estimators import build_models
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.reference import run_reference
-from firmware_sim.harness import build
-from firmware_sim.st_executor import load_block
+from firmware_sim.runners.harness import build
+from firmware_sim.runners.st_executor import load_block
 from firmware_sim.world.plant import simulate_duty_cycle
 from firmware_sim.world.validity import beyond_l_scenario, holding_scenario
 from tests.conftest import ESTIMATOR_NAMES, ROOT, paper_scenario, reference

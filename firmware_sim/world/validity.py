@@ -1,7 +1,7 @@
 """Scenarios for the validity bit and the start at equilibrium: a motion beyond what the STA's
 L allows, and a press at rest under load from the first sample.
 
-Both are simulated like the paper's experiments (`firmware_sim.scenarios.simulate`): exact
+Both are simulated like the paper's experiments (`firmware_sim.world.scenarios.simulate`): exact
 truth, the configured friction driven by the true velocity, the [sensors]' noise.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.records.scenario import Scenario
-from firmware_sim.scenarios import MoveAndHold, simulate
+from firmware_sim.world.scenarios import MoveAndHold, simulate
 
 #: A minimum-jerk move of distance D in time T peaks at this many D / T^2 of acceleration.
 MIN_JERK_PEAK = 10.0 / math.sqrt(3.0)
