@@ -87,7 +87,11 @@ def test_generated_float_code_handles_every_fault_as_the_reference(target, estim
         inputs = {k: v.astype(np.float32).astype(np.float64) for k, v in inputs.items()}
     out = lib.run(inputs)
     ref = run_reference(_model(estimator), inputs)
-    np.testing.assert_array_equal(out["status"], ref.status[:, 0])
+    validity = np.uint32(1 << NOT_CONVERGED_BIT)
+    np.testing.assert_array_equal(out["status"] & ~validity, ref.status[:, 0] & ~validity)
+    # NOT_CONVERGED compares the closed loop's e with its bound: where rounding has moved the
+    # loop (the sign decisions amplify it), an edge of the bit may move by a sample
+    assert np.mean((out["status"] ^ ref.status[:, 0]) & validity != 0) <= 1e-3
     skipped = np.nonzero(out["status"] & NON_FINITE)[0]
     assert len(skipped) == 100
     for field in ("force", "velocity", "acceleration", "friction"):

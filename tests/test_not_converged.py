@@ -134,3 +134,24 @@ def test_start_at_rest_under_load_is_the_load(press_code, target, estimator):
     worst = float(np.max(np.abs(force - data.truth["F"])))
     assert worst <= 0.05 * HOLDING, (target, worst)
     assert abs(force[0] - HOLDING) <= 0.05 * HOLDING
+
+
+@pytest.mark.parametrize("target", ["st-lreal", "st-real"])
+@pytest.mark.parametrize("estimator", ["sta", "hosm"])
+def test_reset_in_st_starts_at_equilibrium(press_code, target, estimator):
+    """A block running unloaded, reset at rest under 20 kN: from the reset on, within 5 %."""
+    config = _config("press")
+    idle, loaded = (holding_scenario(config, load, duration=0.1) for load in (0.0, HOLDING))
+    block = load_block(str(press_code / target / f"{ESTIMATOR_NAMES[estimator]}.st"),
+                       "LREAL" if target == "st-lreal" else "REAL")
+    instance = block.unit.instance()
+    forces = []
+    for data, reset in ((idle, False), (loaded, True)):
+        for k in range(len(data.t)):
+            for name, values in data.inputs().items():
+                instance[name] = block.cast(values[k])
+            instance["reset"] = reset and k == 0
+            block.unit.run(instance)
+            forces.append(float(instance["force"]))
+    after = np.asarray(forces[len(idle.t):])
+    assert np.max(np.abs(after - HOLDING)) <= 0.05 * HOLDING, np.max(np.abs(after - HOLDING))
