@@ -77,12 +77,11 @@ def test_constant_input_keeps_e_and_v_at_zero(estimator):
 
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
 def test_first_sample(estimator):
-    """The first step sees e == 0, zero velocity and friction: F = u (STA), G[u] (HOSM)."""
+    """The first step sees e == 0, zero velocity and friction: F = u (STA), and G[u] = u
+    for HOSM, whose filter starts at the equilibrium of u (docs/semantics.md section 11)."""
     _, out = _run(estimator, _stimuli()["back_and_forth"])
     assert out["velocity"][0] == 0.0 and out["friction"][0] == 0.0
-    b0 = model(estimator).filters[0].b[0]
-    expected = _u() if estimator == "sta" else b0 * _u()
-    assert out["force"][0] == pytest.approx(expected, rel=1e-12)
+    assert out["force"][0] == pytest.approx(_u(), rel=1e-12)
 
 
 def test_stimuli_reach_the_branches_they_are_named_for():
@@ -99,4 +98,5 @@ def test_stimuli_reach_the_branches_they_are_named_for():
     assert np.max(np.abs(friction)) > 0.9 * fr.Fc  # gross sliding reached: |p| crossed 1
     ref, out = _run("sta", stimuli["clamped"])
     clamped = stimuli["clamped"] > default_config().ranges.x[1]
-    np.testing.assert_array_equal(out["status"] != 0, clamped)
+    clamping = out["status"] & ~np.uint32(1 << NOT_CONVERGED_BIT)
+    np.testing.assert_array_equal(clamping != 0, clamped)
