@@ -67,9 +67,11 @@ NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,40}")
 C_SUFFIXES = ("state_t", "input_t", "output_t", "init", "step", "run", "sign", "expf", "logf")
 FIELDS = ("X", "P_R", "P_L", "FORCE", "VELOCITY", "ACCELERATION", "FRICTION", "X1_HAT",
           "X2_HAT", *(f"Z{i}_HAT" for i in range(1, 9)), "FR_F", "FR_Z_PREV", "FR_Z_R", "FR_D",
-          "FR_P", *(f"{f}_{s}{k}" for f in ("CHI_BAR", "FORCE_BAR") for s in "WY" for k in (1, 2)))
+          "FR_P", "CONV_COUNT", "CONV_TAINT",
+          *(f"{f}_{s}{k}" for f in ("CHI_BAR", "FORCE_BAR") for s in "WY" for k in (1, 2)))
 MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
-                  "STATUS_NON_FINITE_INPUT", *(f"{f}_FRAC_BITS" for f in FIELDS))
+                  "STATUS_NON_FINITE_INPUT", "STATUS_NOT_CONVERGED",
+                  *(f"{f}_FRAC_BITS" for f in FIELDS))
 FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
 #: The support files of a target beside the estimators' files.
 SUPPORT_FILES = ("smo_fixed.h", "smo_fixed_tables.h", "smo_float32.h")
