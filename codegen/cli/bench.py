@@ -1,6 +1,11 @@
-"""`smo-codegen bench`: speed and accuracy figures of smo-codegen (the numbers README quotes).
+"""`smo-codegen bench`: speed and accuracy figures of smo-codegen (the numbers docs/ quotes).
 
-    smo-codegen bench [--quick] [--json] [--out FILE]
+    smo-codegen bench [--quick | --variants | --design | --section NAME] [--json] [--out FILE]
+                      [--markdown FILE]
+
+`--section NAME` measures one section alone; `--markdown FILE` writes what was measured as
+the Markdown page docs/results/NAME.md is (codegen/bench/markdown.py), the commit measured
+in its header, so that no figure of docs/ is pasted by hand.
 
 The estimators are generated from the configuration into a temporary directory and compiled
 there, so the figures are of exactly what `generate` writes.
@@ -43,15 +48,18 @@ per step, code, state and stack on the cores (issue 5), each reported met or not
 from __future__ import annotations
 
 import argparse
+import shlex
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from codegen.bench.markdown import markdown_page
 from codegen.bench.press_design import press_design
 from codegen.cli.common import dump_json
 from codegen.config import Config, load_config
@@ -420,8 +428,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="only section press_design: tune --duty-cycle's design per stroke "
                    "sensor grade on the press of examples/press, judged on its second job, "
                    "float64 and q31, and tune's wall time")
+    p.add_argument("--section", metavar="NAME", choices=sorted(SECTIONS),
+                   help="only this section: " + ", ".join(sorted(SECTIONS)))
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
+    p.add_argument("--markdown", metavar="FILE",
+                   help="also write the figures as a Markdown page (docs/results/NAME.md), "
+                   "with the commit measured in its header")
 
 
 def riscv(config: Config, generated: Path) -> dict:
@@ -453,7 +466,17 @@ def riscv(config: Config, generated: Path) -> dict:
 
 
 def measure(config: Config, config_path: str | None, generated: Path, quick: bool) -> dict:
-    repeats = 1 if quick else 3
+    report = speed_figures(config, config_path, generated, 1 if quick else 3)
+    if not quick:
+        for name, (_, section) in SECTIONS.items():
+            if name != "speed":
+                report[name] = section(config, generated)
+    return report
+
+
+def speed_figures(config: Config, config_path: str | None, generated: Path,
+                  repeats: int) -> dict:
+    """The speed section: wall times, throughputs and the goals they meet."""
     scenario = PAPER_SCENARIOS["trapezoid"](config, duration=20.0)
     long_inputs = {k: np.tile(v, 25) for k, v in scenario.inputs().items()}  # 1e6 samples
     speed = {"generate_all_s": time_generate(repeats, config_path),
@@ -479,21 +502,9 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         value = speed[key]
         met = value <= goal if sense == "at most" else value >= goal
         goals[key] = {"goal": f"{sense} {goal:g}", "measured": value, "met": bool(met)}
-    report = {"speed": speed, "goals": goals,
-              "q31_operations_per_step": {k: v for k, v in q31.items()
-                                          if k.endswith("operations_per_step")}}
-    if not quick:
-        report["accuracy"] = accuracy(config, generated)
-        report["equivalence"] = equivalence(config, generated)
-        report["q31_error_budget"] = error_budget(config)
-        report["q31_formats"] = q31_formats(config)
-        report["faults"] = faults(config)
-        report["cortex_m"] = cortex_m(config, generated)
-        report["riscv"] = riscv(config, generated)
-        report["envelope"] = envelope()
-        report |= variants(config)
-        report["press_design"] = press_design()
-    return report
+    return {"speed": speed, "goals": goals,
+            "q31_operations_per_step": {k: v for k, v in q31.items()
+                                        if k.endswith("operations_per_step")}}
 
 
 def variants(config: Config) -> dict:
@@ -502,6 +513,41 @@ def variants(config: Config) -> dict:
     return {"standstill": standstill(config), "standstill_unseen": standstill_unseen(config),
             "standstill_sensors": standstill_sensors(*press_example()),
             "hosm_filter": hosm_filter(config), "variants_q31": variants_q31(config)}
+
+
+#: Every section but speed, in the order of the full bench: name: (whether it measures the
+#: generated C, what measures it from the configuration and the generated directory).
+SECTIONS: dict[str, tuple[bool, Callable[[Config, Path], dict]]] = {
+    "speed": (True, lambda config, generated: {}),  # speed_figures, which times generate too
+    "accuracy": (True, accuracy),
+    "equivalence": (True, equivalence),
+    "q31_error_budget": (False, lambda config, generated: error_budget(config)),
+    "q31_formats": (False, lambda config, generated: q31_formats(config)),
+    "faults": (False, lambda config, generated: faults(config)),
+    "cortex_m": (True, cortex_m),
+    "riscv": (True, riscv),
+    "envelope": (False, lambda config, generated: envelope()),
+    "standstill": (False, lambda config, generated: standstill(config)),
+    "standstill_unseen": (False, lambda config, generated: standstill_unseen(config)),
+    "standstill_sensors": (False, lambda config, generated: standstill_sensors(
+        *press_example())),
+    "hosm_filter": (False, lambda config, generated: hosm_filter(config)),
+    "variants_q31": (False, lambda config, generated: variants_q31(config)),
+    "press_design": (False, lambda config, generated: press_design()),
+}
+
+
+def section(config: Config, config_path: str | None, name: str) -> dict:
+    """One section alone, generating the estimators only when it measures them."""
+    needs_generated, measure_section = SECTIONS[name]
+    if not needs_generated:
+        return {name: measure_section(config, Path())}
+    with tempfile.TemporaryDirectory() as work:
+        generated = Path(work)
+        generate(config, generated, list(TARGETS))
+        if name == "speed":
+            return speed_figures(config, config_path, generated, 3)
+        return {name: measure_section(config, generated)}
 
 
 def _lines(prefix: str, value: object) -> list[str]:
@@ -514,10 +560,13 @@ def _lines(prefix: str, value: object) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    if args.out:
-        check_not_inputs([args.config], [args.out])
-        check_writable([Path(args.out)])  # now, not after the whole bench
-    if args.variants:
+    outputs = [Path(f) for f in (args.out, args.markdown) if f]
+    if outputs:
+        check_not_inputs([args.config], [str(f) for f in outputs])
+        check_writable(outputs)  # now, not after the whole bench
+    if args.section:
+        report = section(config, args.config, args.section)
+    elif args.variants:
         report = variants(config)
     elif args.design:
         report = {"press_design": press_design()}
@@ -527,7 +576,22 @@ def run(args: argparse.Namespace) -> int:
             generate(config, generated, list(TARGETS))
             report = measure(config, args.config, generated, args.quick)
     text = dump_json(report)
-    if args.out:
-        write_files({Path(args.out): text + "\n"})
+    files = {Path(args.out): text + "\n"} if args.out else {}
+    if args.markdown:
+        files[Path(args.markdown)] = markdown_page(report, bench_command(args), args.config)
+    if files:
+        write_files(files)
     print(text if args.json else "\n".join(_lines("", report)))
     return 0
+
+
+def bench_command(args: argparse.Namespace) -> str:
+    """The command line that measured the page, as its header says it."""
+    words = ["smo-codegen", "bench"]
+    for flag in ("quick", "variants", "design"):
+        if getattr(args, flag):
+            words.append(f"--{flag}")
+    for option in ("config", "section", "markdown"):
+        if getattr(args, option):
+            words += [f"--{option}", getattr(args, option)]
+    return shlex.join(words)
