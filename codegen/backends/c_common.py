@@ -21,7 +21,7 @@ OUTPUT_UNITS = {
 
 def trusted(name: str, target: str) -> list[str]:
     """What the code of one target trusts its caller with, as the header says beside the
-    functions (README, "Faults, bad input and long runs", threat model)."""
+    functions (docs/robustness.md, threat model)."""
     floating = target != "q31"
     garbage = ("    in float it can hold NaN, and then every output is NaN forever, status 0."
                if floating else
@@ -34,8 +34,8 @@ def trusted(name: str, target: str) -> list[str]:
         "  (a stack variable, 0xFF bytes) is not detected:",
         garbage,
         "- One thread per instance; instances share nothing and may run in parallel.",
-        "- The configuration compiled in, which the generator checked (README,",
-        "  \"Configuration\"); the semantics are those of docs/semantics.md.",
+        "- The configuration compiled in, which the generator checked",
+        "  (docs/configuration.md); the semantics are those of docs/semantics.md.",
         *(["- A build without -ffinite-math-only or -ffast-math (isfinite() must work)."]
           if floating else []),
         "What it does not trust: the inputs. Any value gives a defined step; values",

@@ -84,8 +84,8 @@ typedef struct {
  *   (a stack variable, 0xFF bytes) is not detected:
  *     in float it can hold NaN, and then every output is NaN forever, status 0.
  * - One thread per instance; instances share nothing and may run in parallel.
- * - The configuration compiled in, which the generator checked (README,
- *   "Configuration"); the semantics are those of docs/semantics.md.
+ * - The configuration compiled in, which the generator checked
+ *   (docs/configuration.md); the semantics are those of docs/semantics.md.
  * - A build without -ffinite-math-only or -ffast-math (isfinite() must work).
  * What it does not trust: the inputs. Any value gives a defined step; values
  * outside the declared ranges are clamped and flagged; NaN and infinities are skipped and flagged.

@@ -98,8 +98,8 @@ typedef struct {
  *   (a stack variable, 0xFF bytes) is not detected:
  *     it can lie outside the state ranges that the no-overflow proof covers.
  * - One thread per instance; instances share nothing and may run in parallel.
- * - The configuration compiled in, which the generator checked (README,
- *   "Configuration"); the semantics are those of docs/semantics.md.
+ * - The configuration compiled in, which the generator checked
+ *   (docs/configuration.md); the semantics are those of docs/semantics.md.
  * What it does not trust: the inputs. Any value gives a defined step; values
  * outside the declared ranges are clamped and flagged.
  */
