@@ -30,7 +30,7 @@ from codegen.records.scenario import Scenario
 from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
 
 #: The declared envelope every configuration here starts from, written out (it is the
-#: README's default) so that the scenarios stay where they are if a default moves.
+#: schema's default) so that the scenarios stay where they are if a default moves.
 BASE_ENVELOPE: dict[str, dict[str, Any]] = {"ranges": {
     "x": [0.0, 0.25], "p_r": [0.0, 25.0e6], "p_l": [0.0, 25.0e6],
     "v": [-1.0, 1.0], "a": [-10.0, 10.0]}}

@@ -116,7 +116,8 @@ def apply_faults(scenario: Scenario, faults: list[Fault]) -> Scenario:
     return dataclasses.replace(scenario, name=f"{scenario.name} with {names}", **inputs)
 
 
-#: The faults README lists, on the 10 s trapezoid scenario: name: (faults, when it is over).
+#: The faults docs/robustness.md lists, on the 10 s trapezoid scenario: name: (faults, when
+#: it is over).
 CATALOGUE: dict[str, tuple[list[Fault], float]] = {
     "stuck stroke": ([StuckSensor("x", 4.0, 4.5)], 4.5),
     "stroke spikes": ([Spike("x", (3.0, 3.3), 0.5)], 3.3),

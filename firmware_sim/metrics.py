@@ -1,4 +1,4 @@
-"""Error statistics of an estimate against the truth: what README and tests report."""
+"""Error statistics of an estimate against the truth: what docs/ and tests report."""
 
 from __future__ import annotations
 

@@ -539,7 +539,7 @@ def run_testbench(block_source: str, testbench_source: str) -> dict:
 
 
 # --- the REAL test bench's margins, measured ----------------------------------------------
-#: The configurations the REAL bench's tolerances were measured on (README, "The PLC targets").
+#: The configurations the REAL bench's tolerances were measured on (docs/plc.md).
 MARGIN_CASES = (("default", "", "sta"), ("default", "", "hosm"),
                 ("HOSM N = 3", "[hosm]\norder = 3\n", "hosm"),
                 ("HOSM N = 5", "[hosm]\norder = 5\n", "hosm"),

@@ -1,4 +1,4 @@
-"""The PLC targets' figures in README: lines and variables of each generated block, and the
+"""The PLC targets' figures in docs/plc.md: lines and variables of each generated block, and the
 executor's throughput. `python -m firmware_sim.st_figures [GENERATED]`."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The variants of issue 14 measured against the paper's semantics (`smo-codegen bench`,
-sections `standstill`, `standstill_unseen`, `hosm_filter` and `variants_q31`; README, "Beyond
-the paper").
+sections `standstill`, `standstill_unseen`, `hosm_filter` and `variants_q31`;
+docs/beyond_the_paper.md).
 
 - Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` ("hold" with and
   without its rest detector) against the paper's friction machine, RMS of F_hat - F over the
@@ -308,7 +308,8 @@ def paper_semantics(config: Config) -> Config:
 SENSOR_RUN_SECONDS = 21.0
 #: The semantics the sensor check compares.
 SENSOR_SEMANTICS = ("paper", "hold")
-#: The machine the sensor check runs on by default: README's worked example, an 80 kg press.
+#: The machine the sensor check runs on by default: docs/new_machine.md's worked example, an
+#: 80 kg press.
 PRESS_EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "press"
 
 

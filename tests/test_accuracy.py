@@ -1,8 +1,8 @@
-"""Accuracy against the simulated ground truth on the paper scenarios (the README figures).
+"""Accuracy against the simulated ground truth on the paper scenarios (docs/results/accuracy.md).
 
 The limits are the figures `smo-codegen bench` measures, with a small margin: they
 catch an estimator that got worse. Why STA is at 1.9 % rather than the hoped-for 1.5 % of the
-peak load is explained in README ("Accuracy"): the standstills.
+peak load is explained in docs/accuracy.md: the standstills.
 """
 
 from __future__ import annotations

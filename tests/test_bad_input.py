@@ -275,7 +275,7 @@ def test_configurations_that_gave_garbage_are_refused(tmp_path, capsys, case):
     assert fragment in line, line
 
 
-#: The corners of README's `allowed` column that make the step's products largest.
+#: The corners of docs/configuration.md's `allowed` column that make the step's products largest.
 CORNERS = {
     "heavy, stiff, fast": {"plant": {"m": 1e6, "A": 10.0, "n": 1.0},
                            "friction": {"Fc": 1e7, "Fs": 1e7, "sigma": 1e8, "alpha": 1e6,

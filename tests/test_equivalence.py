@@ -1,7 +1,7 @@
 """Generated C against the independent float64 reference on the paper scenarios (20 s each).
 
 A sliding-mode loop switches on sign(e), and the HOSM injections |e|^(i/N) have unbounded
-gain near e = 0, so in closed loop a rounding difference of one ULP grows (see README,
+gain near e = 0, so in closed loop a rounding difference of one ULP grows (see docs/ci.md,
 "Why HOSM is checked per step"). Hence, as DESIGN.md asks, three kinds of check:
 closed-loop equality where the loop does not amplify rounding (STA, float64), one step from
 the reference state on every sample (tight bounds), and closed-loop statistics.

@@ -1,6 +1,6 @@
 """Sensor faults: per fault, the status bits where the inputs reveal it, bounded estimates,
 and the return to the fault-free estimate within a stated time after the fault ends
-(README, "Faults"). Run through the float64 reference, and for the float targets also
+(docs/robustness.md). Run through the float64 reference, and for the float targets also
 through the generated C, which must agree with it closed loop, faults included."""
 
 from __future__ import annotations
@@ -89,7 +89,7 @@ def test_generated_float_code_handles_every_fault_as_the_reference(target, estim
     assert len(skipped) == 100
     for field in ("force", "velocity", "acceleration", "friction"):
         np.testing.assert_array_equal(out[field][skipped], out[field][skipped[0] - 1])
-    # Closed loop, the sign decisions at standstill amplify rounding (README, "Accuracy"):
+    # Closed loop, the sign decisions at standstill amplify rounding (docs/accuracy.md):
     # the C and the reference agree to the spread that q31 shows, not bit for bit.
     difference = out["force"] - ref.outputs["force"][:, 0]
     assert np.sqrt(np.mean(difference**2)) <= (1.0 if target == "float64" else 40.0)

@@ -1,4 +1,4 @@
-"""A bad option is bad input like any other (README, "Faults, bad input and long runs"):
+"""A bad option is bad input like any other (docs/robustness.md):
 through the command lines' entry points, every command and subcommand prints exactly one
 line on stderr that names the option, what was given and what is allowed, and exits with
 status 2 (argparse's own usage block was five to eight lines)."""

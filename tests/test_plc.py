@@ -403,11 +403,11 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
 
 
 def test_readme_figures_are_the_generated_blocks():
-    """Lines and variables in README's PLC table are those of the committed blocks."""
+    """Lines and variables in docs/plc.md's table are those of the committed blocks."""
     from firmware_sim.st_figures import SECTIONS, figures
     from tests.conftest import ROOT
 
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "plc.md").read_text()
     for row in figures(GENERATED, duration=0.5):
         cells = [str(row["lines"]), *(str(row[s]) for s in SECTIONS)]
         line = f"| {row['target']} | `{row['block']}` | {' | '.join(cells)} |"

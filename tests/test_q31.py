@@ -139,7 +139,7 @@ def test_stress_sets_the_status_bits_and_keeps_running():
 @pytest.mark.parametrize(("estimator", "rms_limit"), [("hosm", 2.0), ("sta", 4.0)])
 def test_closed_loop_against_float64_and_truth(estimator, rms_limit, scenario):
     """HOSM meets the issue's 2 N. STA's goal is 1 N; it measures 2.6-2.9 N, all of it in
-    the friction estimate at standstill (next test, and README, "Accuracy"); the limit here
+    the friction estimate at standstill (next test, and docs/accuracy.md); the limit here
     guards that figure."""
     data = paper_scenario(scenario)
     lib = compiled("q31", estimator)

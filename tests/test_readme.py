@@ -1,21 +1,29 @@
-"""README stays true: its configuration table is the schema's, its firmware example compiles."""
+"""README stays short and true: at most 300 lines, no commit hashes, its firmware example
+compiles, its quick start and test command are the ones CI runs, its accuracy table is the
+generated one, and every page it links to exists."""
 
 from __future__ import annotations
 
 import re
 import subprocess
 
-from codegen.config.schema import reference_table
 from tests.conftest import GENERATED, ROOT
 from tests.test_compile import STRICT
+from tests.test_docs import first_table, links_resolve
 
 README = (ROOT / "README.md").read_text()
+#: a word of 7 to 40 hex digits with both a digit and a letter: what a commit hash looks like
+HASH = re.compile(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b")
 
 
-def test_configuration_table_matches_the_schema():
-    table = re.search(r"<!-- config-table:.*?-->\n(.*?)\n<!-- /config-table -->", README, re.S)
-    assert table, "README lost its config-table markers"
-    assert table.group(1) == reference_table(), "update README from reference_table()"
+def test_readme_is_at_most_300_lines():
+    assert len(README.splitlines()) <= 300, "move the detail into docs/"
+
+
+def test_readme_names_no_commit():
+    """A commit belongs in the header of a measured page of docs/results/, not in README."""
+    assert not HASH.findall(README)
+    assert HASH.findall("measured at 1078690 and b7169e2"), "the check must catch a hash"
 
 
 def test_firmware_example_compiles_against_generated_float32(tmp_path):
@@ -36,45 +44,15 @@ def test_quick_start_commands_are_the_ones_ci_runs():
     assert 'python3 -m pip install --quiet -e ".[test]"' in ci and "python3 -m pytest" in ci
 
 
-def test_custom_friction_example_runs(tmp_path, monkeypatch):
-    example = re.search(r"### Your own friction law.*?```python\n(.*?)```", README, re.S)
-    assert example, "README lost its friction-law example"
-    monkeypatch.chdir(tmp_path)
-    exec(compile(example.group(1), "README.md", "exec"), {})
-    assert (tmp_path / "my_generated" / "float32" / "sta_observer.c").is_file()
+def test_the_accuracy_table_is_the_generated_one():
+    """README shows the first table of docs/results/accuracy.md, which bench writes."""
+    shown = re.search(r"<!-- accuracy-table:.*?-->\n(.*?)\n<!-- /accuracy-table -->", README,
+                      re.S)
+    assert shown, "README lost its accuracy table"
+    page = (ROOT / "docs" / "results" / "accuracy.md").read_text()
+    assert shown.group(1) == first_table(page), (
+        "copy the first table of docs/results/accuracy.md into README")
 
 
-def _explain_sample() -> list[str]:
-    block = re.search(r"```\n\$ generate --target q31 --estimator sta --explain\n(.*?)```",
-                      README, re.S)
-    assert block, "README lost its --explain sample"
-    return block.group(1).splitlines()
-
-
-def test_explain_sample_is_what_the_tool_prints(tmp_path, capsys):
-    """Every row the sample shows is a row the tool prints today, and so are its counts."""
-    from codegen.cli.generate import main
-
-    assert main(["--target", "q31", "--estimator", "sta", "--explain", "--out",
-                 str(tmp_path)]) == 0
-    printed = capsys.readouterr().out.splitlines()
-    sample = _explain_sample()
-    rows = [line for line in sample if re.match(r"  (input|state|output) ", line)]
-    assert len(rows) >= 5
-    for line in [sample[0], *rows]:
-        assert line in printed, f"README shows a row the tool no longer prints:\n{line}"
-    operations = next(line for line in printed if line.startswith("  one step: "))
-    shown = next(line for line in sample if line.startswith("  one step: "))
-    for token in re.findall(r"\d+ operations|[a-z_]+ \d+", shown):
-        assert token in operations, (token, operations)
-    decisions = re.search(r"the (\d+) decisions", " ".join(sample)).group(1)
-    assert f"the {decisions} decisions" in " ".join(printed)
-
-
-def test_the_scenario_load_ranges_quoted_are_the_simulated_ones():
-    from tests.conftest import paper_scenario
-
-    trapezoid, saw = (paper_scenario(n).truth["F"] for n in ("trapezoid", "saw"))
-    assert round(float(trapezoid.max()) / 1e3) == 3 and round(float(-trapezoid.min()) / 1e3) == 3
-    assert round(float(saw.min()) / 1e3, 1) == -1.6 and round(float(saw.max()) / 1e3, 1) == 4.0
-    assert "±3 kN trapezoid" in README and "from\n−1.6 to +4 kN" in README
+def test_every_link_of_readme_resolves():
+    assert links_resolve(ROOT / "README.md") == []

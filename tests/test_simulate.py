@@ -1,5 +1,5 @@
-"""`smo-codegen simulate`: the README's accuracy figures, overlaid targets, plots written,
-and recordings without truth."""
+"""`smo-codegen simulate`: the accuracy figures of docs/results/accuracy.md (README's table),
+overlaid targets, plots written, and recordings without truth."""
 
 from __future__ import annotations
 
@@ -22,15 +22,15 @@ def _simulate(capsys, *args: str) -> dict:
 
 
 def _as_shown(value: float, text: str) -> str:
-    """value with as many decimals as README's `text` shows (and its sign if it has one)."""
+    """value with as many decimals as the page's `text` shows (and its sign if it has one)."""
     text = text.replace("−", "-")
     decimals = len(text.split(".")[1]) if "." in text else 0
     return f"{value:+.{decimals}f}" if text[0] in "+-" else f"{value:.{decimals}f}"
 
 
 def _readme_rows() -> list[tuple]:
-    rows = ROW.findall((ROOT / "README.md").read_text())
-    assert len(rows) == 4, "README lost its accuracy table"
+    rows = ROW.findall((ROOT / "docs" / "results" / "accuracy.md").read_text())
+    assert len(rows) == 4, "docs/results/accuracy.md lost its accuracy table"
     return rows
 
 

@@ -39,7 +39,7 @@ PRESS = ROOT / "examples" / "press"
 ESTIMATORS = ("sta", "hosm", "hosm_inertia")
 #: The estimators held to "holding RMS <= 2x moving RMS". With eq. (29) G filters the whole
 #: estimate, and its lag on the load changing during a hold stays whatever the friction
-#: (README, "The load at standstill": the true friction put in leaves it too).
+#: (docs/beyond_the_paper.md, "The load at standstill": the true friction put in leaves it too).
 RATIO_ESTIMATORS = ("sta", "hosm_inertia")
 
 
@@ -102,10 +102,10 @@ def test_hold_takes_the_load_at_rest_on_every_grade():
 # --- what the rule derives from [sensors] ----------------------------------------------------
 
 def _expected_detector(config) -> tuple[float, int, float]:
-    """Travel, window and low-pass weight from README's words: e the reading's RMS error;
-    coarse where 10 e covers more than 1 % of the presliding distance 1/s, and there x_bar +=
-    (x - x_bar)/4 (which leaves sqrt(1/7) of e) and the window three times as long; the
-    travel ten times what x_bar leaves of e, the window the samples in which the finer band
+    """Travel, window and low-pass weight from the words of docs/beyond_the_paper.md: e the
+    reading's RMS error; coarse where 10 e covers more than 1 % of the presliding distance 1/s, and
+    there x_bar += (x - x_bar)/4 (which leaves sqrt(1/7) of e) and the window three times as long;
+    the travel ten times what x_bar leaves of e, the window the samples in which the finer band
     covers it (times 3 where coarse), at least 2."""
     e = config.sensors.x_error
     coarse = config.friction.s * 10.0 * e > 0.01
@@ -117,9 +117,9 @@ def _expected_detector(config) -> tuple[float, int, float]:
 
 
 def test_the_detector_and_band_follow_the_stroke_sensor_not_the_stroke():
-    """On every grade: the detector as README says (`_expected_detector`), 12 and 14 bits
-    coarse on the press, 16 and 18 not; HOSM's band with eps = sqrt(12) e; neither depends
-    on ranges.x, and STA's band not on the sensor."""
+    """On every grade: the detector of docs/beyond_the_paper.md (`_expected_detector`), 12 and 14
+    bits coarse on the press, 16 and 18 not; HOSM's band with eps = sqrt(12) e; neither depends on
+    ranges.x, and STA's band not on the sensor."""
     config, _ = _press()
     for bits in GRADES:
         graded = varied(with_grade(config, bits), "hold")

@@ -234,8 +234,8 @@ def _at_rate(key: str, fs: float):
 def test_no_regression_while_moving_beyond_the_tuned_runs(run):
     """Item 3 on runs no rule was tuned on: on the moving samples "hold" is within 2 % (or
     2 N) of the paper's machine. The check can fail: the rule before the presliding
-    coordinate followed the measured stroke missed both HOSM runs (README, "The load at
-    standstill"; `git show 5c385ab:codegen/model/friction.py`)."""
+    coordinate followed the measured stroke missed both HOSM runs (docs/beyond_the_paper.md,
+    "The load at standstill"; `git show 5c385ab:codegen/model/friction.py`)."""
     estimator, paper_key, hold_key, fs = BEYOND[run]
     builder = sta_estimator if estimator == "sta" else hosm_estimator
     paper, hold = _at_rate(paper_key, fs), _at_rate(hold_key, fs)
@@ -309,8 +309,8 @@ def test_sta_holds_within_twice_its_moving_error_after_hard_stops():
 
 
 def _smoothed(x: np.ndarray, r: float) -> np.ndarray:
-    """The detector's low-pass of the measured stroke from README's words: x_bar += r (x -
-    x_bar) each sample, x_bar starting at the first sample."""
+    """The detector's low-pass of the measured stroke from the words of docs/beyond_the_paper.md:
+    x_bar += r (x - x_bar) each sample, x_bar starting at the first sample."""
     out, x_bar = np.empty(len(x)), float(x[0])
     for k, value in enumerate(x.tolist()):
         x_bar = (1.0 - r) * x_bar + r * value
@@ -320,11 +320,11 @@ def _smoothed(x: np.ndarray, r: float) -> np.ndarray:
 
 def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int, r: float
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rest detector written again from README's words, before each step: the count of
-    samples since x_bar (`_smoothed`) last moved by more than `travel` from where it last
-    moved, or turned (capped at the window), the way it last went (it turns once it is
-    back by more than `travel` from its extreme since the last turn) and where it last
-    turned (the anchor and the extreme start at the stroke's low end)."""
+    """The rest detector written again from the words of docs/beyond_the_paper.md, before each step:
+    the count of samples since x_bar (`_smoothed`) last moved by more than `travel` from where it
+    last moved, or turned (capped at the window), the way it last went (it turns once it is back by
+    more than `travel` from its extreme since the last turn) and where it last turned (the anchor
+    and the extreme start at the stroke's low end)."""
     anchor, count, heading, extreme, turn = low, 0, 0.0, low, low
     counts, headings, turns = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
     for k, value in enumerate(_smoothed(x, r).tolist()):
@@ -449,7 +449,7 @@ def _integer_model_run(key: str, estimator: str, words: dict[str, np.ndarray]
                                                 ("pressure", "hosm")])
 def test_float64_c_computes_the_variant(key, estimator):
     """The generated float64 C against the reference: per sample for STA (closed loop, its
-    decisions agree), by RMS for HOSM (README, "How the equivalence is checked")."""
+    decisions agree), by RMS for HOSM (docs/ci.md, "How the equivalence is checked")."""
     data = _scenario("trapezoid")
     lib = build(f"{_generated(key)}/float64", getattr(_config(key), estimator).name)
     out = lib.run(data.inputs())["force"]

@@ -379,7 +379,7 @@ def test_bad_testbench_options_are_refused_and_nothing_is_written(args, message,
     assert message in err and len(err.strip().splitlines()) == 1 and not out.exists()
 
 
-# --- README's CI job ------------------------------------------------------------------------
+# --- docs/ci.md's CI job ----------------------------------------------------------------------
 
 @pytest.mark.slow
 def test_the_readme_ci_job_runs_as_written(tmp_path, monkeypatch):
@@ -387,7 +387,7 @@ def test_the_readme_ci_job_runs_as_written(tmp_path, monkeypatch):
     own, a recording of it and the committed generated/; then again with one bit changed in
     the committed C, where it must fail."""
     _cmake()
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "ci.md").read_text()
     block = readme.split("<!-- ci-example: run by tests/test_verify.py -->\n```sh\n", 1)[1]
     script = tmp_path / "check-estimators.sh"
     script.write_text(block.split("```", 1)[0])

@@ -210,7 +210,7 @@ def testbench_vectors(model: StepModel, config: Config, st_type: StType
 
 
 #: LREAL: room for a PLC whose EXP and LN round differently from glibc's, which the HOSM
-#: loop amplifies (README, "Why HOSM is checked per step"): 1e-6 of each output's peak and
+#: loop amplifies (docs/ci.md, "How the equivalence is checked"): 1e-6 of each output's peak and
 #: 1e-6 relative on every sample, where the executor's LREAL stays within 1e-8 of the peak.
 LREAL_FRACTION = 1e-6
 #: REAL: how float32 moves the closed loop, measured in float64: PERTURBED_RUNS runs of the

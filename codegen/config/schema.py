@@ -1,8 +1,8 @@
 """The configuration schema: every key, its default (paper Table 1, docs/semantics.md), unit
 and rule.
 
-The schema is data, so that the defaults, the validation and the README's reference table all
-come from this one place.
+The schema is data, so that the defaults, the validation and the reference table of
+docs/configuration.md (codegen/config/reference_doc.py) all come from this one place.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ class Key:
     #: a magnitude that cannot be negative (a noise RMS): 0 or within the limits
     nonnegative: bool = False
     #: (smallest nonzero, largest) magnitude of a number, in the key's unit: what every
-    #: target computes without overflow, underflow or subnormals (README, "Configuration")
+    #: target computes without overflow, underflow or subnormals (docs/configuration.md)
     limits: tuple[float, float] | None = None
 
 
@@ -221,7 +221,8 @@ def _shown(value: Any) -> str:
 
 
 def allowed_magnitudes(spec: Key, markdown: bool = True) -> str:
-    """The limits of a key as README's table (markdown) and the refusal message say them."""
+    """The limits of a key as docs/configuration.md's table (markdown) and the refusal message
+    say them."""
     if spec.limits is None:
         return "-"
     low, high = spec.limits
@@ -235,7 +236,8 @@ def allowed_magnitudes(spec: Key, markdown: bool = True) -> str:
 
 
 def reference_table() -> str:
-    """The Markdown table of every key that README.md carries (a test keeps them equal)."""
+    """The Markdown table of every key that docs/configuration.md carries (a test keeps them
+    equal)."""
     rows = ["| key | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
     for section, keys in SCHEMA.items():
         for name, spec in keys.items():

@@ -90,9 +90,10 @@ def stroke_error_width(config: Config) -> float:
 
 def standstill_band(config: Config, estimator: str) -> float:
     """friction.standstill_band, else the derived band of `estimator` ("sta" or "hosm"): a
-    few of the velocity estimate's steps at rest, at most the Stribeck velocity V (README,
-    "The load at standstill"). Inside the band the Stribeck level is Fs, which a band beyond
-    V holds on real motion (STA at 500 Hz: 17 mm/s); the rest detector sees rest there."""
+    few of the velocity estimate's steps at rest, at most the Stribeck velocity V
+    (docs/beyond_the_paper.md, "The load at standstill"). Inside the band the Stribeck level
+    is Fs, which a band beyond V holds on real motion (STA at 500 Hz: 17 mm/s); the rest
+    detector sees rest there."""
     if config.standstill.band is not None:
         return config.standstill.band
     if estimator == "sta":
@@ -154,7 +155,7 @@ def rest_travel(config: Config) -> float:
 
 
 def rest_detector(config: Config) -> RestDetector:
-    """The rest detector of standstill = "hold" (README, "The load at standstill"): the travel
+    """The rest detector of standstill = "hold" (docs/beyond_the_paper.md): the travel
     `rest_travel`, the low-pass `stroke_smoothing`, and the window the samples in which a
     speed of the finer band of the two estimators covers the travel, so that motion faster
     than that band is never taken for rest (REST_WINDOW_BANDS times as many on a coarse
