@@ -146,10 +146,76 @@ def speed_tables(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def press_design_tables(section: dict[str, Any]) -> list[str]:
+    """Per stroke sensor grade: the paper's and the tuned design on the press's second job,
+    float64 (q31 within 1 % + 1 N of it, or said), the search's choices, tune's wall time."""
+    grades = [key for key in section if key.endswith("bit")]
+
+    def shown(grade: dict[str, Any], key: str) -> str:
+        figures = grade[key]
+        return f"{figures['rms']:.1f} N ({figures['percent_of_peak']:.3g} %)"
+
+    lines = ["RMS of F̂ − F on the second job (`examples/press/duty_cycle_b.toml`), float64:", "",
+             "| stroke sensor | paper STA | paper HOSM | tuned STA | tuned HOSM "
+             "| tuned holding STA / HOSM | q31 within 1 % + 1 N | search |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in grades:
+        grade = section[name]
+        holding = " / ".join(f"{grade[f'tuned/{e}/float64']['holding_rms']:.1f}"
+                             for e in ESTIMATORS)
+        within = all(grade[f"{d}/{e}/q31_within_1pc_1N"] for d in ("paper", "tuned")
+                     for e in ESTIMATORS)
+        lines.append(f"| {name[:-3]} bits | {shown(grade, 'paper/sta/float64')} "
+                     f"| {shown(grade, 'paper/hosm/float64')} "
+                     f"| {shown(grade, 'tuned/sta/float64')} "
+                     f"| {shown(grade, 'tuned/hosm/float64')} | {holding} N "
+                     f"| {'yes' if within else 'no'} | {grade['search_seconds']:.1f} s |")
+    wall = section["tune_wall_time"]
+    lines += ["", f"`smo-codegen tune --duty-cycle` on the press's cycle: {wall['seconds']:.1f} s "
+              f"of wall time ({wall['goal']} s: {'met' if wall['met'] else 'missed'}).", "",
+              "The search's choices per grade:", ""]
+    lines += figures_table({name: section[name]["chosen"] for name in grades})
+    return lines
+
+
+def cortex_m_tables(section: dict[str, Any]) -> list[str]:
+    """Per target, estimator and core: the cost figures, then each goal, then where the
+    instructions of q31 STA go on the M4F and the M0."""
+    if "skipped" in section:
+        return [f"Skipped: {section['skipped']}"]
+    lines = ["| target | estimator | core | instructions / step | q31 / float32 "
+             "| code -O2 (-Os) | state | stack | library routines linked |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    goals = ["| target | estimator | core | goal | measured | met |", "|---|---|---|---|---|---|"]
+    for key, row in section.items():
+        target, estimator, core = key.split("/")
+        ratio = row.get("q31_over_float32")
+        routines = ", ".join(f"`{r}`" for r in row["library_routines"]) or "none"
+        lines.append(f"| {target} | {ESTIMATORS[estimator]} | {core} "
+                     f"| {row['instructions_per_step']:.0f} "
+                     f"| {'–' if ratio is None else f'{ratio:.3g}'} "
+                     f"| {row['code_bytes']} B ({row['code_bytes_os']} B) "
+                     f"| {row['state_bytes']} B | {row['stack_bytes']} B | {routines} |")
+        for name, goal in row["goals"].items():
+            measured = row.get(name, "")
+            goals.append(f"| {target} | {ESTIMATORS[estimator]} | {core} | `{name}` "
+                         f"{goal['goal']} | {_number(measured) if measured != '' else '–'} "
+                         f"| {'yes' if goal['met'] else 'no'} |")
+    lines += ["", "Goals:", "", *goals]
+    for core in ("m4", "m0"):
+        row = section.get(f"q31/sta/{core}")
+        if row:
+            lines += ["", f"Instructions per step by function, q31 STA on the {core}:", "",
+                      *figures_table(row["instructions_per_step_by_function"])]
+    return lines
+
+
 #: Sections with a layout of their own: name: what prints the section's value.
 LAYOUTS: dict[str, Callable[[dict[str, Any]], list[str]]] = {
     "accuracy": accuracy_tables,
     "faults": faults_table,
+    "press_design": press_design_tables,
+    "cortex_m": cortex_m_tables,
 }
 
 
