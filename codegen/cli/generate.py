@@ -6,7 +6,6 @@ import argparse
 import sys
 from pathlib import Path
 
-from codegen.backends.c_common import regenerate_command
 from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
@@ -17,6 +16,7 @@ from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
 from codegen.quoting import shell_word
+from codegen.targets.c_common import regenerate_command
 from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
 
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
@@ -94,7 +94,7 @@ def _paper_scenarios_fit(config: Config) -> bool:
     the declared input ranges; when not, the column would be the hull of clamped inputs and
     says "-" instead, and one note on stderr says why."""
     from codegen.verify.recordings import outside_ranges  # the simulated world, on demand
-    from firmware_sim.scenarios import PAPER_SCENARIOS
+    from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
     for name, make in PAPER_SCENARIOS.items():
         problem = outside_ranges(config, make(config, duration=SIMULATED_SECONDS))
