@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from codegen.config.actuator import chattering
+from codegen.config.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.config.names import check_name, check_pair
 from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
-from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.errors import UserError
 from codegen.output import open_regular
 
@@ -172,7 +173,7 @@ class Ranges:
 
 
 @dataclass(frozen=True)
-class Provenance:
+class Invocation:
     """How the generated files were asked for: what the preamble's regenerate command repeats
     (`codegen.targets.c_common.regenerate_command`). Not a value the code depends on, so not
     in the digest."""
@@ -199,7 +200,7 @@ class Config:
     tune: TuneConfig
     source: str
     standstill: StandstillConfig = StandstillConfig("paper", None)
-    provenance: Provenance = Provenance()
+    invocation: Invocation = Invocation()
     sensors: SensorConfig = SensorConfig()
     accuracy: AccuracyConfig = AccuracyConfig()
 
@@ -211,7 +212,7 @@ class Config:
         """A short hash of the values the generated code depends on (not the design data of
         [actuator] and [tune]): the same values give the same generated files."""
         values = {k: v for k, v in asdict(self).items()
-                  if k not in ("source", "actuator", "tune", "provenance", "accuracy")}
+                  if k not in ("source", "actuator", "tune", "invocation", "accuracy")}
         # The variants enter only when switched on: the paper's configuration keeps the
         # digest, and so the generated files, that it had before they existed. The sensors
         # enter the code only through the standstill rule's derived band and travel.
@@ -237,7 +238,7 @@ def load_config(path: str | Path | None = None) -> Config:
     except UnicodeDecodeError:
         raise UserError(f"{path}: not UTF-8 text; a TOML file is needed") from None
     config = config_from_dict(read_toml(text, str(path)), source=path.name)
-    return replace(config, provenance=Provenance(path=given))
+    return replace(config, invocation=Invocation(path=given))
 
 
 def read_toml(text: str, source: str) -> dict[str, Any]:
@@ -454,8 +455,6 @@ def _resolve_ranges(values: dict[str, Any], order: int, actuator: ActuatorConfig
     needed = order - 3
     derivatives = values["derivatives"]
     if derivatives is None:
-        from codegen.design.actuator import chattering  # design imports config: not at the top
-
         mu = chattering(actuator).mu
         bound = max(abs(b) for b in values["a"])
         derivatives = []
