@@ -12,8 +12,10 @@ from tests.test_compile import STRICT
 from tests.test_docs import first_table, links_resolve
 
 README = (ROOT / "README.md").read_text()
-#: a word of 7 to 40 hex digits with both a digit and a letter: what a commit hash looks like
-HASH = re.compile(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b")
+#: what a commit hash looks like: a word of 7 to 40 hex digits with both a digit and a letter,
+#: or one of digits alone after a word of git's (commit 1078690)
+HASH = re.compile(r"\b(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}\b"
+                  r"|\b(?:commit|checkout|show|revert|cherry-pick)\s+`?[0-9]{7,40}\b")
 
 
 def test_readme_is_at_most_300_lines():
@@ -23,7 +25,9 @@ def test_readme_is_at_most_300_lines():
 def test_readme_names_no_commit():
     """A commit belongs in the header of a measured page of docs/results/, not in README."""
     assert not HASH.findall(README)
-    assert HASH.findall("measured at 1078690 and b7169e2"), "the check must catch a hash"
+    for hashed in ("see b7169e2", "on commit 1078690", "git checkout `1078690`"):
+        assert HASH.search(hashed), f"the check must catch {hashed!r}"
+    assert not HASH.search("8775 rad/s, 1069 tests, 2.71e+07 samples/s, 10000000 steps")
 
 
 def test_firmware_example_compiles_against_generated_float32(tmp_path):
