@@ -175,12 +175,12 @@ def filter_memory(filters: list[LinearFilter]) -> int:
 
 
 def convergence_flag(blk: Block, e: sp.Expr, bound: float, window: int,
-                     presliding: sp.Expr | None = None) -> StatusFlag:
+                     slid: sp.Basic | None = None) -> StatusFlag:
     """The counter of samples since |e| last exceeded `bound`, and the flag set until it
-    reaches `window` (also during the first `window` samples). With `presliding` (the
-    friction machine's p of this step), the flag also stays set after |e| exceeded the
-    bound until |p| has reached 1: until then the friction's presliding state z still
-    depends on the motion the differentiator did not follow (z = d from |p| >= 1 on)."""
+    reaches `window` (also during the first `window` samples). With `slid` (the friction
+    machine's |p| >= 1 before this step and no reversal in it), the flag also stays set
+    after |e| exceeded the bound until `slid`: until then the friction's presliding state z
+    still depends on the motion the differentiator did not follow (z = d from |p| >= 1 on)."""
     limit = blk.parameter("conv_bound", bound)
     width = blk.parameter("conv_window", float(window))
     far = sp.Abs(e) > limit
@@ -191,11 +191,11 @@ def convergence_flag(blk: Block, e: sp.Expr, bound: float, window: int,
     blk.updates[count] = count_new
     invalid = count_new < width
     memory = ""
-    if presliding is not None:
+    if slid is not None:
         taint = blk.state("conv_taint", 0, "1 from |e| out of bound until the friction's "
                           "presliding |p| reaches 1", (0.0, 1.0), "0 or 1")
         taint_new = blk.define("conv_taint_new", sp.Piecewise(
-            (1, far), (0, sp.Abs(presliding) >= 1), (taint, True)))
+            (1, far), (0, slid), (taint, True)))
         blk.updates[taint] = taint_new
         invalid = sp.Or(invalid, taint_new > 0)
         memory = ", or since then the friction has not slid a presliding distance 1/s"

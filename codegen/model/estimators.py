@@ -295,10 +295,13 @@ def _at_equilibrium(model: Block) -> None:
 def _monitor(config: Config, model: Block, estimator: str) -> StatusFlag:
     """NOT_CONVERGED from the differentiator's output error e (`codegen.model.convergence`)."""
     window = filter_memory([s for s in model.steps if isinstance(s, LinearFilter)])
-    presliding = signal("fr_p_new")
-    defined = any(getattr(s, "symbol", None) == presliding for s in model.steps)
+    # the presliding coordinate before this step (the state), while no reversal restarts it:
+    # a sample later than p_new, and the friction's own arithmetic stays as it was
+    presliding = signal("fr_p")
+    defined = any(s.symbol == presliding for s in model.states)
+    slid = sp.And(sp.Abs(presliding) >= 1, sp.Eq(signal("fr_d"), signal("fr_d_new")))
     return convergence_flag(model, signal("e"), error_bound(config, estimator), window,
-                            presliding if defined else None)
+                            slid if defined else None)
 
 
 def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,

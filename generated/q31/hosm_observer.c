@@ -107,125 +107,129 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q51 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, z2_hat, 32u, SMO_ROUND_NEAREST);
     const int32_t fr_p_new = q51 + q49;
     const int32_t t8 = smo_abs(fr_p_new);
-    const bool t9 = t8 >= 16777216; /* t8 >= 1 in s32.24 */
     const int32_t q54 = -fr_z_r_new;
     const int32_t q55 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
     const int32_t q56 = smo_requant(q54, 1, SMO_ROUND_NEAREST);
     const int32_t q57 = q55 + q56;
     const bool q59 = t8 <= 0; /* t8 <= 0 in s32.24 */
-    const int32_t q61 = smo_clamp(t8, 1, 1261409282); /* clamped to [5.96046448e-08, 75.1858522] in s32.24 */
-    const int32_t q62 = smo_ln(q61, 24u);
-    const int32_t q63 = -q62;
-    const int32_t q65 = 67108864 /* 1, s32.26 */ + q63;
-    const int32_t q66 = smo_mul(q61, q65, 32u, SMO_ROUND_NEAREST);
-    const int32_t q67 = smo_requant(q66, -5, SMO_ROUND_NEAREST);
-    const int32_t q68 = t9 ? 8388608 /* 1, s32.23 */ : q67;
-    const int32_t q69 = q59 ? 0 /* 0, s32.23 */ : q68;
-    const int32_t q70 = smo_mul(q57, q69, 32u, SMO_ROUND_NEAREST);
-    const int32_t q71 = smo_requant(fr_z_r_new, 10, SMO_ROUND_NEAREST);
-    const int32_t fr_z = q71 + q70;
-    const int32_t q74 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q79 = smo_mul(-16384000 /* -1/fr_dt = -2000 1/s, s32.13 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_zdot = q74 + q79;
-    const int32_t t10 = smo_abs(z2_hat);
-    const bool q85 = t10 > 103079215; /* t10 > 0.0959999999 in s32.30 */
-    const int32_t q86 = smo_clamp(t10, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q87 = smo_sqrt(q86, 32u, SMO_ROUND_NEAREST);
-    const int32_t q88 = smo_mul(q86, q87, 25u, SMO_ROUND_NEAREST);
-    const int32_t q89 = q85 ? 2044027307 /* 0.0297445121, s32.36 */ : q88;
-    const int32_t q92 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q89, 32u, SMO_ROUND_NEAREST);
-    const int32_t q93 = smo_exp(q92, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q94 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q93, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q94;
+    const bool q61 = t8 >= 16777216; /* t8 >= 1 in s32.24 */
+    const int32_t q62 = smo_clamp(t8, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    const int32_t q63 = smo_ln(q62, 24u);
+    const int32_t q64 = -q63;
+    const int32_t q66 = 67108864 /* 1, s32.26 */ + q64;
+    const int32_t q67 = smo_mul(q62, q66, 24u, SMO_ROUND_NEAREST);
+    const int32_t q68 = smo_requant(q67, -4, SMO_ROUND_NEAREST);
+    const int32_t q69 = q61 ? 1073741824 /* 1, s32.30 */ : q68;
+    const int32_t q70 = q59 ? 0 /* 0, s32.30 */ : q69;
+    const int32_t q71 = smo_mul(q57, q70, 32u, SMO_ROUND_NEAREST);
+    const int32_t q72 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
+    const int32_t fr_z = q72 + q71;
+    const int32_t q75 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
+    const int32_t q78 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
+    const int32_t fr_zdot = q75 + q78;
+    const int32_t t9 = smo_abs(z2_hat);
+    const bool q84 = t9 > 103079215; /* t9 > 0.0959999999 in s32.30 */
+    const int32_t q85 = smo_clamp(t9, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
+    const int32_t q86 = smo_sqrt(q85, 32u, SMO_ROUND_NEAREST);
+    const int32_t q87 = smo_mul(q85, q86, 25u, SMO_ROUND_NEAREST);
+    const int32_t q88 = q84 ? 2044027307 /* 0.0297445121, s32.36 */ : q87;
+    const int32_t q91 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q88, 32u, SMO_ROUND_NEAREST);
+    const int32_t q92 = smo_exp(q91, 23u, 30u, SMO_ROUND_NEAREST);
+    const int32_t q93 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q92, 32u, SMO_ROUND_NEAREST);
+    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q93;
     const int32_t fr_f = s->fr_f;
-    const int32_t q97 = -fr_f;
-    const int32_t q102 = smo_requant(q97, 4, SMO_ROUND_NEAREST);
+    const int32_t q96 = -fr_f;
+    const int32_t q101 = smo_requant(q96, 4, SMO_ROUND_NEAREST);
     const int32_t z3_hat = s->z3_hat;
-    const int32_t q104 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, z3_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q105 = u + q102;
-    const int32_t force_bar_in = q105 + q104;
+    const int32_t q103 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, z3_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q104 = u + q101;
+    const int32_t force_bar_in = q104 + q103;
     const int32_t force_bar_y1 = s->force_bar_y1;
-    const int32_t q112 = smo_mul(2076437026 /* -force_bar_a1 = 1.93383268, s32.30 */, force_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q111 = smo_mul(2076437026 /* -force_bar_a1 = 1.93383268, s32.30 */, force_bar_y1, 32u, SMO_ROUND_NEAREST);
     const int32_t force_bar_w2 = s->force_bar_w2;
-    const int32_t q122 = smo_mul(1535783 /* force_bar_b2 = 0.00143030981, s32.30 */, force_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q124 = smo_mul(7517581 /* force_bar_b0 = 0.00350064622, s32.31 */, force_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q121 = smo_mul(1535783 /* force_bar_b2 = 0.00143030981, s32.30 */, force_bar_w2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q123 = smo_mul(7517581 /* force_bar_b0 = 0.00350064622, s32.31 */, force_bar_in, 32u, SMO_ROUND_NEAREST);
     const int32_t force_bar_w1 = s->force_bar_w1;
-    const int32_t q126 = smo_mul(-3015732 /* force_bar_b1 = -0.00280861935, s32.30 */, force_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q125 = smo_mul(-3015732 /* force_bar_b1 = -0.00280861935, s32.30 */, force_bar_w1, 32u, SMO_ROUND_NEAREST);
     const int32_t force_bar_y2 = s->force_bar_y2;
-    const int32_t q128 = smo_mul(-1004974044 /* -force_bar_a2 = -0.935955014, s32.30 */, force_bar_y2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q129 = q122 + q124;
-    const int32_t q130 = q129 + q112;
-    const int32_t q131 = q130 + q126;
-    const int32_t force_bar = q131 + q128;
-    const bool t11 = t3 > 29446; /* t3 > 6.85593113e-06 in s32.32 (conv_bound = 6.85598844e-06) */
+    const int32_t q127 = smo_mul(-1004974044 /* -force_bar_a2 = -0.935955014, s32.30 */, force_bar_y2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q128 = q121 + q123;
+    const int32_t q129 = q128 + q111;
+    const int32_t q130 = q129 + q125;
+    const int32_t force_bar = q130 + q127;
+    const bool t10 = t3 > 29446; /* t3 > 6.85593113e-06 in s32.32 (conv_bound = 6.85598844e-06) */
     const int32_t conv_count = s->conv_count;
-    const bool q135 = conv_count >= 1216348160; /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
-    const int32_t q136 = smo_clamp(conv_count, -1196032, 1216348159); /* clamped to [-0.142578125, 145] in s32.23 */
-    const int32_t q138 = 8388608 /* 1, s32.23 */ + q136;
-    const int32_t q139 = q135 ? 1224736768 /* conv_window = 146, s32.23 */ : q138;
-    const int32_t conv_count_new = t11 ? 0 /* 0, s32.23 */ : q139;
+    const bool q134 = conv_count >= 1216348160; /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
+    const int32_t q135 = smo_clamp(conv_count, -1196032, 1216348159); /* clamped to [-0.142578125, 145] in s32.23 */
+    const int32_t q137 = 8388608 /* 1, s32.23 */ + q135;
+    const int32_t q138 = q134 ? 1224736768 /* conv_window = 146, s32.23 */ : q137;
+    const int32_t conv_count_new = t10 ? 0 /* 0, s32.23 */ : q138;
+    const bool q142 = fr_d == fr_d_new;
+    const int32_t q143 = smo_abs(fr_p);
+    const bool q144 = q143 >= 16777216; /* q143 >= 1 in s32.24 */
+    const bool q145 = q142 && q144;
     const int32_t conv_taint = s->conv_taint;
-    const int32_t q143 = t9 ? 0 /* 0, s32.30 */ : conv_taint;
-    const int32_t conv_taint_new = t11 ? 1073741824 /* 1, s32.30 */ : q143;
-    const int32_t q145 = smo_requant(force_bar, -1, SMO_ROUND_NEAREST);
-    const bool q146 = t0 || t1 || t2 || q12 || q7 || q2;
-    const bool q147 = conv_count_new < 1224736768; /* conv_count_new < 146 in s32.23 (conv_window = 146) */
-    const bool q148 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
-    const bool q149 = q147 || q148;
-    const int32_t q154 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj1, 32u, SMO_ROUND_NEAREST);
-    const int32_t q156 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, z2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q157 = z1_hat + q154;
-    const int32_t q158 = q157 + q156;
-    const int32_t q159 = smo_store(q158, 0, -538443777, 1612185601, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125366211, 0.375366211] in s32.32 */
-    const int32_t q163 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, inj2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q165 = smo_mul(17179869 /* Ts = 0.0005 s, s32.35 */, z3_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q166 = z2_hat + q163;
-    const int32_t q167 = q166 + q165;
-    const int32_t q168 = smo_store(q167, 0, -1612186480, 1612186480, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50146566, 1.50146566] in s32.30 */
-    const int32_t q171 = smo_requant(z3_hat, 1, SMO_ROUND_NEAREST);
-    const int32_t q173 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj3, 32u, SMO_ROUND_NEAREST);
+    const int32_t q146 = q145 ? 0 /* 0, s32.30 */ : conv_taint;
+    const int32_t conv_taint_new = t10 ? 1073741824 /* 1, s32.30 */ : q146;
+    const int32_t q148 = smo_requant(force_bar, -1, SMO_ROUND_NEAREST);
+    const bool q149 = t0 || t1 || t2 || q12 || q7 || q2;
+    const bool q150 = conv_count_new < 1224736768; /* conv_count_new < 146 in s32.23 (conv_window = 146) */
+    const bool q151 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
+    const bool q152 = q150 || q151;
+    const int32_t q157 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q159 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, z2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q160 = z1_hat + q157;
+    const int32_t q161 = q160 + q159;
+    const int32_t q162 = smo_store(q161, 0, -538443777, 1612185601, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125366211, 0.375366211] in s32.32 */
+    const int32_t q166 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, inj2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q168 = smo_mul(17179869 /* Ts = 0.0005 s, s32.35 */, z3_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q169 = z2_hat + q166;
+    const int32_t q170 = q169 + q168;
+    const int32_t q171 = smo_store(q170, 0, -1612186480, 1612186480, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50146566, 1.50146566] in s32.30 */
+    const int32_t q174 = smo_requant(z3_hat, 1, SMO_ROUND_NEAREST);
+    const int32_t q176 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj3, 32u, SMO_ROUND_NEAREST);
     const int32_t z4_hat = s->z4_hat;
-    const int32_t q175 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, z4_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q176 = q171 + q173;
-    const int32_t q177 = q176 + q175;
-    const int32_t q178 = smo_store(q177, -1, -2015382201, 2015382201, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-15.0157675, 15.0157675] in s32.27 */
-    const int32_t q181 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, inj4, 32u, SMO_ROUND_NEAREST);
-    const int32_t q182 = z4_hat + q181;
-    const int32_t q183 = smo_store(q182, 0, -1583817011, 1583817011, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1510.44561, 1510.44561] in s32.20 */
-    const int32_t q187 = smo_mul(1288490189 /* alpha*fr_dt/tau = 0.3 N*s, s32.32 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q191 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q194 = smo_mul(286720 /* fr_dt*sigma/tau = 35 N*s/m, s32.13 */, z2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q196 = smo_mul(30198989 /* 1 - fr_dt/tau = 0.9, s32.25 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q197 = smo_mul(q191, fr_z, 32u, SMO_ROUND_NEAREST);
-    const int32_t q198 = q194 + q187;
-    const int32_t q199 = q198 + q196;
-    const int32_t q200 = q199 + q197;
-    const int32_t q201 = smo_store(q200, -7, -1360408778, 1360408778, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5189.54765, 5189.54765] in s32.18 */
-    const int32_t q202 = smo_store(fr_z, -10, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q203 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0732422, 75.0732422] in s32.24 */
-    const int32_t q204 = smo_requant(force_bar_in, -1, SMO_ROUND_NEAREST);
-    const int32_t q205 = smo_store(force_bar, -2, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-27074.7056, 40562.2056] in s32.15 */
-    out->force = q145;
+    const int32_t q178 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, z4_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q179 = q174 + q176;
+    const int32_t q180 = q179 + q178;
+    const int32_t q181 = smo_store(q180, -1, -2015382201, 2015382201, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-15.0157675, 15.0157675] in s32.27 */
+    const int32_t q184 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, inj4, 32u, SMO_ROUND_NEAREST);
+    const int32_t q185 = z4_hat + q184;
+    const int32_t q186 = smo_store(q185, 0, -1583817011, 1583817011, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1510.44561, 1510.44561] in s32.20 */
+    const int32_t q192 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
+    const int32_t q194 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
+    const int32_t q197 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, z2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q199 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
+    const int32_t q200 = smo_mul(q194, fr_z, 33u, SMO_ROUND_NEAREST);
+    const int32_t q201 = q197 + q199;
+    const int32_t q202 = q201 + q192;
+    const int32_t q203 = q202 + q200;
+    const int32_t q204 = smo_store(q203, -1, -1360408778, 1360408778, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5189.54765, 5189.54765] in s32.18 */
+    const int32_t q205 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q206 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0732422, 75.0732422] in s32.24 */
+    const int32_t q207 = smo_requant(force_bar_in, -1, SMO_ROUND_NEAREST);
+    const int32_t q208 = smo_store(force_bar, -2, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-27074.7056, 40562.2056] in s32.15 */
+    out->force = q148;
     out->velocity = z2_hat;
     out->acceleration = z3_hat;
     out->friction = fr_f;
-    if (q146) { status |= HOSM_OBSERVER_STATUS_INPUT_CLAMPED; }
-    if (q149) { status |= HOSM_OBSERVER_STATUS_NOT_CONVERGED; }
+    if (q149) { status |= HOSM_OBSERVER_STATUS_INPUT_CLAMPED; }
+    if (q152) { status |= HOSM_OBSERVER_STATUS_NOT_CONVERGED; }
     out->status = status;
-    s->z1_hat = q159;
-    s->z2_hat = q168;
-    s->z3_hat = q178;
-    s->z4_hat = q183;
-    s->fr_f = q201;
-    s->fr_z_prev = q202;
+    s->z1_hat = q162;
+    s->z2_hat = q171;
+    s->z3_hat = q181;
+    s->z4_hat = q186;
+    s->fr_f = q204;
+    s->fr_z_prev = q205;
     s->fr_z_r = fr_z_r_new;
     s->fr_d = fr_d_new;
-    s->fr_p = q203;
+    s->fr_p = q206;
     s->conv_count = conv_count_new;
     s->conv_taint = conv_taint_new;
-    s->force_bar_w1 = q204;
+    s->force_bar_w1 = q207;
     s->force_bar_w2 = force_bar_w1;
-    s->force_bar_y1 = q205;
+    s->force_bar_y1 = q208;
     s->force_bar_y2 = force_bar_y1;
 }
 

@@ -57,8 +57,8 @@ extern "C" {
 #define HOSM_OBSERVER_Z2_HAT_FRAC_BITS 30 /* state z2_hat: s32.30, range [-1.50147, 1.50147], LSB 9.31e-10, from envelope of d^1x/dt^1 + 50% + chattering 8.19e-07; one-step error <= 1.55e-06 */
 #define HOSM_OBSERVER_Z3_HAT_FRAC_BITS 27 /* state z3_hat: s32.27, range [-15.0158, 15.0158], LSB 7.45e-09, from envelope of d^2x/dt^2 + 50% + chattering 0.00112; one-step error <= 0.00154 */
 #define HOSM_OBSERVER_Z4_HAT_FRAC_BITS 20 /* state z4_hat: s32.20, range [-1510.45, 1510.45], LSB 9.54e-07, from envelope of d^3x/dt^3 + 50% + chattering 0.572; one-step error <= 9.82e-07 */
-#define HOSM_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5189.55, 5189.55], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.0107 */
-#define HOSM_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 8.95e-06 */
+#define HOSM_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5189.55, 5189.55], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.00143 */
+#define HOSM_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 2.18e-06 */
 #define HOSM_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 4.66e-10 */
 #define HOSM_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from direction in {-1, 0, 1}; one-step error <= 4.66e-10 */
 #define HOSM_OBSERVER_FR_P_FRAC_BITS 24 /* state fr_p: s32.24, range [-75.0732, 75.0732], LSB 5.96e-08, from s times the travel between reversals; one-step error <= 6.41e-08 */

@@ -71,114 +71,118 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q37 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, x2_hat, 32u, SMO_ROUND_NEAREST);
     const int32_t fr_p_new = q37 + q35;
     const int32_t t4 = smo_abs(fr_p_new);
-    const bool t5 = t4 >= 16777216; /* t4 >= 1 in s32.24 */
     const int32_t q40 = -fr_z_r_new;
     const int32_t q41 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
     const int32_t q42 = smo_requant(q40, 1, SMO_ROUND_NEAREST);
     const int32_t q43 = q41 + q42;
     const bool q45 = t4 <= 0; /* t4 <= 0 in s32.24 */
-    const int32_t q47 = smo_clamp(t4, 1, 1261420137); /* clamped to [5.96046448e-08, 75.1864992] in s32.24 */
-    const int32_t q48 = smo_ln(q47, 24u);
-    const int32_t q49 = -q48;
-    const int32_t q51 = 67108864 /* 1, s32.26 */ + q49;
-    const int32_t q52 = smo_mul(q47, q51, 32u, SMO_ROUND_NEAREST);
-    const int32_t q53 = smo_requant(q52, -5, SMO_ROUND_NEAREST);
-    const int32_t q54 = t5 ? 8388608 /* 1, s32.23 */ : q53;
-    const int32_t q55 = q45 ? 0 /* 0, s32.23 */ : q54;
-    const int32_t q56 = smo_mul(q43, q55, 32u, SMO_ROUND_NEAREST);
-    const int32_t q57 = smo_requant(fr_z_r_new, 10, SMO_ROUND_NEAREST);
-    const int32_t fr_z = q57 + q56;
-    const int32_t q60 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q65 = smo_mul(-16384000 /* -1/fr_dt = -2000 1/s, s32.13 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_zdot = q60 + q65;
-    const int32_t t6 = smo_abs(x2_hat);
-    const bool q71 = t6 > 103079215; /* t6 > 0.0959999999 in s32.30 */
-    const int32_t q72 = smo_clamp(t6, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q73 = smo_sqrt(q72, 32u, SMO_ROUND_NEAREST);
-    const int32_t q74 = smo_mul(q72, q73, 25u, SMO_ROUND_NEAREST);
-    const int32_t q75 = q71 ? 2044027307 /* 0.0297445121, s32.36 */ : q74;
-    const int32_t q78 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q75, 32u, SMO_ROUND_NEAREST);
-    const int32_t q79 = smo_exp(q78, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q80 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q79, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q80;
+    const bool q47 = t4 >= 16777216; /* t4 >= 1 in s32.24 */
+    const int32_t q48 = smo_clamp(t4, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    const int32_t q49 = smo_ln(q48, 24u);
+    const int32_t q50 = -q49;
+    const int32_t q52 = 67108864 /* 1, s32.26 */ + q50;
+    const int32_t q53 = smo_mul(q48, q52, 24u, SMO_ROUND_NEAREST);
+    const int32_t q54 = smo_requant(q53, -4, SMO_ROUND_NEAREST);
+    const int32_t q55 = q47 ? 1073741824 /* 1, s32.30 */ : q54;
+    const int32_t q56 = q45 ? 0 /* 0, s32.30 */ : q55;
+    const int32_t q57 = smo_mul(q43, q56, 32u, SMO_ROUND_NEAREST);
+    const int32_t q58 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
+    const int32_t fr_z = q58 + q57;
+    const int32_t q61 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
+    const int32_t q64 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
+    const int32_t fr_zdot = q61 + q64;
+    const int32_t t5 = smo_abs(x2_hat);
+    const bool q70 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
+    const int32_t q71 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
+    const int32_t q72 = smo_sqrt(q71, 32u, SMO_ROUND_NEAREST);
+    const int32_t q73 = smo_mul(q71, q72, 25u, SMO_ROUND_NEAREST);
+    const int32_t q74 = q70 ? 2044027307 /* 0.0297445121, s32.36 */ : q73;
+    const int32_t q77 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q74, 32u, SMO_ROUND_NEAREST);
+    const int32_t q78 = smo_exp(q77, 23u, 30u, SMO_ROUND_NEAREST);
+    const int32_t q79 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q78, 32u, SMO_ROUND_NEAREST);
+    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q79;
     const int32_t chi_bar_in = smo_mul(1830729810 /* k2 = 3.41 m/s^2, s32.29 */, sg, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_y1 = s->chi_bar_y1;
-    const int32_t q90 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q89 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_w2 = s->chi_bar_w2;
-    const int32_t q100 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q102 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q99 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q101 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_w1 = s->chi_bar_w1;
-    const int32_t q104 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q103 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_y2 = s->chi_bar_y2;
-    const int32_t q106 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q107 = q100 + q102;
-    const int32_t q108 = q107 + q90;
-    const int32_t q109 = q108 + q104;
-    const int32_t chi_bar = q109 + q106;
-    const int32_t t7 = smo_abs(e);
-    const bool t8 = t7 > 34551; /* t7 > 8.04453157e-06 in s32.32 (conv_bound = 8.04461308e-06) */
+    const int32_t q105 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q106 = q99 + q101;
+    const int32_t q107 = q106 + q89;
+    const int32_t q108 = q107 + q103;
+    const int32_t chi_bar = q108 + q105;
+    const int32_t t6 = smo_abs(e);
+    const bool t7 = t6 > 34551; /* t6 > 8.04453157e-06 in s32.32 (conv_bound = 8.04461308e-06) */
     const int32_t conv_count = s->conv_count;
-    const bool q114 = conv_count >= 1216348160; /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
-    const int32_t q115 = smo_clamp(conv_count, -1196032, 1216348159); /* clamped to [-0.142578125, 145] in s32.23 */
-    const int32_t q117 = 8388608 /* 1, s32.23 */ + q115;
-    const int32_t q118 = q114 ? 1224736768 /* conv_window = 146, s32.23 */ : q117;
-    const int32_t conv_count_new = t8 ? 0 /* 0, s32.23 */ : q118;
+    const bool q113 = conv_count >= 1216348160; /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
+    const int32_t q114 = smo_clamp(conv_count, -1196032, 1216348159); /* clamped to [-0.142578125, 145] in s32.23 */
+    const int32_t q116 = 8388608 /* 1, s32.23 */ + q114;
+    const int32_t q117 = q113 ? 1224736768 /* conv_window = 146, s32.23 */ : q116;
+    const int32_t conv_count_new = t7 ? 0 /* 0, s32.23 */ : q117;
+    const bool q121 = fr_d == fr_d_new;
+    const int32_t q122 = smo_abs(fr_p);
+    const bool q123 = q122 >= 16777216; /* q122 >= 1 in s32.24 */
+    const bool q124 = q121 && q123;
     const int32_t conv_taint = s->conv_taint;
-    const int32_t q122 = t5 ? 0 /* 0, s32.30 */ : conv_taint;
-    const int32_t conv_taint_new = t8 ? 1073741824 /* 1, s32.30 */ : q122;
+    const int32_t q125 = q124 ? 0 /* 0, s32.30 */ : conv_taint;
+    const int32_t conv_taint_new = t7 ? 1073741824 /* 1, s32.30 */ : q125;
     const int32_t fr_f = s->fr_f;
-    const int32_t q124 = -fr_f;
-    const int32_t q129 = smo_requant(q124, 4, SMO_ROUND_NEAREST);
-    const int32_t q131 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, SMO_ROUND_NEAREST);
-    const int32_t q132 = u + q129;
-    const int32_t q133 = q132 + q131;
-    const int32_t q134 = smo_requant(q133, -1, SMO_ROUND_NEAREST);
-    const bool q135 = t0 || t1 || t2 || q12 || q7 || q2;
-    const bool q136 = conv_count_new < 1224736768; /* conv_count_new < 146 in s32.23 (conv_window = 146) */
-    const bool q137 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
-    const bool q138 = q136 || q137;
-    const int32_t q142 = smo_sqrt(t7, 30u, SMO_ROUND_NEAREST);
-    const int32_t q143 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q146 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q147 = smo_mul(q143, q142, 37u, SMO_ROUND_NEAREST);
-    const int32_t q148 = x1_hat + q146;
-    const int32_t q149 = q148 + q147;
-    const int32_t q150 = smo_store(q149, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
-    const int32_t q154 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q155 = x2_hat + q154;
-    const int32_t q156 = smo_store(q155, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
-    const int32_t q160 = smo_mul(1288490189 /* alpha*fr_dt/tau = 0.3 N*s, s32.32 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q164 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q167 = smo_mul(286720 /* fr_dt*sigma/tau = 35 N*s/m, s32.13 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q169 = smo_mul(30198989 /* 1 - fr_dt/tau = 0.9, s32.25 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q170 = smo_mul(q164, fr_z, 32u, SMO_ROUND_NEAREST);
-    const int32_t q171 = q167 + q160;
-    const int32_t q172 = q171 + q169;
-    const int32_t q173 = q172 + q170;
-    const int32_t q174 = smo_store(q173, -7, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
-    const int32_t q175 = smo_store(fr_z, -10, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q176 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
-    const int32_t q177 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
-    const int32_t q178 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
-    out->force = q134;
+    const int32_t q127 = -fr_f;
+    const int32_t q132 = smo_requant(q127, 4, SMO_ROUND_NEAREST);
+    const int32_t q134 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, SMO_ROUND_NEAREST);
+    const int32_t q135 = u + q132;
+    const int32_t q136 = q135 + q134;
+    const int32_t q137 = smo_requant(q136, -1, SMO_ROUND_NEAREST);
+    const bool q138 = t0 || t1 || t2 || q12 || q7 || q2;
+    const bool q139 = conv_count_new < 1224736768; /* conv_count_new < 146 in s32.23 (conv_window = 146) */
+    const bool q140 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
+    const bool q141 = q139 || q140;
+    const int32_t q145 = smo_sqrt(t6, 30u, SMO_ROUND_NEAREST);
+    const int32_t q146 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u, SMO_ROUND_NEAREST);
+    const int32_t q149 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q150 = smo_mul(q146, q145, 37u, SMO_ROUND_NEAREST);
+    const int32_t q151 = x1_hat + q149;
+    const int32_t q152 = q151 + q150;
+    const int32_t q153 = smo_store(q152, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
+    const int32_t q157 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
+    const int32_t q158 = x2_hat + q157;
+    const int32_t q159 = smo_store(q158, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
+    const int32_t q165 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
+    const int32_t q167 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
+    const int32_t q170 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q172 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
+    const int32_t q173 = smo_mul(q167, fr_z, 33u, SMO_ROUND_NEAREST);
+    const int32_t q174 = q170 + q172;
+    const int32_t q175 = q174 + q165;
+    const int32_t q176 = q175 + q173;
+    const int32_t q177 = smo_store(q176, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
+    const int32_t q178 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q179 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
+    const int32_t q180 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
+    const int32_t q181 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
+    out->force = q137;
     out->velocity = x2_hat;
     out->acceleration = chi_bar;
     out->friction = fr_f;
-    if (q135) { status |= STA_OBSERVER_STATUS_INPUT_CLAMPED; }
-    if (q138) { status |= STA_OBSERVER_STATUS_NOT_CONVERGED; }
+    if (q138) { status |= STA_OBSERVER_STATUS_INPUT_CLAMPED; }
+    if (q141) { status |= STA_OBSERVER_STATUS_NOT_CONVERGED; }
     out->status = status;
-    s->x1_hat = q150;
-    s->x2_hat = q156;
-    s->fr_f = q174;
-    s->fr_z_prev = q175;
+    s->x1_hat = q153;
+    s->x2_hat = q159;
+    s->fr_f = q177;
+    s->fr_z_prev = q178;
     s->fr_z_r = fr_z_r_new;
     s->fr_d = fr_d_new;
-    s->fr_p = q176;
+    s->fr_p = q179;
     s->conv_count = conv_count_new;
     s->conv_taint = conv_taint_new;
-    s->chi_bar_w1 = q177;
+    s->chi_bar_w1 = q180;
     s->chi_bar_w2 = chi_bar_w1;
-    s->chi_bar_y1 = q178;
+    s->chi_bar_y1 = q181;
     s->chi_bar_y2 = chi_bar_y1;
 }
 

@@ -52,8 +52,8 @@ extern "C" {
 #define STA_OBSERVER_FRICTION_FRAC_BITS 18 /* output friction: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from state fr_f; one-step error <= 1.91e-06 */
 #define STA_OBSERVER_X1_HAT_FRAC_BITS 32 /* state x1_hat: s32.32, range [-0.125368, 0.375368], LSB 2.33e-10, from envelope of d^0x/dt^0 + 50% + chattering 1.73e-06; one-step error <= 2.9e-08 */
 #define STA_OBSERVER_X2_HAT_FRAC_BITS 30 /* state x2_hat: s32.30, range [-1.50317, 1.50317], LSB 9.31e-10, from envelope of d^1x/dt^1 + 50% + chattering 0.00171; one-step error <= 9.87e-10 */
-#define STA_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.0107 */
-#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 8.95e-06 */
+#define STA_OBSERVER_FR_F_FRAC_BITS 18 /* state fr_f: s32.18, range [-5193.5, 5193.5], LSB 3.81e-06, from |sigma| |v| + Fs + |alpha| |dz|/dt through the lag, |dz| <= 0.717; one-step error <= 0.00143 */
+#define STA_OBSERVER_FR_Z_PREV_FRAC_BITS 30 /* state fr_z_prev: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 2.18e-06 */
 #define STA_OBSERVER_FR_Z_R_FRAC_BITS 30 /* state fr_z_r: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from z in [-1, 1] by the law; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_FR_D_FRAC_BITS 30 /* state fr_d: s32.30, range [-1.00098, 1.00098], LSB 9.31e-10, from direction in {-1, 0, 1}; one-step error <= 4.66e-10 */
 #define STA_OBSERVER_FR_P_FRAC_BITS 24 /* state fr_p: s32.24, range [-75.0738, 75.0738], LSB 5.96e-08, from s times the travel between reversals; one-step error <= 6.41e-08 */

@@ -68,14 +68,13 @@ VAR_TEMP
     fr_z_r_new : LREAL;
     fr_p_new : LREAL;
     t8 : LREAL;
-    t9 : BOOL;
     fr_z : LREAL;
     fr_zdot : LREAL;
-    t10 : LREAL;
+    t9 : LREAL;
     fr_S : LREAL;
     force_bar_in : LREAL;
     force_bar : LREAL;
-    t11 : BOOL;
+    t10 : BOOL;
     conv_count_new : LREAL;
     conv_taint_new : LREAL;
     b0 : LREAL;
@@ -212,36 +211,35 @@ IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.79769313486
     END_IF;
     fr_p_new := b0 + LREAL#0.075*z2_hat;
     t8 := ABS(fr_p_new);
-    t9 := (t8 >= LREAL#1.0);
     IF (t8 <= LREAL#0.0) THEN
         b1 := LREAL#0.0;
-    ELSIF t9 THEN
+    ELSIF (t8 >= LREAL#1.0) THEN
         b1 := LREAL#1.0;
     ELSE
         b1 := t8*(LREAL#1.0 - LN(t8));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
-    t10 := ABS(z2_hat);
-    IF (t10 > LREAL#0.09599999999999999) THEN
+    t9 := ABS(z2_hat);
+    IF (t9 > LREAL#0.09599999999999999) THEN
         b2 := LREAL#0.029744512098872956;
     ELSE
-        b2 := t10*SQRT(t10);
+        b2 := t9*SQRT(t9);
     END_IF;
     fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
     force_bar_in := -fr_f + u - LREAL#1.7*z3_hat;
     force_bar := LREAL#0.0035006462243116765*force_bar_in - LREAL#0.0028086193474270438*force_bar_w1 + LREAL#0.001430309809760777*force_bar_w2 + LREAL#1.9338326770314493*force_bar_y1 - LREAL#0.9359550137180949*force_bar_y2;
-    t11 := (t3 > LREAL#6.855988443703199E-6);
-    IF t11 THEN
+    t10 := (t3 > LREAL#6.855988443703199E-6);
+    IF t10 THEN
         conv_count_new := LREAL#0.0;
     ELSIF (conv_count >= LREAL#145.0) THEN
         conv_count_new := LREAL#146.0;
     ELSE
         conv_count_new := conv_count + LREAL#1.0;
     END_IF;
-    IF t11 THEN
+    IF t10 THEN
         conv_taint_new := LREAL#1.0;
-    ELSIF t9 THEN
+    ELSIF ((fr_d = fr_d_new) AND (ABS(fr_p) >= LREAL#1.0)) THEN
         conv_taint_new := LREAL#0.0;
     ELSE
         conv_taint_new := conv_taint;

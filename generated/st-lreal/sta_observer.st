@@ -54,15 +54,14 @@ VAR_TEMP
     fr_z_r_new : LREAL;
     fr_p_new : LREAL;
     t4 : LREAL;
-    t5 : BOOL;
     fr_z : LREAL;
     fr_zdot : LREAL;
-    t6 : LREAL;
+    t5 : LREAL;
     fr_S : LREAL;
     chi_bar_in : LREAL;
     chi_bar : LREAL;
-    t7 : LREAL;
-    t8 : BOOL;
+    t6 : LREAL;
+    t7 : BOOL;
     conv_count_new : LREAL;
     conv_taint_new : LREAL;
     b0 : LREAL;
@@ -173,37 +172,36 @@ IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.79769313486
     END_IF;
     fr_p_new := b0 + LREAL#0.075*x2_hat;
     t4 := ABS(fr_p_new);
-    t5 := (t4 >= LREAL#1.0);
     IF (t4 <= LREAL#0.0) THEN
         b1 := LREAL#0.0;
-    ELSIF t5 THEN
+    ELSIF (t4 >= LREAL#1.0) THEN
         b1 := LREAL#1.0;
     ELSE
         b1 := t4*(LREAL#1.0 - LN(t4));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
-    t6 := ABS(x2_hat);
-    IF (t6 > LREAL#0.09599999999999999) THEN
+    t5 := ABS(x2_hat);
+    IF (t5 > LREAL#0.09599999999999999) THEN
         b2 := LREAL#0.029744512098872956;
     ELSE
-        b2 := t6*SQRT(t6);
+        b2 := t5*SQRT(t5);
     END_IF;
     fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
     chi_bar_in := LREAL#3.4100000000000006*sg;
     chi_bar := LREAL#0.0035006462243116765*chi_bar_in - LREAL#0.0028086193474270438*chi_bar_w1 + LREAL#0.001430309809760777*chi_bar_w2 + LREAL#1.9338326770314493*chi_bar_y1 - LREAL#0.9359550137180949*chi_bar_y2;
-    t7 := ABS(e);
-    t8 := (t7 > LREAL#8.044613084892984E-6);
-    IF t8 THEN
+    t6 := ABS(e);
+    t7 := (t6 > LREAL#8.044613084892984E-6);
+    IF t7 THEN
         conv_count_new := LREAL#0.0;
     ELSIF (conv_count >= LREAL#145.0) THEN
         conv_count_new := LREAL#146.0;
     ELSE
         conv_count_new := conv_count + LREAL#1.0;
     END_IF;
-    IF t8 THEN
+    IF t7 THEN
         conv_taint_new := LREAL#1.0;
-    ELSIF t5 THEN
+    ELSIF ((fr_d = fr_d_new) AND (ABS(fr_p) >= LREAL#1.0)) THEN
         conv_taint_new := LREAL#0.0;
     ELSE
         conv_taint_new := conv_taint;
@@ -219,7 +217,7 @@ IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.79769313486
     IF ((conv_count_new < LREAL#146.0) OR (conv_taint_new > LREAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
-    x1_hat := LREAL#0.0018724711906996062*sg*SQRT(t7) + x1_hat + LREAL#0.0005*x2_hat;
+    x1_hat := LREAL#0.0018724711906996062*sg*SQRT(t6) + x1_hat + LREAL#0.0005*x2_hat;
     fr_f := LREAL#0.1*fr_S*fr_z + LREAL#0.9*fr_f + LREAL#0.30000000000000004*fr_zdot + LREAL#35.0*x2_hat;
     fr_z_prev := fr_z;
     fr_z_r := fr_z_r_new;

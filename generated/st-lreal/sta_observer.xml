@@ -170,16 +170,13 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="t4">
               <type><LREAL/></type>
             </variable>
-            <variable name="t5">
-              <type><BOOL/></type>
-            </variable>
             <variable name="fr_z">
               <type><LREAL/></type>
             </variable>
             <variable name="fr_zdot">
               <type><LREAL/></type>
             </variable>
-            <variable name="t6">
+            <variable name="t5">
               <type><LREAL/></type>
             </variable>
             <variable name="fr_S">
@@ -191,10 +188,10 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="chi_bar">
               <type><LREAL/></type>
             </variable>
-            <variable name="t7">
+            <variable name="t6">
               <type><LREAL/></type>
             </variable>
-            <variable name="t8">
+            <variable name="t7">
               <type><BOOL/></type>
             </variable>
             <variable name="conv_count_new">
@@ -331,37 +328,36 @@ IF (ABS(x) &lt;= LREAL#1.7976931348623157E308) AND (ABS(p_r) &lt;= LREAL#1.79769
     END_IF;
     fr_p_new := b0 + LREAL#0.075*x2_hat;
     t4 := ABS(fr_p_new);
-    t5 := (t4 &gt;= LREAL#1.0);
     IF (t4 &lt;= LREAL#0.0) THEN
         b1 := LREAL#0.0;
-    ELSIF t5 THEN
+    ELSIF (t4 &gt;= LREAL#1.0) THEN
         b1 := LREAL#1.0;
     ELSE
         b1 := t4*(LREAL#1.0 - LN(t4));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
-    t6 := ABS(x2_hat);
-    IF (t6 &gt; LREAL#0.09599999999999999) THEN
+    t5 := ABS(x2_hat);
+    IF (t5 &gt; LREAL#0.09599999999999999) THEN
         b2 := LREAL#0.029744512098872956;
     ELSE
-        b2 := t6*SQRT(t6);
+        b2 := t5*SQRT(t5);
     END_IF;
     fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
     chi_bar_in := LREAL#3.4100000000000006*sg;
     chi_bar := LREAL#0.0035006462243116765*chi_bar_in - LREAL#0.0028086193474270438*chi_bar_w1 + LREAL#0.001430309809760777*chi_bar_w2 + LREAL#1.9338326770314493*chi_bar_y1 - LREAL#0.9359550137180949*chi_bar_y2;
-    t7 := ABS(e);
-    t8 := (t7 &gt; LREAL#8.044613084892984E-6);
-    IF t8 THEN
+    t6 := ABS(e);
+    t7 := (t6 &gt; LREAL#8.044613084892984E-6);
+    IF t7 THEN
         conv_count_new := LREAL#0.0;
     ELSIF (conv_count &gt;= LREAL#145.0) THEN
         conv_count_new := LREAL#146.0;
     ELSE
         conv_count_new := conv_count + LREAL#1.0;
     END_IF;
-    IF t8 THEN
+    IF t7 THEN
         conv_taint_new := LREAL#1.0;
-    ELSIF t5 THEN
+    ELSIF ((fr_d = fr_d_new) AND (ABS(fr_p) &gt;= LREAL#1.0)) THEN
         conv_taint_new := LREAL#0.0;
     ELSE
         conv_taint_new := conv_taint;
@@ -377,7 +373,7 @@ IF (ABS(x) &lt;= LREAL#1.7976931348623157E308) AND (ABS(p_r) &lt;= LREAL#1.79769
     IF ((conv_count_new &lt; LREAL#146.0) OR (conv_taint_new &gt; LREAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
-    x1_hat := LREAL#0.0018724711906996062*sg*SQRT(t7) + x1_hat + LREAL#0.0005*x2_hat;
+    x1_hat := LREAL#0.0018724711906996062*sg*SQRT(t6) + x1_hat + LREAL#0.0005*x2_hat;
     fr_f := LREAL#0.1*fr_S*fr_z + LREAL#0.9*fr_f + LREAL#0.30000000000000004*fr_zdot + LREAL#35.0*x2_hat;
     fr_z_prev := fr_z;
     fr_z_r := fr_z_r_new;

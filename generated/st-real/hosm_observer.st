@@ -68,14 +68,13 @@ VAR_TEMP
     fr_z_r_new : REAL;
     fr_p_new : REAL;
     t8 : REAL;
-    t9 : BOOL;
     fr_z : REAL;
     fr_zdot : REAL;
-    t10 : REAL;
+    t9 : REAL;
     fr_S : REAL;
     force_bar_in : REAL;
     force_bar : REAL;
-    t11 : BOOL;
+    t10 : BOOL;
     conv_count_new : REAL;
     conv_taint_new : REAL;
     b0 : REAL;
@@ -212,36 +211,35 @@ IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_
     END_IF;
     fr_p_new := b0 + REAL#0.075*z2_hat;
     t8 := ABS(fr_p_new);
-    t9 := (t8 >= REAL#1.0);
     IF (t8 <= REAL#0.0) THEN
         b1 := REAL#0.0;
-    ELSIF t9 THEN
+    ELSIF (t8 >= REAL#1.0) THEN
         b1 := REAL#1.0;
     ELSE
         b1 := t8*(REAL#1.0 - LN(t8));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t10 := ABS(z2_hat);
-    IF (t10 > REAL#0.096) THEN
+    t9 := ABS(z2_hat);
+    IF (t9 > REAL#0.096) THEN
         b2 := REAL#0.029744511;
     ELSE
-        b2 := t10*SQRT(t10);
+        b2 := t9*SQRT(t9);
     END_IF;
     fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
     force_bar_in := -fr_f + u - REAL#1.7*z3_hat;
     force_bar := REAL#0.0035006462*force_bar_in - REAL#0.0028086193*force_bar_w1 + REAL#0.0014303098*force_bar_w2 + REAL#1.9338326*force_bar_y1 - REAL#0.935955*force_bar_y2;
-    t11 := (t3 > REAL#6.8559884E-6);
-    IF t11 THEN
+    t10 := (t3 > REAL#6.8559884E-6);
+    IF t10 THEN
         conv_count_new := REAL#0.0;
     ELSIF (conv_count >= REAL#145.0) THEN
         conv_count_new := REAL#146.0;
     ELSE
         conv_count_new := conv_count + REAL#1.0;
     END_IF;
-    IF t11 THEN
+    IF t10 THEN
         conv_taint_new := REAL#1.0;
-    ELSIF t9 THEN
+    ELSIF ((fr_d = fr_d_new) AND (ABS(fr_p) >= REAL#1.0)) THEN
         conv_taint_new := REAL#0.0;
     ELSE
         conv_taint_new := conv_taint;

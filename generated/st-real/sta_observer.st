@@ -54,15 +54,14 @@ VAR_TEMP
     fr_z_r_new : REAL;
     fr_p_new : REAL;
     t4 : REAL;
-    t5 : BOOL;
     fr_z : REAL;
     fr_zdot : REAL;
-    t6 : REAL;
+    t5 : REAL;
     fr_S : REAL;
     chi_bar_in : REAL;
     chi_bar : REAL;
-    t7 : REAL;
-    t8 : BOOL;
+    t6 : REAL;
+    t7 : BOOL;
     conv_count_new : REAL;
     conv_taint_new : REAL;
     b0 : REAL;
@@ -173,37 +172,36 @@ IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_
     END_IF;
     fr_p_new := b0 + REAL#0.075*x2_hat;
     t4 := ABS(fr_p_new);
-    t5 := (t4 >= REAL#1.0);
     IF (t4 <= REAL#0.0) THEN
         b1 := REAL#0.0;
-    ELSIF t5 THEN
+    ELSIF (t4 >= REAL#1.0) THEN
         b1 := REAL#1.0;
     ELSE
         b1 := t4*(REAL#1.0 - LN(t4));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t6 := ABS(x2_hat);
-    IF (t6 > REAL#0.096) THEN
+    t5 := ABS(x2_hat);
+    IF (t5 > REAL#0.096) THEN
         b2 := REAL#0.029744511;
     ELSE
-        b2 := t6*SQRT(t6);
+        b2 := t5*SQRT(t5);
     END_IF;
     fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
     chi_bar_in := REAL#3.41*sg;
     chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
-    t7 := ABS(e);
-    t8 := (t7 > REAL#8.044613E-6);
-    IF t8 THEN
+    t6 := ABS(e);
+    t7 := (t6 > REAL#8.044613E-6);
+    IF t7 THEN
         conv_count_new := REAL#0.0;
     ELSIF (conv_count >= REAL#145.0) THEN
         conv_count_new := REAL#146.0;
     ELSE
         conv_count_new := conv_count + REAL#1.0;
     END_IF;
-    IF t8 THEN
+    IF t7 THEN
         conv_taint_new := REAL#1.0;
-    ELSIF t5 THEN
+    ELSIF ((fr_d = fr_d_new) AND (ABS(fr_p) >= REAL#1.0)) THEN
         conv_taint_new := REAL#0.0;
     ELSE
         conv_taint_new := conv_taint;
@@ -219,7 +217,7 @@ IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_
     IF ((conv_count_new < REAL#146.0) OR (conv_taint_new > REAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
-    x1_hat := REAL#0.0018724712*sg*SQRT(t7) + x1_hat + REAL#0.0005*x2_hat;
+    x1_hat := REAL#0.0018724712*sg*SQRT(t6) + x1_hat + REAL#0.0005*x2_hat;
     fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
     fr_z_prev := fr_z;
     fr_z_r := fr_z_r_new;

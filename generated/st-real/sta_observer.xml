@@ -170,16 +170,13 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="t4">
               <type><REAL/></type>
             </variable>
-            <variable name="t5">
-              <type><BOOL/></type>
-            </variable>
             <variable name="fr_z">
               <type><REAL/></type>
             </variable>
             <variable name="fr_zdot">
               <type><REAL/></type>
             </variable>
-            <variable name="t6">
+            <variable name="t5">
               <type><REAL/></type>
             </variable>
             <variable name="fr_S">
@@ -191,10 +188,10 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
             <variable name="chi_bar">
               <type><REAL/></type>
             </variable>
-            <variable name="t7">
+            <variable name="t6">
               <type><REAL/></type>
             </variable>
-            <variable name="t8">
+            <variable name="t7">
               <type><BOOL/></type>
             </variable>
             <variable name="conv_count_new">
@@ -331,37 +328,36 @@ IF (ABS(x) &lt;= REAL#3.4028234E38) AND (ABS(p_r) &lt;= REAL#3.4028234E38) AND (
     END_IF;
     fr_p_new := b0 + REAL#0.075*x2_hat;
     t4 := ABS(fr_p_new);
-    t5 := (t4 &gt;= REAL#1.0);
     IF (t4 &lt;= REAL#0.0) THEN
         b1 := REAL#0.0;
-    ELSIF t5 THEN
+    ELSIF (t4 &gt;= REAL#1.0) THEN
         b1 := REAL#1.0;
     ELSE
         b1 := t4*(REAL#1.0 - LN(t4));
     END_IF;
     fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
     fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t6 := ABS(x2_hat);
-    IF (t6 &gt; REAL#0.096) THEN
+    t5 := ABS(x2_hat);
+    IF (t5 &gt; REAL#0.096) THEN
         b2 := REAL#0.029744511;
     ELSE
-        b2 := t6*SQRT(t6);
+        b2 := t5*SQRT(t5);
     END_IF;
     fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
     chi_bar_in := REAL#3.41*sg;
     chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
-    t7 := ABS(e);
-    t8 := (t7 &gt; REAL#8.044613E-6);
-    IF t8 THEN
+    t6 := ABS(e);
+    t7 := (t6 &gt; REAL#8.044613E-6);
+    IF t7 THEN
         conv_count_new := REAL#0.0;
     ELSIF (conv_count &gt;= REAL#145.0) THEN
         conv_count_new := REAL#146.0;
     ELSE
         conv_count_new := conv_count + REAL#1.0;
     END_IF;
-    IF t8 THEN
+    IF t7 THEN
         conv_taint_new := REAL#1.0;
-    ELSIF t5 THEN
+    ELSIF ((fr_d = fr_d_new) AND (ABS(fr_p) &gt;= REAL#1.0)) THEN
         conv_taint_new := REAL#0.0;
     ELSE
         conv_taint_new := conv_taint;
@@ -377,7 +373,7 @@ IF (ABS(x) &lt;= REAL#3.4028234E38) AND (ABS(p_r) &lt;= REAL#3.4028234E38) AND (
     IF ((conv_count_new &lt; REAL#146.0) OR (conv_taint_new &gt; REAL#0.0)) THEN
         status := status OR STATUS_NOT_CONVERGED;
     END_IF;
-    x1_hat := REAL#0.0018724712*sg*SQRT(t7) + x1_hat + REAL#0.0005*x2_hat;
+    x1_hat := REAL#0.0018724712*sg*SQRT(t6) + x1_hat + REAL#0.0005*x2_hat;
     fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
     fr_z_prev := fr_z;
     fr_z_r := fr_z_r_new;
