@@ -83,6 +83,8 @@ class Lowering(OneSignalBounds):
         self.definitions: dict[sp.Symbol, sp.Basic] = {}
         self.op_of: dict[str, Op] = {}
         self.clamps: dict[tuple[str, int, int], Operand] = {}
+        #: each operand clamped to its reach for a box analyser, by name: its clamp's name
+        self.held: dict[str, str] = {}
         #: the comparisons made, by their integer form: a comparison is made once
         self.comparisons: dict[tuple[str, tuple], Operand] = {}
         #: signals a branch narrowed and that get clamped where the branch first uses them
@@ -98,6 +100,12 @@ class Lowering(OneSignalBounds):
              own: float | None = None, check: bool = True) -> Operand:
         """Append one op. With `check`, prove that its value fits its format: the interval
         holds the exact value, and the value computed is within its own rounding of it."""
+        box = None
+        if fmt is not None and kind != "select":
+            box = self._box(Op("", kind, args, fmt))
+            if not fmt.holds(box.low, box.high):
+                args = self._boxed_args(args)
+                box = self._box(Op("", kind, args, fmt))
         name = target or self._name()
         op = Op(name, kind, args, fmt)
         self.ops.append(op)
@@ -108,7 +116,9 @@ class Lowering(OneSignalBounds):
             own = error_bound(op, OwnErrors(self.by_name), self.rounding)
         reach = None if fmt is None else intersect(
             self._reach(op), Interval(interval.low - own, interval.high + own))
-        operand = Operand(name, fmt, interval, error, own, reach)
+        if box is not None and reach is not None:
+            box = Interval(min(box.low, reach.low), max(box.high, reach.high))
+        operand = Operand(name, fmt, interval, error, own, reach, box)
         self.by_name[name] = operand
         if check:
             self.check(operand)
@@ -123,6 +133,45 @@ class Lowering(OneSignalBounds):
         exact = {n: Operand(n, o.fmt, o.reached) for n, o in known.items()
                  if n in op.args and isinstance(n, str)}
         return computed_interval(op, ChainMap(exact, known), self.rounding)
+
+    def _box(self, op: Op) -> Interval:
+        """Where the value computed by `op` can be from the boxes of its operands alone; a
+        kernel's value where its contract in smo_fixed.h puts it (an analyser that uses the
+        contracts knows no more of it)."""
+        if op.kind in ("sqrt", "exp", "power"):
+            return Interval(0.0, op.fmt.max_value)
+        if op.kind == "ln":
+            f_in = op.args[1]
+            return Interval(-f_in * math.log(2.0) - op.fmt.lsb,
+                            (31 - f_in) * math.log(2.0) + op.fmt.lsb)
+        known = self.by_name
+        boxed = {n: Operand(n, o.fmt, o.boxed) for n, o in known.items()
+                 if n in op.args and isinstance(n, str)}
+        return computed_interval(op, ChainMap(boxed, known), self.rounding)
+
+    def _boxed_args(self, args: tuple) -> tuple:
+        """The op's args with each operand whose box is wider than its reach clamped to its
+        reach first: a clamp that never changes a value (the reach is proven), and after
+        which the box of each operand is its reach, so that the op's box fits its word where
+        the relations between operands made its reach fit (z and z_prev, t and ln t)."""
+        boxed = []
+        for arg in args:
+            operand = self.by_name.get(arg) if isinstance(arg, str) else None
+            if operand is None or operand.fmt is None or operand.box is None \
+                    or operand.box == operand.reached:
+                boxed.append(arg)
+                continue
+            if arg in self.held:
+                boxed.append(self.held[arg])
+                continue
+            frac = operand.fmt.frac_bits
+            low = max(math.ceil(math.ldexp(operand.reached.low, frac)), -(2**31))
+            high = min(math.floor(math.ldexp(operand.reached.high, frac)), 2**31 - 1)
+            held = self.emit("clamp", (arg, low, high), operand.fmt, operand.interval,
+                             error=operand.error, own=operand.own, check=False)
+            self.held[arg] = held.name
+            boxed.append(held.name)
+        return tuple(boxed)
 
     @staticmethod
     def _within(operand: Operand, interval: Interval) -> Operand:

@@ -53,10 +53,18 @@ class Operand:
     #: an enclosure of the value computed, for any input word and any state in its range:
     #: what the proof that no format overflows needs (None: the interval itself)
     reach: Interval | None = None
+    #: an enclosure of the value computed from the boxes of its operands alone, each op's
+    #: image of those, without the relations between operands that `reach` may use: what an
+    #: independent non-relational analyser (Frama-C EVA) can prove (None: `reached`)
+    box: Interval | None = None
 
     @property
     def reached(self) -> Interval:
         return self.interval if self.reach is None else self.reach
+
+    @property
+    def boxed(self) -> Interval:
+        return self.reached if self.box is None else self.box
 
 
 def shift_rounding(rounding: Rounding, fmt: QFormat | None, shift: int) -> float:

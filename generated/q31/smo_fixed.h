@@ -24,6 +24,9 @@ typedef enum {
 /* floor(x / 2^s), s in [0, 63], for any sign of x. Where the compiler's right shift of a
  * negative value is arithmetic (gcc, clang, and every compiler for these cores say so), it is
  * that one instruction; elsewhere a form that never shifts a negative value. */
+/*@ requires s <= 63u;
+    assigns \nothing;
+    ensures \result == (x >> s); */
 static inline int64_t smo_floor_shr(int64_t x, uint32_t s)
 {
 #if ((-1) >> 1) == -1
@@ -34,6 +37,9 @@ static inline int64_t smo_floor_shr(int64_t x, uint32_t s)
 }
 
 /* floor(a / 2^s) of a word, s in [0, 31]: the arithmetic shift where the compiler has it. */
+/*@ requires s <= 31u;
+    assigns \nothing;
+    ensures \result == (a >> s); */
 static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
 {
 #if ((-1) >> 1) == -1
@@ -44,6 +50,10 @@ static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
 }
 
 /* x / 2^s rounded as r; s in [0, 62], |x| <= 2^62. */
+/*@ requires s <= 62u;
+    requires -0x4000000000000000 <= x <= 0x4000000000000000;
+    assigns \nothing;
+    ensures \result == ((x + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s); */
 static inline int64_t smo_shr_round(int64_t x, uint32_t s, smo_rounding_t r)
 {
     const int64_t half = (s != 0u && r == SMO_ROUND_NEAREST) ? ((int64_t)1 << (s - 1u)) : 0;
@@ -51,6 +61,10 @@ static inline int64_t smo_shr_round(int64_t x, uint32_t s, smo_rounding_t r)
 }
 
 /* x saturated to [INT32_MIN, INT32_MAX]. */
+/*@ assigns \nothing;
+    ensures INT32_MIN <= x <= INT32_MAX ==> \result == x;
+    ensures x > INT32_MAX ==> \result == INT32_MAX;
+    ensures x < INT32_MIN ==> \result == INT32_MIN; */
 static inline int32_t smo_sat32(int64_t x)
 {
     return (x > INT32_MAX) ? INT32_MAX : ((x < INT32_MIN) ? INT32_MIN : (int32_t)x);
@@ -64,6 +78,8 @@ static inline int32_t smo_sat32(int64_t x)
 /* The exact 64-bit products of two 32-bit words. Cores without a 32 x 32 -> 64 multiply
  * (ARMv6-M: the Cortex-M0) form them from four 16 x 16 products instead of calling the
  * library's 64 x 64 multiply. */
+/*@ assigns \nothing;
+    ensures \result == a * b; */
 static inline uint64_t smo_umul32(uint32_t a, uint32_t b)
 {
 #if defined(__ARM_ARCH_6M__)
@@ -79,6 +95,8 @@ static inline uint64_t smo_umul32(uint32_t a, uint32_t b)
 #endif
 }
 
+/*@ assigns \nothing;
+    ensures \result == a * b; */
 static inline int64_t smo_smul32(int32_t a, int32_t b)
 {
 #if defined(__ARM_ARCH_6M__)
@@ -100,6 +118,9 @@ static inline int64_t smo_smul32(int32_t a, int32_t b)
  * it) the portable C. All three give the same bits (tests/test_fixed_kernels.py,
  * tests/test_cortex_m.py). */
 #if defined(__GNUC__) && defined(__ARM_FEATURE_DSP) && defined(__ARM_FEATURE_SIMD32)
+/*@ assigns \nothing;
+    ensures \result == ((a * b + 0x80000000) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
     int32_t high;
@@ -107,6 +128,9 @@ static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
     return high;
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
     int32_t high;
@@ -118,6 +142,9 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
  * halves: a b = ah bh 2^32 + (ah bl + al bh) 2^16 + al bl. Each partial sum below stays
  * inside int32 for every a and b (t <= 2^31 - 1 and |middle| < 2^31, at the extremes too),
  * so four 16 x 16 products and no 64-bit arithmetic give the exact high word. */
+/*@ requires bias == 0 || bias == 0x8000;
+    assigns \nothing;
+    ensures \result == ((a * b + bias * 0x10000) >> 32); */
 static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, int32_t bias)
 {
     const int32_t ah = smo_floor_shr32(a, 16u);
@@ -133,21 +160,33 @@ static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, int32_t bias)
     return (ah * bh) + smo_floor_shr32(t, 16u) + smo_floor_shr32(middle, 16u);
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b + 0x80000000) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
     return smo_mulhi_biased(a, b, 0x8000);
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
     return smo_mulhi_biased(a, b, 0);
 }
 #else
+/*@ assigns \nothing;
+    ensures \result == ((a * b + 0x80000000) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
     return (int32_t)smo_floor_shr(smo_smul32(a, b) + ((int64_t)1 << 31), 32u);
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
     return (int32_t)smo_floor_shr(smo_smul32(a, b), 32u);
@@ -157,6 +196,9 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 /* a / 2^s rounded as r, s in [1, 31], in 32-bit arithmetic: nearest is floor(a / 2^s)
  * plus the first bit shifted out, floor(a / 2^s + 1/2) without forming a + 2^(s-1), which
  * could overflow. */
+/*@ requires 1u <= s <= 31u;
+    assigns \nothing;
+    ensures \result == ((a + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s); */
 static inline int32_t smo_shr32_round(int32_t a, uint32_t s, smo_rounding_t r)
 {
     const int32_t floor = smo_floor_shr32(a, s);
@@ -166,6 +208,10 @@ static inline int32_t smo_shr32_round(int32_t a, uint32_t s, smo_rounding_t r)
 
 /* a from frac f to frac g, shift = f - g in [-32, 62], as a 64-bit value: right shifts round
  * as r, left shifts are exact. Words (|shift| <= 30) never leave 32-bit arithmetic. */
+/*@ requires -32 <= shift <= 62;
+    assigns \nothing;
+    ensures shift <= 0 ==> \result == a * (1 << -shift);
+    ensures shift > 0 ==> \result == ((a + ((r == SMO_ROUND_NEAREST && shift != 0) ? (1 << (shift - 1)) : 0)) >> shift); */
 static inline int64_t smo_shift_wide(int32_t a, int32_t shift, smo_rounding_t r)
 {
     int64_t moved;
@@ -181,6 +227,8 @@ static inline int64_t smo_shift_wide(int32_t a, int32_t shift, smo_rounding_t r)
 
 /* The rounded or floored high word of the 64-bit product, a b / 2^32: SMMULR and SMMUL, the
  * estimator's own products wherever the generator chose the shift 32 for them. */
+/*@ assigns \nothing;
+    ensures \result == ((a * b + ((r == SMO_ROUND_NEAREST && 32 != 0) ? (1 << (32 - 1)) : 0)) >> 32); */
 static inline int32_t smo_mulhi(int32_t a, int32_t b, smo_rounding_t r)
 {
     return (r == SMO_ROUND_NEAREST) ? smo_mulhi_round(a, b) : smo_mulhi_floor(a, b);
@@ -190,6 +238,10 @@ static inline int32_t smo_mulhi(int32_t a, int32_t b, smo_rounding_t r)
  * for FLOOR); the result fits int32 (proven). s in [0, 62]; s = 32 is the high word. Beyond
  * 32 the floored high word shifted on in 32 bits gives the same bits as the 64-bit product:
  * floor((floor(a b / 2^32) + k) / 2^n) = floor((a b / 2^32 + k) / 2^n) for integers k, n. */
+/*@ requires s <= 62u;
+    requires INT32_MIN <= ((a * b + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s) <= INT32_MAX;
+    assigns \nothing;
+    ensures \result == ((a * b + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s); */
 static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r)
 {
     int32_t product;
@@ -205,6 +257,11 @@ static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r
 
 /* a from frac f to frac g, shift = f - g in [-32, 62]: right shifts round as r, left shifts
  * are exact; the result fits int32 (proven). */
+/*@ requires -32 <= shift <= 62;
+    requires shift <= 0 ==> INT32_MIN <= a * (1 << -shift) <= INT32_MAX;
+    assigns \nothing;
+    ensures shift <= 0 ==> \result == a * (1 << -shift);
+    ensures shift > 0 ==> \result == ((a + ((r == SMO_ROUND_NEAREST && shift != 0) ? (1 << (shift - 1)) : 0)) >> shift); */
 static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 {
     int32_t moved;
@@ -224,6 +281,12 @@ static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
  * a right shift cannot overflow, and a left shift by n is compared through the bounds moved
  * the other way (a 2^n > hi iff a > floor(hi / 2^n), a 2^n < lo iff a < ceil(lo / 2^n)), so
  * a value that is stored fits. The rare shifts beyond (-32, -31, 32 to 62) take 64 bits. */
+/*@ requires -32 <= shift <= 62;
+    requires lo <= hi;
+    requires \valid(status);
+    assigns *status;
+    ensures lo <= \result <= hi;
+    ensures *status == \old(*status) || *status == (\old(*status) | bit); */
 static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi,
                                 smo_rounding_t r, uint32_t *status, uint32_t bit)
 {
@@ -255,28 +318,45 @@ static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi
 }
 
 /* |a|, with |INT32_MIN| saturated to INT32_MAX. */
+/*@ assigns \nothing;
+    ensures 0 <= \result;
+    ensures a != INT32_MIN ==> \result == \abs(a);
+    ensures a == INT32_MIN ==> \result == INT32_MAX; */
 static inline int32_t smo_abs(int32_t a)
 {
     return (a == INT32_MIN) ? INT32_MAX : ((a < 0) ? -a : a);
 }
 
 /* -1, 0 or +1 (sign(0) = 0). */
+/*@ assigns \nothing;
+    ensures -1 <= \result <= 1;
+    ensures a > 0 ==> \result == 1;
+    ensures a < 0 ==> \result == -1;
+    ensures a == 0 ==> \result == 0; */
 static inline int32_t smo_sign(int32_t a)
 {
     return (a > 0) ? 1 : ((a < 0) ? -1 : 0);
 }
 
+/*@ assigns \nothing;
+    ensures \result == \min(a, b); */
 static inline int32_t smo_min(int32_t a, int32_t b)
 {
     return (a < b) ? a : b;
 }
 
+/*@ assigns \nothing;
+    ensures \result == \max(a, b); */
 static inline int32_t smo_max(int32_t a, int32_t b)
 {
     return (a > b) ? a : b;
 }
 
 /* a limited to [lo, hi], lo <= hi. */
+/*@ requires lo <= hi;
+    assigns \nothing;
+    ensures lo <= \result <= hi;
+    ensures lo <= a <= hi ==> \result == a; */
 static inline int32_t smo_clamp(int32_t a, int32_t lo, int32_t hi)
 {
     return (a < lo) ? lo : ((a > hi) ? hi : a);
@@ -285,6 +365,11 @@ static inline int32_t smo_clamp(int32_t a, int32_t lo, int32_t hi)
 /* Leading zero bits of a != 0: CLZ where the core has it (the library's __clzsi2 on ARMv6-M),
  * through the builtin on unsigned long, which has at least 32 bits (int may have 16, as on
  * AVR), less the bits it has beyond 32 (64-bit hosts). */
+/*@ requires a != 0u;
+    assigns \result \from a;
+    ensures \result <= 31u;
+    ensures a < 0x80000000u ==> 1u <= \result;
+    ensures (a >> (31u - \result)) == 1u; */
 static inline uint32_t smo_clz32(uint32_t a)
 {
 #if defined(__GNUC__)
@@ -306,6 +391,9 @@ static inline uint32_t smo_clz32(uint32_t a)
 
 /* The word x, |x| < 2^31 as a two's complement difference, read as signed (no
  * implementation-defined conversion; compilers emit nothing for it). */
+/*@ assigns \nothing;
+    ensures x <= INT32_MAX ==> \result == x;
+    ensures x > INT32_MAX ==> \result == x - 0x100000000; */
 static inline int32_t smo_signed_difference(uint32_t x)
 {
     const uint32_t complement = ~x;
@@ -335,6 +423,10 @@ static inline int32_t smo_signed_difference(uint32_t x)
  *    error from 2^11 to 2^6 to below 1; then at most one step down.
  * 2. rest = u - root^2 in [0, 2 root], digit and its remainder part from one divide.
  * 3. (root 2^16 + digit)^2 exceeds u 2^32 by at most one step: then digit - 1. */
+/*@ requires 0x40000000u <= u;
+    assigns \result \from u;
+    ensures 0x80000000u <= \result;
+    ensures \result * \result <= u * 0x100000000 < (\result + 1) * (\result + 1); */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
     static const uint16_t root_seed[12] = { 34756u, 38424u, 41771u, 44869u, 47767u, 50499u, 53090u, 55561u, 57926u, 60199u, 62388u, 64504u };
@@ -371,6 +463,10 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
  * (4 and 5 for the high digit, 4 and 6 for the low one), a fixed worst case for timing, and
  * python -m firmware_sim.isqrt_check proves the result exact for every u with these bounds
  * (tests/test_isqrt_exhaustive.py). Internal to smo_sqrt, which normalises u. */
+/*@ requires 0x40000000u <= u;
+    assigns \result \from u;
+    ensures 0x80000000u <= \result;
+    ensures \result * \result <= u * 0x100000000 < (\result + 1) * (\result + 1); */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
     static const uint16_t rsqrt_seed[12] = { 30894u, 27945u, 25705u, 23930u, 22479u, 21263u, 20225u, 19326u, 18536u, 17837u, 17211u, 16646u };
@@ -434,6 +530,10 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
  * 0. NEAREST is exactly rounded (error <= 1/2 LSB), FLOOR exactly truncated (< 1 LSB).
  * a 2^shift 4^halving = u 2^32 with u = a 2^normalise in [2^30, 2^32), so the result is
  * floor(sqrt(u 2^32)) / 2^halving, rounded as r. */
+/*@ requires shift <= 33u;
+    assigns \nothing;
+    ensures 0 <= \result;
+    ensures a <= 0 ==> \result == 0; */
 static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
 {
     uint32_t result = 0u;
@@ -441,7 +541,10 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
         const uint32_t zeros = smo_clz32((uint32_t)a);                 /* >= 1 */
         const uint32_t normalise = zeros - ((zeros ^ shift) & 1u);     /* shift's parity */
         const uint32_t halving = ((normalise + 32u) - shift) >> 1;     /* in [0, 31] */
-        const uint32_t root = smo_isqrt_top((uint32_t)a << normalise);
+        const uint32_t moved = (uint32_t)a << normalise;                /* >= 2^30 */
+        /* held at 2^30 from below, where it never is: the bound that an analyser which does
+         * not relate a to its leading zeros can check (smo_isqrt_top's contract) */
+        const uint32_t root = smo_isqrt_top((moved < 0x40000000u) ? 0x40000000u : moved);
         if (halving == 0u) {
             result = root; /* >= 2^31: held at INT32_MAX below */
         } else {
@@ -461,6 +564,10 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
  * its term t^k needs (codegen/fixed/coefficients.py). */
 
 /* Index of the highest set bit of a > 0: one CLZ of the word. */
+/*@ requires a > 0;
+    assigns \nothing;
+    ensures \result <= 30u;
+    ensures (a >> \result) == 1; */
 static inline uint32_t smo_msb(int32_t a)
 {
     return 31u - smo_clz32((uint32_t)a);
@@ -470,6 +577,12 @@ static inline uint32_t smo_msb(int32_t a)
  * in s32.30, in [0, 1]. The mantissa m in [1, 2) falls in one of 16 bins; m times the
  * bin's 1/c is 1 + r with |r| < 0.0304 (r in s32.36, exact to 2^-36), log2(1 + r) is r times a
  * degree-4 polynomial, and the table adds log2(c). */
+/*@ requires a > 0;
+    requires f_in <= 31u;
+    requires \valid(exponent);
+    assigns *exponent;
+    ensures -31 <= *exponent <= 30;
+    ensures 0 <= \result <= 0x40000000; */
 static inline int32_t smo_log2_split(int32_t a, uint32_t f_in, int32_t *exponent)
 {
     static const uint32_t inverse[16] = { 4164816772u, 3926827242u, 3714566310u, 3524075730u, 3352169597u, 3196254732u, 3054198966u, 2924233053u, 2804876601u, 2694881441u, 2593187801u, 2498890063u, 2411209710u, 2329473788u, 2253097598u, 2181570690u };
@@ -487,6 +600,10 @@ static inline int32_t smo_log2_split(int32_t a, uint32_t f_in, int32_t *exponent
 
 /* log2(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.26; a <= 0 gives
  * INT32_MIN. Worst-case error 0.6 LSB of s32.26 (measured, tests/test_fixed_kernels.py). */
+/*@ requires f_in <= 31u;
+    assigns \nothing;
+    ensures a <= 0 ==> \result == INT32_MIN;
+    ensures a > 0 ==> -(int)f_in * 0x4000000 <= \result <= (31 - (int)f_in) * 0x4000000; */
 static inline int32_t smo_log2(int32_t a, uint32_t f_in)
 {
     int32_t exponent;
@@ -503,6 +620,10 @@ static inline int32_t smo_log2(int32_t a, uint32_t f_in)
 /* ln(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.26, rounded once from
  * exponent ln 2 (exact to 2^-48: ln 2 = (46516320 - 8577800 / 2^26) / 2^26) plus the
  * mantissa log times ln 2; a <= 0 gives INT32_MIN. Worst-case error 0.6 LSB of s32.26 (measured). */
+/*@ requires f_in <= 31u;
+    assigns \nothing;
+    ensures a <= 0 ==> \result == INT32_MIN;
+    ensures a > 0 ==> -(int)f_in * 46516321 <= \result <= (31 - (int)f_in) * 46516321; */
 static inline int32_t smo_ln(int32_t a, uint32_t f_in)
 {
     int32_t exponent;
@@ -519,6 +640,10 @@ static inline int32_t smo_ln(int32_t a, uint32_t f_in)
  * in [1, 62]: exp2's final shift in 32-bit words. Below 32, 2^31 / 2^k is an exact integer, so
  * only the fraction is rounded; beyond, the quotient is 0 or 1 (1 where the value reaches half
  * of 2^k rounding to nearest, or all of it rounding down). */
+/*@ requires fraction <= 0x80000000u;
+    requires 1u <= k <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result <= (0x100000000 >> k) + 1; */
 static inline int32_t smo_exp2_scale(uint32_t fraction, uint32_t k, smo_rounding_t r)
 {
     const bool nearest = (r == SMO_ROUND_NEAREST);
@@ -541,6 +666,10 @@ static inline int32_t smo_exp2_scale(uint32_t fraction, uint32_t k, smo_rounding
  * j/16 (a table of 2^(j/16) - 1) and g in [0, 1/16), whose 2^g - 1 is g times a
  * degree-3 polynomial; 2^f (2^31 + fraction, in units of 2^-31) has a worst-case error of 0.7 * 2^-30 relative before the final
  * shift (measured). */
+/*@ requires f_y <= 62u;
+    requires f_out <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result; */
 static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_rounding_t r)
 {
     static const int32_t table[16] = { 0, 95077224, 194363876, 298046324, 406319186, 519385697, 637458090, 760757994, 889516852, 1023976351, 1164388881, 1311018005, 1464138955, 1624039148, 1791018728, 1965391125 };
@@ -572,6 +701,10 @@ static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_roun
 }
 
 /* e^(x / 2^f_x) for f_x in [0, 32], in frac f_out, rounded as r: exp2 of x log2(e). */
+/*@ requires f_x <= 32u;
+    requires f_out <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result; */
 static inline int32_t smo_exp(int32_t x, uint32_t f_x, uint32_t f_out, smo_rounding_t r)
 {
     return smo_exp2(smo_smul32(x, 1549082005), f_x + 30u, f_out, r);
@@ -580,6 +713,11 @@ static inline int32_t smo_exp(int32_t x, uint32_t f_x, uint32_t f_out, smo_round
 /* a^(k / 2^30) for a > 0 in frac f_in, |k| < 2^31, in frac f_out, rounded as r; a <= 0
  * gives 0. The general root: |e|^(i/N) with k = round(i/N 2^30), as exp2(k log2 a) with the
  * exponent product formed in s64.56. Worst-case error 1/2 LSB + 8 * 2^-30 relative (measured). */
+/*@ requires f_in <= 31u;
+    requires f_out <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result;
+    ensures a <= 0 ==> \result == 0; */
 static inline int32_t smo_power(int32_t a, uint32_t f_in, int32_t k, uint32_t f_out,
                                 smo_rounding_t r)
 {

@@ -80,87 +80,90 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q50 = -q49;
     const int32_t q52 = 67108864 /* 1, s32.26 */ + q50;
     const int32_t q53 = smo_mul(q48, q52, 24u, SMO_ROUND_NEAREST);
-    const int32_t q54 = smo_requant(q53, -4, SMO_ROUND_NEAREST);
-    const int32_t q55 = q47 ? 1073741824 /* 1, s32.30 */ : q54;
-    const int32_t q56 = q45 ? 0 /* 0, s32.30 */ : q55;
-    const int32_t q57 = smo_mul(q43, q56, 32u, SMO_ROUND_NEAREST);
-    const int32_t q58 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
-    const int32_t fr_z = q58 + q57;
-    const int32_t q61 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q64 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_zdot = q61 + q64;
+    const int32_t q54 = smo_clamp(q53, 32, 68521773); /* clamped to [4.76837158e-07, 1.02105398] in s32.26 */
+    const int32_t q55 = smo_requant(q54, -4, SMO_ROUND_NEAREST);
+    const int32_t q56 = q47 ? 1073741824 /* 1, s32.30 */ : q55;
+    const int32_t q57 = q45 ? 0 /* 0, s32.30 */ : q56;
+    const int32_t q58 = smo_mul(q43, q57, 32u, SMO_ROUND_NEAREST);
+    const int32_t q59 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
+    const int32_t fr_z = q59 + q58;
+    const int32_t q62 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
+    const int32_t q65 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
+    const int32_t fr_zdot = q62 + q65;
     const int32_t t5 = smo_abs(x2_hat);
-    const bool q70 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
-    const int32_t q71 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q72 = smo_sqrt(q71, 32u, SMO_ROUND_NEAREST);
-    const int32_t q73 = smo_mul(q71, q72, 25u, SMO_ROUND_NEAREST);
-    const int32_t q74 = q70 ? 2044027307 /* 0.0297445121, s32.36 */ : q73;
-    const int32_t q77 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q74, 32u, SMO_ROUND_NEAREST);
-    const int32_t q78 = smo_exp(q77, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q79 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q78, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q79;
+    const bool q71 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
+    const int32_t q72 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
+    const int32_t q73 = smo_sqrt(q72, 32u, SMO_ROUND_NEAREST);
+    const int32_t q74 = smo_clamp(q73, 0, 665373472); /* clamped to [0, 0.309838668] in s32.31 */
+    const int32_t q75 = smo_mul(q72, q74, 25u, SMO_ROUND_NEAREST);
+    const int32_t q76 = q71 ? 2044027307 /* 0.0297445121, s32.36 */ : q75;
+    const int32_t q79 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q76, 32u, SMO_ROUND_NEAREST);
+    const int32_t q80 = smo_exp(q79, 23u, 30u, SMO_ROUND_NEAREST);
+    const int32_t q81 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q80, 32u, SMO_ROUND_NEAREST);
+    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q81;
     const int32_t chi_bar_in = smo_mul(1830729810 /* k2 = 3.41 m/s^2, s32.29 */, sg, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_y1 = s->chi_bar_y1;
-    const int32_t q89 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q91 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_w2 = s->chi_bar_w2;
-    const int32_t q99 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q101 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q101 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q103 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_w1 = s->chi_bar_w1;
-    const int32_t q103 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q105 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u, SMO_ROUND_NEAREST);
     const int32_t chi_bar_y2 = s->chi_bar_y2;
-    const int32_t q105 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q106 = q99 + q101;
-    const int32_t q107 = q106 + q89;
-    const int32_t q108 = q107 + q103;
-    const int32_t chi_bar = q108 + q105;
+    const int32_t q107 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q108 = q101 + q103;
+    const int32_t q109 = q108 + q91;
+    const int32_t q110 = q109 + q105;
+    const int32_t chi_bar = q110 + q107;
     const int32_t fr_f = s->fr_f;
-    const int32_t q110 = -fr_f;
-    const int32_t q115 = smo_requant(q110, 4, SMO_ROUND_NEAREST);
-    const int32_t q117 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, SMO_ROUND_NEAREST);
-    const int32_t q118 = u + q115;
-    const int32_t q119 = q118 + q117;
-    const int32_t q120 = smo_requant(q119, -1, SMO_ROUND_NEAREST);
-    const bool q121 = t0 || t1 || t2 || q12 || q7 || q2;
-    const int32_t q125 = smo_abs(e);
-    const int32_t q126 = smo_sqrt(q125, 30u, SMO_ROUND_NEAREST);
-    const int32_t q127 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q130 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q131 = smo_mul(q127, q126, 37u, SMO_ROUND_NEAREST);
-    const int32_t q132 = x1_hat + q130;
-    const int32_t q133 = q132 + q131;
-    const int32_t q134 = smo_store(q133, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
-    const int32_t q138 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q139 = x2_hat + q138;
-    const int32_t q140 = smo_store(q139, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
-    const int32_t q146 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q148 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q151 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q153 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q154 = smo_mul(q148, fr_z, 33u, SMO_ROUND_NEAREST);
-    const int32_t q155 = q151 + q153;
-    const int32_t q156 = q155 + q146;
-    const int32_t q157 = q156 + q154;
-    const int32_t q158 = smo_store(q157, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
-    const int32_t q159 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q160 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
-    const int32_t q161 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
-    const int32_t q162 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
-    out->force = q120;
+    const int32_t q112 = -fr_f;
+    const int32_t q117 = smo_requant(q112, 4, SMO_ROUND_NEAREST);
+    const int32_t q119 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, SMO_ROUND_NEAREST);
+    const int32_t q120 = u + q117;
+    const int32_t q121 = q120 + q119;
+    const int32_t q122 = smo_requant(q121, -1, SMO_ROUND_NEAREST);
+    const bool q123 = t0 || t1 || t2 || q12 || q7 || q2;
+    const int32_t q127 = smo_abs(e);
+    const int32_t q128 = smo_sqrt(q127, 30u, SMO_ROUND_NEAREST);
+    const int32_t q129 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u, SMO_ROUND_NEAREST);
+    const int32_t q132 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q133 = smo_mul(q129, q128, 37u, SMO_ROUND_NEAREST);
+    const int32_t q134 = x1_hat + q132;
+    const int32_t q135 = q134 + q133;
+    const int32_t q136 = smo_store(q135, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
+    const int32_t q140 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
+    const int32_t q141 = x2_hat + q140;
+    const int32_t q142 = smo_store(q141, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
+    const int32_t q148 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
+    const int32_t q150 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
+    const int32_t q151 = smo_clamp(q150, 113246208, 301989922); /* clamped to [13.5, 36.0000041] in s32.23 */
+    const int32_t q154 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q156 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
+    const int32_t q157 = smo_mul(q151, fr_z, 33u, SMO_ROUND_NEAREST);
+    const int32_t q158 = q154 + q156;
+    const int32_t q159 = q158 + q148;
+    const int32_t q160 = q159 + q157;
+    const int32_t q161 = smo_store(q160, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
+    const int32_t q162 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q163 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
+    const int32_t q164 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
+    const int32_t q165 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
+    out->force = q122;
     out->velocity = x2_hat;
     out->acceleration = chi_bar;
     out->friction = fr_f;
-    if (q121) { status |= STA_OBSERVER_STATUS_INPUT_CLAMPED; }
+    if (q123) { status |= STA_OBSERVER_STATUS_INPUT_CLAMPED; }
     out->status = status;
-    s->x1_hat = q134;
-    s->x2_hat = q140;
-    s->fr_f = q158;
-    s->fr_z_prev = q159;
+    s->x1_hat = q136;
+    s->x2_hat = q142;
+    s->fr_f = q161;
+    s->fr_z_prev = q162;
     s->fr_z_r = fr_z_r_new;
     s->fr_d = fr_d_new;
-    s->fr_p = q160;
-    s->chi_bar_w1 = q161;
+    s->fr_p = q163;
+    s->chi_bar_w1 = q164;
     s->chi_bar_w2 = chi_bar_w1;
-    s->chi_bar_y1 = q162;
+    s->chi_bar_y1 = q165;
     s->chi_bar_y2 = chi_bar_y1;
 }
 
