@@ -39,6 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--explain", action="store_true",
                    help="with a q31 target: print each signal's range, format (s32.f: value = "
                    "integer / 2^f), LSB and the source of its range, and the step's operations")
+    p.add_argument("--proof", action="store_true",
+                   help="with a C target: also write NAME_proof.c into OUT/<target>/, the "
+                   "harness with which Frama-C EVA proves the step free of run-time errors "
+                   "from every state in its declared range, for every input (docs/proof.md)")
     bench = p.add_argument_group("test bench (C targets)")
     bench.add_argument("--testbench", action="store_true",
                        help="also write NAME_testbench.c, NAME_vectors.h/.c and a CMakeLists.txt "
@@ -74,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--recording, --duty-cycle, --scenario and --samples choose the "
                             "test bench's samples: use them with --testbench")
         files = render_all(config, targets, args.estimator, lowered=lowered)
+        files |= _proofs(args, config, targets, lowered)
         written = _write(args, {Path(args.out) / rel: text for rel, text in files.items()})
         total = len(files)
     if args.explain:
@@ -136,8 +141,22 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
     benches = testbench_files(config, rendered, targets, models, programs, data, samples,
                               regenerate)
     out = Path(args.out)
-    files = {out / rel: text for rel, text in {**rendered, **benches}.items()}
+    proofs = _proofs(args, config, targets)
+    files = {out / rel: text for rel, text in {**rendered, **benches, **proofs}.items()}
     return _write(args, files), len(files)
+
+
+def _proofs(args: argparse.Namespace, config: Config, targets: list[str],
+            lowered: list | None = None) -> dict[Path, str]:
+    """The proof harnesses that --proof asks for (none without it)."""
+    if not args.proof:
+        return {}
+    from codegen.verify.proof import PROOF_TARGETS, proof_files
+
+    if not any(t in PROOF_TARGETS for t in targets):
+        raise UserError(f"--proof writes C proof harnesses; allowed with --target "
+                        f"{', '.join(PROOF_TARGETS)} or all")
+    return proof_files(config, targets, args.estimator, lowered)
 
 
 def _write(args: argparse.Namespace, files: dict[Path, str]) -> list[Path]:
