@@ -14,7 +14,7 @@ import pytest
 from conftest import require_debian_tools
 
 from codegen.config import load_config
-from codegen.generate import render_all
+from codegen.pipeline import render_all
 from codegen.verify.proof import EvaSummary, proof_files, run_eva
 
 ROOT = Path(__file__).resolve().parent.parent

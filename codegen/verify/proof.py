@@ -17,14 +17,14 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
-from codegen.backends.c_common import preamble, regenerate_command
 from codegen.config import Config
 from codegen.fixed.program import FixedProgram, Signal
-from codegen.generate import fixed_programs, selecting
 from codegen.model.blocks import StepModel
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs, selecting
 from codegen.program import StepProgram, build_program
 from codegen.rendering import render
+from codegen.targets.c_common import preamble, regenerate_command
 
 PROOF_TARGETS = ("q31", "float32", "float64")
 #: The kernels whose contracts EVA uses instead of their bodies: the square root's Newton
@@ -135,7 +135,7 @@ def proof_files(config: Config, targets: list[str], estimator: str = "all",
                        else _float_context(lowered, target))
             command = " ".join(frama_c_command(program.name, target))
             files[Path(target) / f"{program.name}_proof.c"] = render(
-                "proof.c.jinja", name=program.name, command=command,
+                "proof/proof.c.jinja", name=program.name, command=command,
                 preamble=[*preamble(program, config, target)[:3],
                           f"Regenerate with: {regenerate_command(config, target, '--proof')}"],
                 **context)

@@ -1,0 +1,139 @@
+"""The q31 C target: the lowered fixed-point program printed into the C API of
+docs/semantics.md (section 9), with int32_t fields, *_FRAC_BITS macros and the kernel headers
+smo_fixed.h and smo_fixed_tables.h beside it."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from codegen.config import Config
+from codegen.fixed.formats import QFormat
+from codegen.fixed.ops import KINDS, Op
+from codegen.fixed.program import Constant, FixedProgram
+from codegen.program import StepProgram
+from codegen.program.units import ParameterNotes
+from codegen.rendering import render
+from codegen.targets.c_common import header_context
+from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
+from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
+
+
+def _literal(op: Op, constant: Constant, notes: ParameterNotes) -> str:
+    """A constant where it is used: its word, and beside it what it stands for (the
+    parameters it was folded from, its real value and unit) and its format, so that a
+    reviewer can check it against the equations."""
+    return (f"{c_integer(op.args[0])} /* {notes.note(constant.value, constant.sources)}, "
+            f"{op.fmt} */")
+
+
+def _expression(op: Op, form: CForm, literals: dict[str, str]) -> str:
+    """The op's C, from its kind's record, with constants printed where they are used."""
+    args = tuple(literals.get(a, a) if isinstance(a, str) else a for a in op.args)
+    return SPELLINGS[op.kind](args, form)
+
+
+def _statements(ops: list[Op], form: CForm, literals: dict[str, str],
+                formats: Mapping[str, QFormat], thresholds: Mapping[str, str]) -> list[str]:
+    """One declaration per op, with its kind's note (bounds, thresholds) where it has one,
+    and what a threshold was folded from where a parameter made it."""
+    lines = []
+    for op in ops:
+        if op.kind == "const":
+            continue
+        note = KINDS[op.kind].note
+        made = f" ({thresholds[op.target]})" if op.target in thresholds else ""
+        lines.append(f"const {'int32_t' if op.fmt is not None else 'bool'} {op.target} = "
+                     f"{_expression(op, form, literals)};"
+                     + (f" /* {note(op, formats)}{made} */" if note else ""))
+    return lines
+
+
+def _literals(ops: list[Op], constants: Mapping[str, Constant], notes: ParameterNotes
+              ) -> dict[str, str]:
+    return {op.target: _literal(op, constants[op.target], notes)
+            for op in ops if op.kind == "const"}
+
+
+def _thresholds(ops: list[Op], constants: Mapping[str, Constant], notes: ParameterNotes
+                ) -> dict[str, str]:
+    """What the constant of each comparison with one stands for, where a parameter made it."""
+    return {op.target: notes.note(constants[op.target].value, constants[op.target].sources)
+            for op in ops if op.kind != "const" and op.target in constants}
+
+
+def _reads(ops: list[Op], names: list[str], source: str, results: list[str]
+           ) -> dict[str, str]:
+    """{name: its read} of the inputs or states that the ops or the results (a state kept
+    as it was) read."""
+    used = {arg for op in ops for arg in op.args if isinstance(arg, str)} | set(results)
+    return {n: f"const int32_t {n} = {source}->{n};" for n in names if n in used}
+
+
+def _read_where_first_used(reads: Mapping[str, str], ops: list[Op], statements: list[str]
+                           ) -> list[str]:
+    """The ops' statements with each input or state read just before the first op that uses
+    it, and the reads that no op uses before them all. GCC does not move these loads down to
+    their uses, so reading every state at the top keeps it live across the step (STA on the
+    M4F: 112 B of stack, 96 B read where used). Every read still comes before every store
+    (out-> and s-> follow the statements), so pointers that alias read the same."""
+    pending = dict(reads)
+    lines = []
+    for op, statement in zip(ops, statements, strict=True):
+        for name in [n for n in pending if n in op.args]:
+            lines.append(pending.pop(name))
+        lines.append(statement)
+    return list(pending.values()) + lines
+
+
+def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
+                      ) -> dict[str, str]:
+    """{file name: text} of one estimator in q31, and the kernel header it needs."""
+    upper = program.name.upper()
+    form = CForm(fixed.rounding.c_name, f"{upper}_STATUS_STATE_SATURATED")
+    context = header_context(program, config, "q31", "int32_t", fixed.flags)
+    budget = {"output": "out.", "state": "state."}
+    format_macros = [
+        (f"{upper}_{signal.name.upper()}_FRAC_BITS", str(signal.fmt.frac_bits),
+         f"{kind} {signal.name}: {signal.fmt}, range [{signal.interval.low:.6g}, "
+         f"{signal.interval.high:.6g}], LSB {signal.fmt.lsb:.3g}, from {signal.source}"
+         + (f"; one-step error <= {fixed.step_errors[budget[kind] + signal.name]:.3g}"
+            if kind in budget else "")
+         + (f"; at a constant load F, within {fixed.steady_force[0]:.3g} N + "
+            f"{fixed.steady_force[1]:.3g} |F| of float64 after the transient (the filter's "
+            "coefficients as quantised, its rounding through the recursion)"
+            if kind == "output" and signal.name == "force" and fixed.steady_force else ""))
+        for kind, group in (("input", fixed.inputs), ("output", fixed.outputs),
+                            ("state", fixed.states))
+        for signal in group
+    ]
+    formats = {s.name: s.fmt for s in [*fixed.inputs, *fixed.states]}
+    formats |= {op.target: op.fmt for op in [*fixed.init_ops, *fixed.step_ops] if op.fmt}
+    input_names = [s.name for s in fixed.inputs]
+    state_names = [s.name for s in fixed.states]
+    init = list(_reads(fixed.init_ops, input_names, "first",
+                       list(fixed.init_states.values())).values())
+    notes = ParameterNotes.of(config, program.name, program.parameters)
+    literals = _literals(fixed.init_ops, fixed.init_constants, notes)
+    init += _statements(fixed.init_ops, form, literals, formats,
+                        _thresholds(fixed.init_ops, fixed.init_constants, notes))
+    init += [f"s->{n} = {literals.get(fixed.init_states[n], fixed.init_states[n])};"
+             for n in state_names]
+    results = [*fixed.step_outputs.values(), *fixed.step_states.values(),
+               *fixed.step_flags.values()]
+    reads = (_reads(fixed.step_ops, input_names, "in", results)
+             | _reads(fixed.step_ops, state_names, "s", results))
+    literals = _literals(fixed.step_ops, fixed.step_constants, notes)
+    computed = [op for op in fixed.step_ops if op.kind != "const"]
+    step = ["uint32_t status = 0u;"]
+    step += _read_where_first_used(reads, computed, _statements(
+        computed, form, literals, formats, _thresholds(computed, fixed.step_constants, notes)))
+    step += [f"out->{n} = {literals.get(v, v)};" for n, v in fixed.step_outputs.items()]
+    step += [f"if ({operand}) {{ status |= {upper}_STATUS_{name}; }}"
+             for name, operand in fixed.step_flags.items()]
+    step.append("out->status = status;")
+    step += [f"s->{n} = {literals.get(fixed.step_states[n], fixed.step_states[n])};"
+             for n in state_names]
+    source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
+                    init_statements=init, step_statements=step)
+    header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
+    return {f"{program.name}.h": header, f"{program.name}.c": source, **kernel_headers()}
