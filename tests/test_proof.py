@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import shutil
+import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -15,7 +16,7 @@ from conftest import require_debian_tools
 
 from codegen.config import load_config
 from codegen.pipeline import render_all
-from codegen.verify.proof import EvaSummary, proof_files, run_eva
+from codegen.verify.proof import WP_PROVEN, EvaSummary, proof_files, run_eva, wp_command
 
 ROOT = Path(__file__).resolve().parent.parent
 ESTIMATORS = ("sta_observer", "hosm_observer")
@@ -31,10 +32,14 @@ CONFIGURATIONS = {
 }
 
 
+def _absent() -> str | None:
+    missing = [tool for tool in ("frama-c", "why3", "cvc4") if shutil.which(tool) is None]
+    return f"{', '.join(missing)} not found" if missing else None
+
+
 @pytest.fixture(scope="module", autouse=True)
 def frama_c() -> None:
-    require_debian_tools(lambda: None if shutil.which("frama-c") else "frama-c not found",
-                         ["frama-c-base"])
+    require_debian_tools(_absent, ["frama-c-base", "why3", "cvc4"])
 
 
 def _write(directory: Path, files: dict[Path, str]) -> None:
@@ -150,3 +155,38 @@ def test_proof_fails_when_it_should(default_harnesses, tmp_path):
     assert results[1].assertions[1] + results[1].assertions[2] > 0
     assert results[2].alarms > 0
     assert results[3].alarms > 0
+
+
+def test_wp_proves_the_simple_kernels(tmp_path):
+    """WP discharges every goal of these kernels' contracts and their run-time-error
+    conditions; the others are checked by the tests docs/proof.md names."""
+    source = tmp_path / "kernels.c"
+    source.write_text('#include "smo_fixed.h"\n')
+    done = subprocess.run(wp_command(ROOT / "generated" / "q31", source), capture_output=True,
+                          text=True, timeout=600, check=False)
+    proved = re.search(r"Proved goals:\s+(\d+) / (\d+)", done.stdout)
+    assert done.returncode == 0 and proved is not None, done.stdout[-2000:] + done.stderr
+    assert proved.group(1) == proved.group(2), done.stdout[-3000:]
+    assert int(proved.group(2)) >= 4 * len(WP_PROVEN)
+
+
+def test_log_kernel_contracts_hold():
+    """The bounds that smo_log2_split's, smo_log2's and smo_ln's contracts state and WP does
+    not prove, on their Python twins (bit-exact to the C: tests/test_fixed_kernels.py) for
+    every format, at the edges (powers of two and their neighbours) and on random words."""
+    import numpy as np
+
+    from codegen.fixed import kernels
+
+    rng = np.random.default_rng(24)
+    words = np.concatenate([np.arange(1, 5000), (1 << np.arange(31)) - 1, 1 << np.arange(31),
+                            (1 << np.arange(1, 31)) + 1, rng.integers(1, 2**31 - 1, 100_000)])
+    words = words[(words > 0) & (words < 2**31)].astype(np.int64)
+    for f in range(32):
+        exponent, mantissa = kernels.log2_split(words, f)
+        assert mantissa.min() >= 0 and mantissa.max() <= 2**30
+        assert exponent.min() >= -31 and exponent.max() <= 30
+        log2 = kernels.log2(words, f)
+        assert -f * 2**26 <= log2.min() and log2.max() <= (31 - f) * 2**26
+        ln = kernels.ln(words, f)
+        assert -f * 46516321 <= ln.min() and ln.max() <= (31 - f) * 46516321

@@ -30,6 +30,11 @@ PROOF_TARGETS = ("q31", "float32", "float64")
 #: The kernels whose contracts EVA uses instead of their bodies: the square root's Newton
 #: steps and unit-step loops, and the leading-zero count (a compiler builtin).
 USE_SPEC = ("smo_clz32", "smo_isqrt_top")
+#: The kernels whose contracts WP proves on their (portable) bodies, every goal and the
+#: run-time-error conditions (-wp-rte) with CVC4; docs/proof.md names the tests that check the
+#: others.
+WP_PROVEN = ("smo_floor_shr", "smo_floor_shr32", "smo_sat32", "smo_umul32", "smo_smul32",
+             "smo_mulhi", "smo_abs", "smo_sign", "smo_min", "smo_max", "smo_clamp")
 #: ILP32 like every 32-bit core the code is for; the harness's int32 words are int.
 MACHDEP = "x86_32"
 
@@ -180,3 +185,10 @@ def run_eva(directory: Path, name: str, target: str, timeout: float = 600.0) -> 
         raise RuntimeError(f"frama-c failed ({done.returncode}):\n{done.stdout[-2000:]}"
                            f"{done.stderr[-2000:]}")
     return EvaSummary.parse(done.stdout)
+
+
+def wp_command(header_dir: Path, source: Path) -> list[str]:
+    """WP on the kernels of WP_PROVEN, from a file that includes smo_fixed.h."""
+    return ["frama-c", "-machdep", MACHDEP, f"-cpp-extra-args=-I{header_dir.resolve()}",
+            str(source.resolve()), "-wp", "-wp-rte", "-wp-prover", "cvc4", "-wp-timeout", "20",
+            "-wp-fct", ",".join(WP_PROVEN)]
