@@ -75,6 +75,18 @@ def preamble(program: StepProgram, config: Config, target: str) -> list[str]:
     ]
 
 
+def config_macros(upper: str, config: Config) -> list[tuple[str, str, str]]:
+    """The macros every C header carries whatever the configuration: the rate the step is
+    designed for, and the digest the preamble names (`Config.digest`), so that firmware can
+    check at build time or log at run time which configuration it runs."""
+    return [
+        (f"{upper}_SAMPLING_HZ", f"{config.fs!r}",
+         "sampling.fs, Hz: call the step at this rate (Ts = 1 / fs)"),
+        (f"{upper}_CONFIG_DIGEST", f'"{config.digest()}"',
+         "values digest of the configuration, as in the preamble"),
+    ]
+
+
 def header_context(program: StepProgram, config: Config, target: str, c_type: str,
                    flags: list[tuple[str, int, str]] | None = None) -> dict:
     """Plain data for the header template: names, fields, status bits, parameters.
@@ -101,6 +113,7 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
         "status_bits": [(f"{upper}_STATUS_{name}", f"((uint32_t)0x{1 << bit:X}u)", meaning)
                         for name, bit, meaning in flags],
         "trusts": trusted(program.name, target),
+        "config_macros": config_macros(upper, config),
         "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters]
         + list(program.filters),
     }

@@ -40,6 +40,9 @@
 extern "C" {
 #endif
 
+#define HOSM_OBSERVER_SAMPLING_HZ 2000.0 /* sampling.fs, Hz: call the step at this rate (Ts = 1 / fs) */
+#define HOSM_OBSERVER_CONFIG_DIGEST "a7fd6e6ab52eed4d" /* values digest of the configuration, as in the preamble */
+
 /* Status bits of hosm_observer_output_t.status; 0 means a clean step. */
 #define HOSM_OBSERVER_STATUS_INPUT_CLAMPED ((uint32_t)0x1u) /* an input was outside its declared range and was clamped to it */
 #define HOSM_OBSERVER_STATUS_STATE_SATURATED ((uint32_t)0x2u) /* a state (or the force estimate) left the range derived from the declared envelope and was held at its bound */
