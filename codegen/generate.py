@@ -11,9 +11,9 @@ from codegen.backends.st import render_st_target
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
-from codegen.fixed.formats import Rounding
+from codegen.fixed.formats import QFormat, Rounding
 from codegen.fixed.lower import FixedProgram, FormatError, lower_program
-from codegen.model.blocks import StepModel
+from codegen.model.blocks import INPUT_NAMES, StepModel
 from codegen.model.estimators import build_models
 from codegen.model.friction import FrictionLaw
 from codegen.output import write_files
@@ -27,9 +27,11 @@ ESTIMATORS = ("sta", "hosm")
 def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedProgram]:
     """The q31 lowering of each program, its formats derived from the declared envelope."""
     rounding = Rounding(config.q31.rounding)
+    words = {name: QFormat(0) for name in INPUT_NAMES} if config.sensors.counts else None
     try:
         return [lower_program(program, rounding, input_intervals(config, program),
-                              state_ranges(config, program), output_ranges(config, program))
+                              state_ranges(config, program), output_ranges(config, program),
+                              words)
                 for program in programs]
     except FormatError as err:
         raise UserError(f"q31 refused, nothing written: {err}") from None

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from codegen import __version__
 from codegen.config import Config
+from codegen.model.counts import count_ranges, output_scale
 from codegen.program import StepProgram
 from codegen.quoting import shell_word
 
@@ -87,6 +88,41 @@ def config_macros(upper: str, config: Config) -> list[tuple[str, str, str]]:
     ]
 
 
+def sensor_macros(upper: str, config: Config, word_scale: dict[str, float]
+                  ) -> list[tuple[str, str, str]]:
+    """Counts mode only: per input its map (the word range, SI per count and the value of
+    count 0), for tests and for a caller converting SI values; per output the SI value of
+    one unit of its word (`word_scale`: 2^-F in q31, 1 in float, times the stroke's count
+    for the velocity and acceleration), and a macro that converts a word to SI."""
+    if not config.sensors.counts:
+        return []
+    from codegen.config.schema import WORDS  # the word ranges of sensors.word
+
+    low, high = WORDS[config.sensors.word]
+    macros = []
+    for name in INPUT_UNITS:
+        found = config.sensors.map_of(name)
+        unit = INPUT_UNITS[name][0]
+        prefix = f"{upper}_{name.upper()}"
+        macros += [
+            (f"{prefix}_COUNT_MIN", f"({low})", f"sensors.word = {config.sensors.word}"),
+            (f"{prefix}_COUNT_MAX", f"({high})", f"sensors.word = {config.sensors.word}"),
+            (f"{prefix}_SI_PER_COUNT", f"{found.scale!r}",
+             f"{unit} per count: sensors.{name} counts = {list(found.counts)}, value = "
+             f"[{found.value[0]:g}, {found.value[1]:g}]"),
+            (f"{prefix}_SI_AT_COUNT_0", f"{found.offset!r}", f"{unit} read at count 0"),
+        ]
+    for name, scale in word_scale.items():
+        prefix = f"{upper}_{name.upper()}"
+        unit = OUTPUT_UNITS[name][0]
+        macros += [
+            (f"{prefix}_SI_PER_WORD", f"{scale!r}", f"{unit} per unit of out.{name}"),
+            (f"{prefix}_TO_SI(w)", f"((double)(w) * {prefix}_SI_PER_WORD)",
+             f"out.{name} in {unit}, for logging and tests"),
+        ]
+    return macros
+
+
 def header_context(program: StepProgram, config: Config, target: str, c_type: str,
                    flags: list[tuple[str, int, str]] | None = None) -> dict:
     """Plain data for the header template: names, fields, status bits, parameters.
@@ -96,7 +132,8 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
     upper = program.name.upper()
     if flags is None:
         flags = [(f.name, f.bit, f.meaning) for f in program.flags]
-    ranges = {name: getattr(config.ranges, name) for name in INPUT_UNITS}
+    ranges = count_ranges(config)
+    counts = config.sensors.counts
     return {
         "preamble": preamble(program, config, target),
         "name": program.name,
@@ -104,16 +141,23 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
         "c_type": c_type,
         "inputs": [
             Field(n, f"{INPUT_UNITS[n][1]}, {INPUT_UNITS[n][0]}; declared range "
-                     f"[{ranges[n][0]:g}, {ranges[n][1]:g}]")
+                     f"[{ranges[n][0]:g}, {ranges[n][1]:g}]") if not counts else
+            Field(n, f"{INPUT_UNITS[n][1]}, the sensor's raw count (sensors.{n}); the "
+                     f"declared range reads counts [{ranges[n][0]:.10g}, {ranges[n][1]:.10g}]")
             for n in program.inputs
         ],
-        "outputs": [Field(n, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}")
+        "outputs": [Field(n, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}"
+                          if output_scale(config, n) == 1.0 else
+                          f"{OUTPUT_UNITS[n][1]}, in counts of the stroke sensor: "
+                          f"{OUTPUT_UNITS[n][0].replace('m', 'counts', 1)} "
+                          f"({upper}_{n.upper()}_TO_SI gives {OUTPUT_UNITS[n][0]})")
                     for n in program.outputs],
         "states": [Field(s.name, s.meaning) for s in program.states],
         "status_bits": [(f"{upper}_STATUS_{name}", f"((uint32_t)0x{1 << bit:X}u)", meaning)
                         for name, bit, meaning in flags],
         "trusts": trusted(program.name, target),
         "config_macros": config_macros(upper, config),
+        "sensor_notes": [],
         "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters]
         + list(program.filters),
     }

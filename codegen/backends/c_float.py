@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import sympy as sp
 
-from codegen.backends.c_common import Field, header_context
+from codegen.backends.c_common import Field, header_context, sensor_macros
 from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
+from codegen.model.counts import count_ranges, folding_notes, offset_constant, output_scale
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.c_float import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.program import Section, StepProgram, is_boolean
@@ -75,7 +76,7 @@ def init_statements(printer: FloatCPrinter, program: StepProgram, c_type: str,
     lines = []
     for line in _locals(program.init, program.inputs, "first", c_type):
         name = line.split(" = ")[0].split()[-1]
-        low = printer.doprint(sp.Float(getattr(config.ranges, name)[0]))
+        low = printer.doprint(sp.Float(count_ranges(config)[name][0]))
         lines.append(f"const {c_type} {name} = isfinite(first->{name}) ? first->{name} : {low};")
     lines += _temporaries(printer, program.init, c_type)
     lines += [f"s->{name} = {printer.doprint(e)};" for name, e in program.init.results]
@@ -108,5 +109,10 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
         init_statements=init,
         step_statements=step,
     )
-    header = render("estimator.h.jinja", **context, format_macros=[])
+    scales = {o: output_scale(config, o) for o in program.outputs}
+    offset = offset_constant(config)
+    context["sensor_notes"] = folding_notes(config, None if offset is None else abs(
+        float(ftype.numpy(offset)) - offset))
+    header = render("estimator.h.jinja", **context,
+                    format_macros=sensor_macros(program.name.upper(), config, scales))
     return {f"{program.name}.h": header, f"{program.name}.c": source}

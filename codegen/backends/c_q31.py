@@ -6,12 +6,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from codegen.backends.c_common import header_context
+from codegen.backends.c_common import header_context, sensor_macros
 from codegen.config import Config
 from codegen.fixed.c_kernels import HEADER_NAME, kernel_header
 from codegen.fixed.formats import QFormat
 from codegen.fixed.ops import KINDS, CForm, Op, c_integer
 from codegen.fixed.program import Constant, FixedProgram
+from codegen.model.counts import folding_notes, output_scale
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
@@ -84,6 +85,19 @@ def _read_where_first_used(reads: Mapping[str, str], ops: list[Op], statements: 
     return list(pending.values()) + lines
 
 
+def _offset_rounding(fixed: FixedProgram) -> float | None:
+    """How far the word of the pressures' offset constant (counts mode) is from its value,
+    N; None where the step has none."""
+    ops = {op.target: op for op in fixed.step_ops}
+    for name, constant in fixed.step_constants.items():
+        if name in ops and ops[name].kind == "const" and any(
+                symbol.name.startswith("o_p_") for source in constant.sources
+                for symbol in source.free_symbols):
+            op = ops[name]
+            return abs(op.fmt.to_float(op.args[0]) - constant.value)
+    return None
+
+
 def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                       ) -> dict[str, str]:
     """{file name: text} of one estimator in q31, and the kernel header it needs."""
@@ -134,5 +148,8 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
              for n in state_names]
     source = render("estimator_q31.c.jinja", **context, kernel_header=HEADER_NAME,
                     init_statements=init, step_statements=step)
+    format_macros += sensor_macros(upper, config, {s.name: s.fmt.lsb * output_scale(config, s.name)
+                                                   for s in fixed.outputs})
+    context["sensor_notes"] = folding_notes(config, _offset_rounding(fixed))
     header = render("estimator.h.jinja", **context, format_macros=format_macros)
     return {f"{program.name}.h": header, f"{program.name}.c": source, HEADER_NAME: kernel_header()}

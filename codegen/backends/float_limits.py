@@ -8,6 +8,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.errors import UserError
+from codegen.model.counts import count_ranges
 
 #: The fewest steps of the number type across the declared stroke at its largest |x|, as a
 #: power of 2. Measured (20 s trapezoid shifted by c, float32 C against the truth): HOSM
@@ -20,7 +21,7 @@ _NUMPY_TYPE = {"float64": np.float64, "float32": np.float32}
 def check_stroke_resolution(config: Config, number_type: str) -> None:
     """Refuse a declared stroke that `number_type` ("float64" or "float32") cannot resolve
     to 2^STROKE_BITS steps at its end."""
-    low, high = config.ranges.x
+    low, high = count_ranges(config)["x"]  # in counts mode the step's stroke is counts
     top = max(abs(low), abs(high))
     spacing = float(np.spacing(_NUMPY_TYPE[number_type](top)))
     steps = (high - low) / spacing

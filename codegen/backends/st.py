@@ -27,6 +27,7 @@ from codegen.backends.float_limits import check_stroke_resolution
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
+from codegen.model.counts import count_ranges, output_scale
 from codegen.model.lowpass import check_dc_gain
 from codegen.printers.st import ST_TYPES, StStatements, StType
 from codegen.program import StepProgram, is_boolean
@@ -130,7 +131,7 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     names |= set(init_inputs.values())
     init = StStatements(st_type, names)
     for name, temp in init_inputs.items():
-        low = st_type.literal(getattr(config.ranges, name)[0])
+        low = st_type.literal(count_ranges(config)[name][0])
         init.line(f"IF {_finite(st_type, name)} THEN")
         init.line(f"{temp} := {name};", 1)
         init.line("ELSE")
@@ -163,11 +164,17 @@ def function_block(program: StepProgram, config: Config, st_type: StType
             "END_IF;", f"IF {finite} THEN", *(f"    {line}" for line in step.lines), "ELSE",
             f"    status := {status_constant(NON_FINITE[0])};", "END_IF;"]
 
-    ranges = {name: getattr(config.ranges, name) for name in INPUT_UNITS}
-    inputs = [StVariable(n, t, f"{INPUT_UNITS[n][1]}, {INPUT_UNITS[n][0]}; declared range "
-                               f"[{ranges[n][0]:g}, {ranges[n][1]:g}]") for n in program.inputs]
+    ranges = count_ranges(config)
+    unit = {n: "counts" if config.sensors.counts else INPUT_UNITS[n][0] for n in INPUT_UNITS}
+    fmt = ".10g" if config.sensors.counts else "g"
+    inputs = [StVariable(n, t, f"{INPUT_UNITS[n][1]}, {unit[n]}; declared range "
+                               f"[{ranges[n][0]:{fmt}}, {ranges[n][1]:{fmt}}]")
+              for n in program.inputs]
     inputs.append(StVariable(RESET, "BOOL", "TRUE: initialise again from this call's inputs"))
-    outputs = [StVariable(n, t, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}")
+    outputs = [StVariable(n, t, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}"
+                          if output_scale(config, n) == 1.0 else
+                          f"{OUTPUT_UNITS[n][1]}, in counts of the stroke sensor "
+                          f"({output_scale(config, n):.10g} {OUTPUT_UNITS[n][0]} each)")
                for n in program.outputs]
     outputs.append(StVariable("status", "DWORD", "STATUS_* bits, 0 for a clean step"))
     states = [StVariable(s.name, t, s.meaning) for s in program.states]

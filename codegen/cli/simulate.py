@@ -20,9 +20,11 @@ from codegen.design.l_search import reference_derivative
 from codegen.design.score import force_score, unmet, verdict
 from codegen.errors import UserError
 from codegen.generate import TARGETS, generate
+from codegen.model.counts import output_scale
 from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.printers.st import ST_TYPES
+from codegen.records.counts import in_step_units
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.verify.recordings import built_in, duty_cycle
@@ -132,6 +134,19 @@ def available_memory() -> int | None:
 def estimate(config: Config, estimator: str, runner: str, data: Scenario,
              workdir: Path) -> dict[str, np.ndarray]:
     """The four outputs and status of one runner on the data, as float64 arrays [T]."""
+    return in_si(config, _estimate(config, estimator, runner, in_step_units(config, data),
+                                   workdir))
+
+
+def in_si(config: Config, outputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Outputs in SI: in counts mode the velocity and acceleration come in counts of the
+    stroke sensor (`codegen.model.counts.output_scale`)."""
+    return {k: v * output_scale(config, k) if k != "status" else v for k, v in outputs.items()}
+
+
+def _estimate(config: Config, estimator: str, runner: str, data: Scenario,
+              workdir: Path) -> dict[str, np.ndarray]:
+    """`estimate` on data in the step's units."""
     model = build_models(config, estimator)[0]
     if runner == "reference":
         result = run_reference(model, data.inputs())

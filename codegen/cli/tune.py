@@ -14,6 +14,7 @@ import argparse
 import csv
 import io
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -328,6 +329,22 @@ def _outcome_lines(outcome: Outcome, config: Config) -> list[str]:
     return lines
 
 
+def in_si(config: Config) -> Config:
+    """The configuration with SI inputs (the same design, sensors.input = "si")."""
+    if not config.sensors.counts:
+        return config
+    return replace(config, sensors=replace(config.sensors, input="si", x=None, p_r=None,
+                                           p_l=None))
+
+
+def _raw_in_si(raw: dict) -> dict:
+    """The parsed TOML with sensors.input = "si", for the candidates the search reads."""
+    sensors = raw.get("sensors")
+    if not isinstance(sensors, dict) or sensors.get("input") != "counts":
+        return raw
+    return {**raw, "sensors": {**sensors, "input": "si"}}
+
+
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if (args.plot or args.curve) and not args.recording:
@@ -344,6 +361,9 @@ def run(args: argparse.Namespace) -> int:
     if args.write:
         check_write_target(Path(args.write), args.config)
     raw = _raw(args.config)
+    # The design is in SI whatever the step's inputs (its L and gains are SI quantities, and
+    # the recordings are SI): sensor words change only how the generated code takes them.
+    config, design_raw = in_si(config), _raw_in_si(raw)
     data = _data(args, config)  # refused before any warning: a refusal is one line
     for line in envelope_warnings(config):
         print(f"smo-codegen tune: warning: {line}", file=sys.stderr)
@@ -360,8 +380,8 @@ def run(args: argparse.Namespace) -> int:
     if data is not None and truth:
         with progress_bar(expected_candidates(config, estimators), "design search",
                           "design") as bar:
-            outcome = design_search(raw, config, data, estimators, bar.update)
-        tuned = config_from_dict(applied(raw, outcome.keys), config.source)
+            outcome = design_search(design_raw, config, data, estimators, bar.update)
+        tuned = config_from_dict(applied(design_raw, outcome.keys), config.source)
         for line in envelope_warnings(tuned) if outcome.keys else []:
             print(f"smo-codegen tune: warning: the tuned design: {line} (the data asked no "
                   "more; narrow ranges.a to what the machine does, or keep the larger L)",

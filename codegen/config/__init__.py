@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from codegen.config.names import check_name, check_pair
-from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
+from codegen.config.schema import SCHEMA, WORDS, Key, allowed_magnitudes
 from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.errors import UserError
 from codegen.output import open_regular
@@ -114,6 +114,37 @@ class TuneConfig:
     L_grid: int
 
 
+#: sensors.input of a configuration already in the step's units (`codegen.model.counts`):
+#: never read from a file.
+COUNT_UNITS = "counts, in count units"
+
+
+@dataclass(frozen=True)
+class CountMap:
+    """A sensor's linear map from its raw word to SI, value = scale count + offset, given
+    as two points (the counts and the values they read)."""
+
+    counts: tuple[int, int]
+    value: tuple[float, float]
+
+    @property
+    def scale(self) -> float:
+        """SI units per count."""
+        return (self.value[1] - self.value[0]) / (self.counts[1] - self.counts[0])
+
+    @property
+    def offset(self) -> float:
+        """The value that count 0 reads."""
+        return self.value[0] - self.scale * self.counts[0]
+
+    def count_of(self, value: float) -> float:
+        """The (real) count that reads `value`."""
+        return (value - self.offset) / self.scale
+
+    def value_of(self, count: float) -> float:
+        return self.scale * count + self.offset
+
+
 @dataclass(frozen=True)
 class SensorConfig:
     """The stroke and pressure sensors: step (LSB) and RMS noise before quantisation, in m
@@ -124,6 +155,22 @@ class SensorConfig:
     x_noise: float = 0.3e-6
     p_resolution: float = 25.0e6 / 65536
     p_noise: float = 1.5e3
+    #: "si": inputs in SI units; "counts": the sensors' raw words, through `maps`
+    input: str = "si"
+    word: str = "uint16"
+    x: CountMap | None = None
+    p_r: CountMap | None = None
+    p_l: CountMap | None = None
+
+    @property
+    def counts(self) -> bool:
+        return self.input in ("counts", COUNT_UNITS)
+
+    def map_of(self, name: str) -> CountMap:
+        """The count map of input `name` (counts mode only)."""
+        found = getattr(self, name)
+        assert found is not None, "counts mode validates every map"
+        return found
 
     @property
     def x_error(self) -> float:
@@ -216,7 +263,12 @@ class Config:
         # digest, and so the generated files, that it had before they existed. The sensors
         # enter the code only through the standstill rule's derived band and travel.
         if self.standstill.mode == "paper":
-            del values["standstill"], values["sensors"]
+            del values["standstill"]
+            if not self.sensors.counts:
+                del values["sensors"]
+        if "sensors" in values and not self.sensors.counts:
+            for key in ("input", "word", "x", "p_r", "p_l"):
+                del values["sensors"][key]
         for key, paper in HOSM_PAPER_VARIANT.items():
             if values["hosm"][key] == paper:
                 del values["hosm"][key]
@@ -273,7 +325,7 @@ def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
     tune = _resolve_tune(values["tune"], where)
     standstill = StandstillConfig(*standstill_keys.values())
     config = Config(plant, friction, fs, sta, hosm, filt, q31, ranges, actuator, tune, source,
-                    standstill, sensors=SensorConfig(**values["sensors"]),
+                    standstill, sensors=_resolve_sensors(values["sensors"]),
                     accuracy=AccuracyConfig(**values["accuracy"]))
     _check_cross_rules(config, where)
     return config
@@ -372,7 +424,37 @@ def _check_value(label: str, value: Any, spec: Key, where: str) -> Any:
         return value
     if spec.kind == "name":
         return check_name(label, value, where)
+    if spec.kind == "count_map":
+        return None if value is None else _count_map(label, value, spec, where)
     raise AssertionError(f"schema kind {spec.kind!r} has no check")
+
+
+def _count_map(label: str, value: Any, spec: Key, where: str) -> CountMap:
+    """A table `counts = [c0, c1]`, `value = [v0, v1]`: two distinct integer words, and two
+    finite values that increase with them (the word range is checked with sensors.word)."""
+    if not isinstance(value, dict) or set(value) != {"counts", "value"}:
+        shown = sorted(value) if isinstance(value, dict) else repr(value)
+        raise UserError(f"{where}: {label} = {shown} must be a table of the keys counts and "
+                        f"value, e.g. [{label}] counts = [13107, 65535], value = [0, 25e6]")
+    counts, values = value["counts"], value["value"]
+    if (not isinstance(counts, list) or len(counts) != 2
+            or any(isinstance(c, bool) or not isinstance(c, int) for c in counts)):
+        raise UserError(f"{where}: {label}.counts = {counts!r} must be a list of two integer "
+                        "words [c0, c1]")
+    if counts[0] == counts[1]:
+        raise UserError(f"{where}: {label}.counts = {counts!r}: the two counts must differ "
+                        "(two points make the map)")
+    if not isinstance(values, list) or len(values) != 2:
+        raise UserError(f"{where}: {label}.value = {values!r} must be a list [v0, v1] of the "
+                        f"values, in {spec.unit}, that the two counts read")
+    number = Key("number", None, spec.unit, "")
+    v0, v1 = (_number(f"{label}.value[{i}]", v, where, number) for i, v in enumerate(values))
+    if (v1 - v0) / (counts[1] - counts[0]) <= 0.0:
+        raise UserError(f"{where}: {label}: value = [{v0:g}, {v1:g}] at counts = "
+                        f"{counts!r} does not increase with the count; allowed: a map whose "
+                        "value increases with the count (an inverted sensor: swap the points' "
+                        "wiring or sign before the step)")
+    return CountMap((counts[0], counts[1]), (v0, v1))
 
 
 def _resolve_sta(values: dict[str, Any]) -> StaConfig:
@@ -513,7 +595,54 @@ def _check_cross_rules(config: Config, where: str) -> None:
                         "a lower cut-off")
     check_pair({"sta.name": config.sta.name, "hosm.name": config.hosm.name}, where)
     _check_sensors(config, where)
+    if config.sensors.counts:
+        _check_counts(config, where)
     _check_filter(config.filter, where)
+
+
+def _resolve_sensors(values: dict[str, Any]) -> SensorConfig:
+    """The sensors; the maps kept only in counts mode (in SI they say nothing)."""
+    if values["input"] != "counts":
+        values = {**values, "x": None, "p_r": None, "p_l": None}
+    return SensorConfig(**values)
+
+
+def _check_counts(config: Config, where: str) -> None:
+    """In counts mode: every input has a map, its counts inside the word range, and the
+    word range reads the whole declared range; the stroke's count is fine enough for the
+    differentiator, and no finer than the resolution the design assumes."""
+    sensors = config.sensors
+    low_word, high_word = WORDS[sensors.word]
+    for name in ("x", "p_r", "p_l"):
+        found = getattr(sensors, name)
+        if found is None:
+            raise UserError(f"{where}: sensors.input = \"counts\" needs sensors.{name}, the "
+                            f"map of its words to SI: [sensors.{name}] counts = [c0, c1], "
+                            "value = [v0, v1]")
+        for count in found.counts:
+            if not low_word <= count <= high_word:
+                raise UserError(f"{where}: sensors.{name}.counts = {list(found.counts)}: "
+                                f"{count} is outside sensors.word = \"{sensors.word}\"; "
+                                f"allowed: {low_word} to {high_word}")
+        low, high = getattr(config.ranges, name)
+        reads = (found.value_of(low_word), found.value_of(high_word))
+        unit = SCHEMA["sensors"][name].unit
+        if not (reads[0] <= low and high <= reads[1]):
+            raise UserError(f"{where}: sensors.{name} reads [{reads[0]:.6g}, {reads[1]:.6g}] "
+                            f"{unit} over the {sensors.word} words, not all of ranges.{name} "
+                            f"= [{low:g}, {high:g}] {unit}; allowed: a map whose word range "
+                            "covers the declared range")
+    step = sensors.map_of("x").scale
+    low, high = config.ranges.x
+    if step * MIN_STROKE_STEPS > high - low:
+        raise UserError(f"{where}: sensors.x: a count of {step:g} m gives "
+                        f"{(high - low) / step:.3g} counts over ranges.x = [{low:g}, "
+                        f"{high:g}] m; allowed: at least {MIN_STROKE_STEPS} counts (8 bits)")
+    if sensors.x_resolution < step * (1.0 - 1e-12):
+        raise UserError(f"{where}: sensors.x_resolution = {sensors.x_resolution:g} m is finer "
+                        f"than a count of sensors.x ({step:.6g} m), which the step cannot "
+                        "see; allowed: at least one count (the standstill band and travel "
+                        f"derive from it): set sensors.x_resolution = {step:.10g}")
 
 
 #: The coarsest stroke sensor accepted: this many steps over the declared stroke range.
@@ -562,9 +691,11 @@ def _check_filter(filt: FilterConfig, where: str) -> None:
 
 
 __all__ = [
+    "COUNT_UNITS",
     "AccuracyConfig",
     "ActuatorConfig",
     "Config",
+    "CountMap",
     "FilterConfig",
     "FrictionParams",
     "HosmConfig",

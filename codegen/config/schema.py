@@ -16,7 +16,7 @@ class Key:
     """One configuration key: its kind, default, unit and a one-line meaning."""
 
     # one of: number, optional_number, numbers, optional_numbers, choice, name, range,
-    # optional_range
+    # optional_range, count_map (a table of two integer words and the values they read)
     kind: str
     default: Any
     unit: str
@@ -29,6 +29,16 @@ class Key:
     #: target computes without overflow, underflow or subnormals (README, "Configuration")
     limits: tuple[float, float] | None = None
 
+
+#: The raw words sensors.word names: (smallest, largest) count of each.
+WORDS: dict[str, tuple[int, int]] = {
+    "uint12": (0, 2**12 - 1),
+    "uint16": (0, 2**16 - 1),
+    "int16": (-(2**15), 2**15 - 1),
+    "uint24": (0, 2**24 - 1),
+    "int24": (-(2**23), 2**23 - 1),
+}
+WORD_TYPES = tuple(WORDS)
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "plant": {
@@ -86,6 +96,23 @@ SCHEMA: dict[str, dict[str, Key]] = {
                             limits=(1e-3, 1e8)),
         "p_noise": Key("number", 1.5e3, "Pa", "pressure sensors' noise, RMS, before their "
                        "quantisation", nonnegative=True, limits=(1e-6, 1e9)),
+        "input": Key("choice", "si", "-", "what the step's inputs are: values in SI units, "
+                     "or the sensors' raw words, mapped to SI by sensors.x, sensors.p_r and "
+                     "sensors.p_l and folded into the generated constants (docs/sensors.md)",
+                     choices=("si", "counts")),
+        "word": Key("choice", "uint16", "-", "input = \"counts\": the raw words' type, "
+                    "the range every count of the maps lies in", choices=WORD_TYPES),
+        "x": Key("count_map", None, "m", "input = \"counts\": the stroke sensor's map, a "
+                 "table `counts = [c0, c1]`, `value = [v0, v1]`: two distinct integer words "
+                 "and the strokes they read, the value increasing with the count; the word "
+                 "range must read all of ranges.x, a count no coarser than 1/256 of it, "
+                 "sensors.x_resolution at least one count"),
+        "p_r": Key("count_map", None, "Pa", "input = \"counts\": the full-side pressure "
+                   "sensor's map, likewise (e.g. a 4-20 mA transmitter on a 16-bit ADC: "
+                   "counts = [13107, 65535], value = [0, 25e6]); the word range must read "
+                   "all of ranges.p_r"),
+        "p_l": Key("count_map", None, "Pa", "input = \"counts\": the rod-side pressure "
+                   "sensor's map, likewise for ranges.p_l"),
     },
     "accuracy": {
         "force_rms": Key("optional_number", None, "N", "required RMS of the force estimate's "
@@ -210,9 +237,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
 }
 
 
-def _shown(value: Any) -> str:
+def _shown(value: Any, kind: str = "") -> str:
     if value is None:
-        return "derived"
+        return "none" if kind == "count_map" else "derived"
     if isinstance(value, tuple):
         return "[" + ", ".join(f"{v:g}" for v in value) + "]"
     if isinstance(value, str):
@@ -240,6 +267,6 @@ def reference_table() -> str:
     for section, keys in SCHEMA.items():
         for name, spec in keys.items():
             choices = f" (`{'`, `'.join(spec.choices)}`)" if spec.choices else ""
-            rows.append(f"| `{section}.{name}` | {_shown(spec.default)} | {spec.unit} | "
+            rows.append(f"| `{section}.{name}` | {_shown(spec.default, spec.kind)} | {spec.unit} | "
                         f"{allowed_magnitudes(spec)} | {spec.meaning}{choices} |")
     return "\n".join(rows)

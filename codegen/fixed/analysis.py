@@ -22,6 +22,7 @@ import sympy as sp
 from codegen.config import Config
 from codegen.fixed.intervals import Interval, UnboundedError, bound
 from codegen.model.blocks import StepModel
+from codegen.model.counts import count_ranges
 from codegen.program import StepProgram
 
 #: Every derived state range is widened by this fraction of its magnitude: room for the q31
@@ -41,7 +42,9 @@ class DerivedRange:
 
 
 def input_intervals(config: Config, program: StepProgram) -> dict[str, Interval]:
-    return {name: Interval(*getattr(config.ranges, name)) for name in program.inputs}
+    """The inputs' declared ranges, in the step's units (counts in counts mode)."""
+    ranges = count_ranges(config)
+    return {name: Interval(*ranges[name]) for name in program.inputs}
 
 
 def _widened(interval: Interval) -> Interval:

@@ -28,13 +28,17 @@ __all__ = ["FixedProgram", "FormatError", "Op", "Signal", "lower_program"]
 
 def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
                   states: Mapping[str, DerivedRange],
-                  outputs: Mapping[str, DerivedRange] | None = None) -> FixedProgram:
+                  outputs: Mapping[str, DerivedRange] | None = None,
+                  input_formats: Mapping[str, QFormat] | None = None) -> FixedProgram:
     """Lower `program` with the given input intervals and derived state ranges; an output
-    given a range in `outputs` is held inside it like a state.
+    given a range in `outputs` is held inside it like a state. An input given a format in
+    `input_formats` takes its words in it (a sensor's raw count: s32.0), else in the format
+    its interval needs.
 
     Raises FormatError when a signal cannot be held with the precision it needs."""
     try:
-        fixed = _lower_program(program, rounding, inputs, states, outputs or {})
+        fixed = _lower_program(program, rounding, inputs, states, outputs or {},
+                               input_formats or {})
     except UnsupportedError as err:
         raise FormatError(
             f"{program.name}: the q31 target cannot compute this in fixed point ({err}); it "
@@ -57,12 +61,15 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
 
 
 def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
-                   states: Mapping[str, DerivedRange], outputs: Mapping[str, DerivedRange]
-                   ) -> FixedProgram:
+                   states: Mapping[str, DerivedRange], outputs: Mapping[str, DerivedRange],
+                   input_formats: Mapping[str, QFormat]) -> FixedProgram:
     def signal(name: str, interval: Interval, source: str) -> Signal:
         return Signal(name, QFormat.for_range(interval.low, interval.high), interval, source)
 
-    input_signals = [signal(n, inputs[n], "declared range") for n in program.inputs]
+    input_signals = [signal(n, inputs[n], "declared range") if n not in input_formats
+                     else Signal(n, input_formats[n], inputs[n], "the sensor's raw count, "
+                                 "its declared range's counts")
+                     for n in program.inputs]
     state_signals = [signal(s.name, states[s.name].interval, states[s.name].source)
                      for s in program.states]
     fixed = FixedProgram(program.name, rounding, input_signals, state_signals, [],

@@ -17,7 +17,9 @@ import sympy as sp
 
 from codegen.config import Config, FilterConfig
 from codegen.design.lowpass import butterworth
+from codegen.errors import UserError
 from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
+from codegen.model.counts import hydraulic_force_of_counts, in_count_units
 from codegen.model.differentiators import (
     levant,
     levant_velocity_step,
@@ -58,6 +60,15 @@ def _conditioned_inputs(config: Config) -> tuple[Block, list[sp.Expr], StatusFla
                       "was clamped to it")
     first_x = _clamp(raw[0], *bounds[0])
     return blk, [first_x, *clamped], flag
+
+
+def _hydraulic_force(blk: Block, config: Config, A: sp.Expr, n: sp.Expr, p_r: sp.Expr,
+                     p_l: sp.Expr) -> sp.Expr:
+    """u of the clamped pressures: values in SI, or counts through the sensors' maps."""
+    if config.sensors.counts:
+        maps = (config.sensors.map_of("p_r"), config.sensors.map_of("p_l"))
+        return hydraulic_force_of_counts(blk, A, n, maps, p_r, p_l)
+    return hydraulic_force(A, n, p_r, p_l)
 
 
 def _envelope(config: Config, states: int) -> list[tuple[float, float]]:
@@ -183,6 +194,7 @@ def _plant_parameters(blk: Block, config: Config) -> tuple[sp.Symbol, sp.Symbol,
 def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
     """The STA estimator with equivalent output injection and the low-pass G
     (docs/semantics.md section 6)."""
+    config = in_count_units(config)
     friction = friction or _default_friction(config, "sta")
     model = Block()
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)
@@ -191,7 +203,7 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
     sta = super_twisting(x, x_first, config.sta.k1, config.sta.k2, config.Ts,
                          _envelope(config, 2), config.q31.margin)
     model.include(sta)
-    u = model.define("u", hydraulic_force(A, n, p_r, p_l))
+    u = model.define("u", _hydraulic_force(model, config, A, n, p_r, p_l))
     velocity = model.define("v_hat", sta.outputs["velocity"])
     fr = friction.block(velocity, config.Ts, _motion(sta, config), sta.outputs["position"], x)
     model.include(fr)
@@ -210,6 +222,7 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
 def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
     """The HOSM estimator of order N with the filtered load estimate of eq. (29), or with G
     on the inertial term alone (hosm.filter = "inertia")."""
+    config = in_count_units(config)
     friction = friction or _default_friction(config, "hosm")
     hc = config.hosm
     model = Block()
@@ -219,7 +232,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
     diff = levant(x, x_first, hc.order, hc.L, hc.gains, config.Ts, hc.discretisation,
                   _envelope(config, hc.order), config.q31.margin)
     model.include(diff)
-    u = model.define("u", hydraulic_force(A, n, p_r, p_l))
+    u = model.define("u", _hydraulic_force(model, config, A, n, p_r, p_l))
     velocity = model.define("v_hat", diff.outputs["velocity"])
     acceleration = model.define("a_hat", diff.outputs["acceleration"])
     fr = friction.block(velocity, config.Ts, _motion(diff, config), diff.outputs["position"],
@@ -240,7 +253,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
                                  config.filter.discretisation)
             pressure = lowpass(FilterConfig(design.numerator, design.denominator,
                                             design.method), config.Ts, "u_bar",
-                               hydraulic_force(A, n, p_r, p_l))  # an expression: see above
+                               _hydraulic_force(model, config, A, n, p_r, p_l))  # see above
             model.steps.append(pressure)
             u = pressure.output
         estimate = u - f - inertial.output
@@ -283,7 +296,13 @@ def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
 
 def build_models(config: Config, which: str = "all",
                  friction: FrictionLaw | None = None) -> list[StepModel]:
-    """The estimators selected by `which` ("sta", "hosm" or "all"), in that order."""
+    """The estimators selected by `which` ("sta", "hosm" or "all"), in that order; with
+    sensors.input = "counts" on the sensors' words (`codegen.model.counts`)."""
+    if friction is not None and config.sensors.counts:
+        raise UserError("a friction law of your own takes the velocity in m/s; with "
+                        "sensors.input = \"counts\" the step's velocity is in counts/s: "
+                        "use sensors.input = \"si\" with it")
+    config = in_count_units(config)
     builders = {"sta": sta_estimator, "hosm": hosm_estimator}
     chosen = list(builders) if which == "all" else [which]
     return [builders[key](config, friction) for key in chosen]

@@ -12,6 +12,7 @@ from codegen.design.score import ForceScore, force_score, unmet
 from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
 from codegen.program import build_program
+from codegen.records.counts import in_step_units
 from codegen.records.scenario import Scenario
 from codegen.verify.compare import Row
 from codegen.verify.core import CoreRunner
@@ -104,7 +105,7 @@ def verify(config: Config, generated: Path, target: str, data: Scenario,
     for entry, reference in zip(found, references, strict=True):
         host = HostRunner(entry, support)
         runner = host if core == "host" else CoreRunner(entry, support, core, host.lib)
-        checked = reference.check(runner, data)
+        checked = reference.check(runner, in_step_units(config, data))
         rows += checked.rows
         if checked.force is not None:
             score = force_score(checked.force, data)

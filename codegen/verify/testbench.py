@@ -26,6 +26,7 @@ from codegen.fixed.lower import FixedProgram
 from codegen.generate import fixed_programs
 from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
+from codegen.records.counts import step_inputs
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
@@ -94,8 +95,10 @@ def _rounded_up(values: np.ndarray) -> np.ndarray:
     return single
 
 
-def _window(data: Scenario, samples: int, extra: int) -> dict[str, np.ndarray]:
-    return {c: v[:samples + extra] for c, v in data.inputs().items()}
+def _window(config: Config, data: Scenario, samples: int, extra: int
+            ) -> dict[str, np.ndarray]:
+    """The first samples of the recording, as the step takes them (counts in counts mode)."""
+    return {c: v[:samples + extra] for c, v in step_inputs(config, data.inputs()).items()}
 
 
 def _context(program: StepProgram, config: Config, target: str, data: Scenario,
@@ -113,7 +116,7 @@ def q31_vectors(program: StepProgram, fixed: FixedProgram, config: Config, heade
     """{file name: text} of the q31 test bench: closed loop, exact."""
     from firmware_sim.harness import frac_bits, quantize  # a runner's, only for a test bench
 
-    words = quantize(_window(data, samples, 0), frac_bits(header, program.name))
+    words = quantize(_window(config, data, samples, 0), frac_bits(header, program.name))
     model = IntegerModel(fixed)
     expected = model.run(words)
     count = len(words["x"])
@@ -129,7 +132,7 @@ def float_vectors(model: StepModel, program: StepProgram, config: Config, target
                   header: str, data: Scenario, samples: int, regenerate: str
                   ) -> dict[str, str]:
     """{file name: text} of a float test bench: one step from the reference's state."""
-    window = _window(data, samples, 1)  # one sample more: the state after the last step
+    window = _window(config, data, samples, 1)  # one sample more: the state after the last step
     ref = run_reference(model, window, record_states=True)
     count = min(samples, len(window["x"]) - 1)
     states = {n: v[:, 0] for n, v in ref.states.items()}
