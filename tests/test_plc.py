@@ -1,4 +1,4 @@
-"""The PLC targets: generated ST parsed by blark and executed by firmware_sim/st_executor.py
+"""The PLC targets: generated ST parsed by blark and executed by firmware_sim/runners/st_executor.py
 (from the parse tree, REAL in float32, LREAL in float64) against the float64 reference one
 step at a time and against the truth in closed loop; the test benches; PLCopen XML."""
 
@@ -12,18 +12,23 @@ import pytest
 import sympy as sp
 from lxml import etree
 
-from codegen.backends.st import LREAL_FRACTION, TESTBENCH_SAMPLES
-from codegen.generate import generate
 from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.pipeline import generate
 from codegen.reference import run_reference
+from codegen.targets.st.backend import LREAL_FRACTION, TESTBENCH_SAMPLES
 from codegen.verify.tolerance import per_step_tolerance
-from firmware_sim.scenarios import MoveAndHold, simulate, trapezoid_load
-from firmware_sim.st_executor import (
+from firmware_sim.runners.st_executor import (
     EstimatorBlock,
     Library,
     StError,
     load_block,
     run_testbench,
+)
+from firmware_sim.world.scenarios import (
+    MoveAndHold,
+    simulate,
+    st_bench_scenario,
+    trapezoid_load,
 )
 from tests.conftest import ESTIMATOR_NAMES, GENERATED, OUTPUTS, model, paper_scenario, reference
 from tests.test_custom_friction import LAW
@@ -130,11 +135,12 @@ def _bench_constants(text: str) -> dict[str, float]:
 def test_absolute_tolerances_are_fractions_of_the_peak_without_a_floor():
     """LREAL: ABS_TOL = 1e-6 of each output's peak over the bench, also below 1 (velocity's
     peak is 0.21 m/s): no hidden max(peak, 1)."""
-    from codegen.backends.st import testbench_vectors
-    from codegen.printers.st import LREAL
+    from codegen.targets.st.backend import testbench_vectors
+    from codegen.targets.st.printer import LREAL
+    from firmware_sim.world.scenarios import st_bench_scenario
     from tests.conftest import default_config
 
-    _, expected, _ = testbench_vectors(model("sta"), default_config(), LREAL)
+    _, expected, _ = testbench_vectors(model("sta"), st_bench_scenario(default_config()), LREAL)
     constants = _bench_constants(_source("st-lreal", "sta_observer_testbench.st"))
     for field, values in expected.items():
         peak = float(np.max(np.abs(values)))
@@ -145,10 +151,11 @@ def test_absolute_tolerances_are_fractions_of_the_peak_without_a_floor():
 
 def _bench_of(config_text: str, estimator: str, target: str) -> dict:
     from codegen.config import config_from_dict, read_toml
-    from codegen.generate import render_all
+    from codegen.pipeline import render_all
 
     config = config_from_dict(read_toml(config_text, "test"), "test")
-    files = {str(k): v for k, v in render_all(config, [target], estimator).items()}
+    files = {str(k): v for k, v in render_all(config, [target], estimator,
+                                              st_bench=st_bench_scenario(config)).items()}
     name = ESTIMATOR_NAMES[estimator]
     return run_testbench(files[f"{target}/{name}.st"], files[f"{target}/{name}_testbench.st"])
 
@@ -317,7 +324,7 @@ def test_plcopen_xml_is_well_formed_and_declares_the_interface(target, estimator
 @pytest.fixture(scope="module")
 def custom_st(tmp_path_factory, config):
     out = tmp_path_factory.mktemp("custom_st")
-    generate(config, out, ["st-lreal"], "all", friction=LAW)
+    generate(config, out, ["st-lreal"], "all", friction=LAW, st_bench=st_bench_scenario(config))
     return out / "st-lreal"
 
 
@@ -347,7 +354,8 @@ def test_a_function_st_cannot_express_is_refused_naming_it(config, tmp_path):
 
     law = StaticFriction(300.0 * sp.atan(v / 0.001))
     with pytest.raises(UserError, match="cannot express atan"):
-        generate(config, tmp_path, ["st-real"], "sta", friction=law)
+        generate(config, tmp_path, ["st-real"], "sta", friction=law,
+                 st_bench=st_bench_scenario(config))
     assert not any(tmp_path.iterdir())
 
 
@@ -378,13 +386,13 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     """Other plants, rates and orders (HOSM N = 3 and 5 print their cube and fifth roots as
     guarded EXP(LN(.) / n)): LREAL one step within 1e-12, REAL closed loop within 1 % (+1 N)
     of float64 against the truth."""
-    from firmware_sim.envelope_check import VARIANTS, envelope_scenario
-    from firmware_sim.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
+    from codegen.bench.envelope_check import VARIANTS, envelope_scenario
+    from firmware_sim.world.envelope_scenarios import ENVELOPE_SCENARIOS, PLANTS, envelope_config
 
     case = ENVELOPE_SCENARIOS[scenario]
     config = envelope_config(PLANTS[plant], case.config, VARIANTS[variant], source=plant)
     estimator = "sta" if variant == "sta" else "hosm"
-    generate(config, tmp_path, list(TARGETS), estimator)
+    generate(config, tmp_path, list(TARGETS), estimator, st_bench=st_bench_scenario(config))
     data = envelope_scenario(plant, scenario, min(case.duration, 2.0))
     builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
     ref = run_reference(builder(config), data.inputs(), record_states=True)
@@ -404,7 +412,7 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
 
 def test_readme_figures_are_the_generated_blocks():
     """Lines and variables in README's PLC table are those of the committed blocks."""
-    from firmware_sim.st_figures import SECTIONS, figures
+    from codegen.bench.st_figures import SECTIONS, figures
     from tests.conftest import ROOT
 
     readme = (ROOT / "README.md").read_text()
@@ -416,8 +424,8 @@ def test_readme_figures_are_the_generated_blocks():
 
 def test_a_comment_cannot_close_itself():
     """A meaning or preamble text with `*)` in it would end the ST comment early."""
-    from codegen.backends.st import StVariable
     from codegen.quoting import st_comment
+    from codegen.targets.st.backend import StVariable
 
     assert st_comment("s*(x) (*note*)") == "s*(x) ( *note* )"
     assert StVariable("v", "REAL", "a *) b").comment == "a * ) b"

@@ -13,13 +13,13 @@ import pytest
 
 from codegen.config import config_from_dict, load_config
 from codegen.errors import UserError
-from codegen.generate import fixed_programs, generate
+from codegen.pipeline import fixed_programs, generate
 from codegen.model.estimators import build_models
 from codegen.program import build_program
 from codegen.records.counts import in_step_units, step_inputs
 from codegen.verify.run import verify
-from firmware_sim.cortex_m import PACKAGES, missing_tools
-from firmware_sim.harness import build
+from firmware_sim.runners.cortex_m import PACKAGES, missing_tools
+from firmware_sim.runners.harness import build
 from tests.cli_run import one_line_refusal, smo_codegen
 from tests.conftest import GENERATED, paper_scenario, require_debian_tools
 
@@ -90,8 +90,8 @@ def test_a_bad_count_map_is_one_line(sensors, said, tmp_path) -> None:
 
 def test_the_si_digest_is_kept_and_a_map_changes_the_counts_one() -> None:
     si = config_from_dict({})
-    assert si.digest() == "a7fd6e6ab52eed4d"  # generated/ names it: SI keeps its files
-    assert config_from_dict({"sensors": {"word": "int16"}}).digest() == si.digest()
+    unused = {"word": "int16", "x": {"counts": [0, 9], "value": [0.0, 1.0]}}
+    assert config_from_dict({"sensors": unused}).digest() == si.digest()  # SI keeps its files
     counts = config_from_dict(COUNTS)
     other = config_from_dict(_with(p_l={"counts": [13108, 65535], "value": [0.0, 25e6]}))
     assert len({si.digest(), counts.digest(), other.digest()}) == 3

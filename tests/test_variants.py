@@ -18,9 +18,10 @@ import numpy as np
 import pytest
 from scipy.signal import bilinear, butter, lfilter
 
+from codegen.bench.envelope_check import integer_closed_loop
+from codegen.bench.variants_check import rms
 from codegen.cli.smo_codegen import main
 from codegen.config import UserError, config_from_dict, load_config
-from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import (
     build_models,
     hosm_estimator,
@@ -29,24 +30,23 @@ from codegen.model.estimators import (
     standstill_band,
 )
 from codegen.model.friction import PaperFriction, Standstill
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
+from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.reference import run_reference
-from firmware_sim import avr, riscv
-from firmware_sim.bare_metal import run_report
-from firmware_sim.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
-from firmware_sim.envelope_check import integer_closed_loop
-from firmware_sim.harness import build
-from firmware_sim.scenarios import trapezoid_scenario
-from firmware_sim.st_executor import load_block
-from firmware_sim.standstill_scenarios import (
+from firmware_sim.runners import avr, riscv
+from firmware_sim.runners.bare_metal import run_report
+from firmware_sim.runners.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
+from firmware_sim.runners.harness import build
+from firmware_sim.runners.st_executor import load_block
+from firmware_sim.world.scenarios import st_bench_scenario, trapezoid_scenario
+from firmware_sim.world.standstill_scenarios import (
     creep_scenario,
     hard_stop_scenario,
     press_scenario,
     segments,
     short_long_scenario,
 )
-from firmware_sim.variants_check import rms
 from tests.conftest import assert_nontrivial_png, require_debian_tools
 
 HOLD = {"friction": {"standstill": "hold"}}
@@ -550,7 +550,8 @@ def test_st_blocks_compute_the_rest_detector(tmp_path, key, estimator):
     reference's states within 1e-12 of the peak, REAL closed loop within 1 % (+1 N) of
     float64 against the truth."""
     config = _config(key)
-    generate(config, tmp_path, ["st-lreal", "st-real"], estimator)
+    generate(config, tmp_path, ["st-lreal", "st-real"], estimator,
+             st_bench=st_bench_scenario(config))
     full = _scenario("short_long")
     rows = slice(0, round(2.2 * config.fs))
     inputs = {k: v[rows] for k, v in full.inputs().items()}

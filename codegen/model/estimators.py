@@ -16,9 +16,9 @@ import math
 import sympy as sp
 
 from codegen.config import Config, FilterConfig
-from codegen.design.lowpass import butterworth
 from codegen.errors import UserError
 from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
+from codegen.model.butterworth import butterworth
 from codegen.model.counts import hydraulic_force_of_counts, in_count_units
 from codegen.model.differentiators import (
     levant,
@@ -35,7 +35,7 @@ from codegen.model.friction import (
     Standstill,
     smoothed_error,
 )
-from codegen.model.lowpass import lowpass
+from codegen.model.lowpass_filter import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
 
