@@ -13,8 +13,8 @@ import pytest
 
 from codegen.config import config_from_dict, load_config
 from codegen.errors import UserError
-from codegen.pipeline import fixed_programs, generate
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.records.counts import in_step_units, step_inputs
 from codegen.verify.run import verify
@@ -66,8 +66,6 @@ def _with(**sensors: object) -> dict:
     ({"p_r": {"counts": [13107, 70000], "value": [0, 25e6]}}, "70000 is outside sensors.word"),
     ({"word": "int16"}, "65535 is outside sensors.word = \"int16\""),
     ({"p_r": {"counts": [0, 65535], "value": [1e6, 25e6]}}, "not all of ranges.p_r"),
-    ({"x": {"counts": [0, 255], "value": [0.0, 0.25]}, "x_resolution": 0.01},
-     "allowed: at least 256 counts"),
     ({"x_resolution": 1e-6}, "finer than a count of sensors.x"),
     ({"word": "uint15"}, "not a known choice"),
 ])

@@ -608,8 +608,8 @@ def _resolve_sensors(values: dict[str, Any]) -> SensorConfig:
 
 def _check_counts(config: Config, where: str) -> None:
     """In counts mode: every input has a map, its counts inside the word range, and the
-    word range reads the whole declared range; the stroke's count is fine enough for the
-    differentiator, and no finer than the resolution the design assumes."""
+    word range reads the whole declared range; the stroke's count no finer than the
+    resolution the design assumes."""
     sensors = config.sensors
     low_word, high_word = WORDS[sensors.word]
     for name in ("x", "p_r", "p_l"):
@@ -631,12 +631,9 @@ def _check_counts(config: Config, where: str) -> None:
                             f"{unit} over the {sensors.word} words, not all of ranges.{name} "
                             f"= [{low:g}, {high:g}] {unit}; allowed: a map whose word range "
                             "covers the declared range")
+    # sensors.x_resolution is at least a count and at most 1/256 of the stroke
+    # (`_check_sensors`): so the stroke has at least 256 counts.
     step = sensors.map_of("x").scale
-    low, high = config.ranges.x
-    if step * MIN_STROKE_STEPS > high - low:
-        raise UserError(f"{where}: sensors.x: a count of {step:g} m gives "
-                        f"{(high - low) / step:.3g} counts over ranges.x = [{low:g}, "
-                        f"{high:g}] m; allowed: at least {MIN_STROKE_STEPS} counts (8 bits)")
     if sensors.x_resolution < step * (1.0 - 1e-12):
         raise UserError(f"{where}: sensors.x_resolution = {sensors.x_resolution:g} m is finer "
                         f"than a count of sensors.x ({step:.6g} m), which the step cannot "

@@ -105,8 +105,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "x": Key("count_map", None, "m", "input = \"counts\": the stroke sensor's map, a "
                  "table `counts = [c0, c1]`, `value = [v0, v1]`: two distinct integer words "
                  "and the strokes they read, the value increasing with the count; the word "
-                 "range must read all of ranges.x, a count no coarser than 1/256 of it, "
-                 "sensors.x_resolution at least one count"),
+                 "range must read all of ranges.x, and sensors.x_resolution be at least one "
+                 "count"),
         "p_r": Key("count_map", None, "Pa", "input = \"counts\": the full-side pressure "
                    "sensor's map, likewise (e.g. a 4-20 mA transmitter on a 16-bit ADC: "
                    "counts = [13107, 65535], value = [0, 25e6]); the word range must read "

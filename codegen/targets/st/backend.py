@@ -26,6 +26,7 @@ from codegen.model.counts import count_ranges, output_scale
 from codegen.model.lowpass_filter import check_dc_gain
 from codegen.program import StepProgram, is_boolean
 from codegen.quoting import st_comment
+from codegen.records.counts import in_step_units
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
@@ -434,7 +435,8 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
     check_stroke_resolution(config, number_type)
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
-    tb_blocks, tb_body, bench_windows = testbench(program, model, bench, st_type)
+    tb_blocks, tb_body, bench_windows = testbench(program, model,
+                                                  in_step_units(config, bench), st_type)
     tb_name = f"{program.name}_testbench"
     _check_pou_names(config, program.name, fb_blocks + tb_blocks)
     notes = [f"Test bench of {program.name}: {TESTBENCH_SAMPLES} samples of the "
