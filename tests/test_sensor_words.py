@@ -193,3 +193,10 @@ def test_the_header_says_how_each_map_folds_and_what_it_rounds(tmp_path) -> None
                           notes)
         assert found, notes[:3000]
         assert 0.0 < float(found.group(1)) < 1e-3
+
+
+def test_the_example_is_the_configuration_tested_here() -> None:
+    """docs/sensors.md's example file is the configuration these tests measure."""
+    example = load_config(Path(__file__).parent.parent / "examples" / "sensor_words"
+                          / "config.toml")
+    assert example.digest() == config_from_dict(COUNTS).digest()
