@@ -12,6 +12,7 @@ from codegen.fixed.analysis import DerivedRange, input_intervals
 from codegen.fixed.intervals import Interval, bound
 from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
+from codegen.records.counts import in_step_units
 from codegen.reference import run_reference
 from firmware_sim.world.scenarios import PAPER_SCENARIOS
 
@@ -22,7 +23,8 @@ SIMULATED_SECONDS = 6.0
 def simulated_hulls(config: Config, model: StepModel) -> dict[str, Interval]:
     """Each state's extremes over the first seconds of the paper scenarios (float64
     reference): the cross-check that `--explain` prints beside the derived range."""
-    runs = [make(config, duration=SIMULATED_SECONDS) for make in PAPER_SCENARIOS.values()]
+    runs = [in_step_units(config, make(config, duration=SIMULATED_SECONDS))
+            for make in PAPER_SCENARIOS.values()]
     library = {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in ("x", "p_r", "p_l")}
     history = run_reference(model, library, record_states=True).states
     return {name: Interval(float(np.min(seen)), float(np.max(seen)))
