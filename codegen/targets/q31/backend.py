@@ -10,10 +10,11 @@ from codegen.config import Config
 from codegen.fixed.formats import QFormat
 from codegen.fixed.ops import KINDS, Op
 from codegen.fixed.program import Constant, FixedProgram
+from codegen.model.counts import folding_notes, output_scale
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
-from codegen.targets.c_common import header_context
+from codegen.targets.c_common import header_context, sensor_macros
 from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
 from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
 
@@ -85,6 +86,19 @@ def _read_where_first_used(reads: Mapping[str, str], ops: list[Op], statements: 
     return list(pending.values()) + lines
 
 
+def _offset_rounding(fixed: FixedProgram) -> float | None:
+    """How far the word of the pressures' offset constant (counts mode) is from its value,
+    N; None where the step has none."""
+    ops = {op.target: op for op in fixed.step_ops}
+    for name, constant in fixed.step_constants.items():
+        if name in ops and ops[name].kind == "const" and any(
+                symbol.name.startswith("o_p_") for source in constant.sources
+                for symbol in source.free_symbols):
+            op = ops[name]
+            return abs(op.fmt.to_float(op.args[0]) - constant.value)
+    return None
+
+
 def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                       ) -> dict[str, str]:
     """{file name: text} of one estimator in q31, and the kernel header it needs."""
@@ -135,5 +149,8 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
              for n in state_names]
     source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
                     init_statements=init, step_statements=step)
+    format_macros += sensor_macros(upper, config, {s.name: s.fmt.lsb * output_scale(config, s.name)
+                                                   for s in fixed.outputs})
+    context["sensor_notes"] = folding_notes(config, _offset_rounding(fixed))
     header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
     return {f"{program.name}.h": header, f"{program.name}.c": source, **kernel_headers()}
