@@ -39,6 +39,9 @@
 extern "C" {
 #endif
 
+#define STA_OBSERVER_SAMPLING_HZ 2000.0 /* sampling.fs, Hz: call the step at this rate (Ts = 1 / fs) */
+#define STA_OBSERVER_CONFIG_DIGEST "635f2b08cdc3009b" /* values digest of the configuration, as in the preamble */
+
 /* Status bits of sta_observer_output_t.status; 0 means a clean step. */
 #define STA_OBSERVER_STATUS_INPUT_CLAMPED ((uint32_t)0x1u) /* an input was outside its declared range and was clamped to it */
 #define STA_OBSERVER_STATUS_NOT_CONVERGED ((uint32_t)0x8u) /* the differentiator is outside its sliding set: |e| exceeded 8.04e-06 m within the last 146 samples, or since then the friction has not slid a presliding distance 1/s (start-up, or motion beyond what L allows); the estimate is not valid */

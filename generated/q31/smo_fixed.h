@@ -29,6 +29,9 @@ typedef enum {
 /* floor(x / 2^s), s in [0, 63], for any sign of x. Where the compiler's right shift of a
  * negative value is arithmetic (gcc, clang, and every compiler for these cores say so), it is
  * that one instruction; elsewhere a form that never shifts a negative value. */
+/*@ requires s <= 63u;
+    assigns \nothing;
+    ensures \result == (x >> s); */
 static inline int64_t smo_floor_shr(int64_t x, uint32_t s)
 {
 #if ((-1) >> 1) == -1
@@ -39,6 +42,9 @@ static inline int64_t smo_floor_shr(int64_t x, uint32_t s)
 }
 
 /* floor(a / 2^s) of a word, s in [0, 31]: the arithmetic shift where the compiler has it. */
+/*@ requires s <= 31u;
+    assigns \nothing;
+    ensures \result == (a >> s); */
 static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
 {
 #if ((-1) >> 1) == -1
@@ -49,6 +55,10 @@ static inline int32_t smo_floor_shr32(int32_t a, uint32_t s)
 }
 
 /* x / 2^s rounded as r; s in [0, 62], |x| <= 2^62. */
+/*@ requires s <= 62u;
+    requires -0x4000000000000000 <= x <= 0x4000000000000000;
+    assigns \nothing;
+    ensures \result == ((x + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s); */
 static inline int64_t smo_shr_round(int64_t x, uint32_t s, smo_rounding_t r)
 {
     const int64_t half = (s != 0u && r == SMO_ROUND_NEAREST) ? ((int64_t)1 << (s - 1u)) : 0;
@@ -56,6 +66,10 @@ static inline int64_t smo_shr_round(int64_t x, uint32_t s, smo_rounding_t r)
 }
 
 /* x saturated to [INT32_MIN, INT32_MAX]. */
+/*@ assigns \nothing;
+    ensures INT32_MIN <= x <= INT32_MAX ==> \result == x;
+    ensures x > INT32_MAX ==> \result == INT32_MAX;
+    ensures x < INT32_MIN ==> \result == INT32_MIN; */
 static inline int32_t smo_sat32(int64_t x)
 {
     return (x > INT32_MAX) ? INT32_MAX : ((x < INT32_MIN) ? INT32_MIN : (int32_t)x);
@@ -69,6 +83,8 @@ static inline int32_t smo_sat32(int64_t x)
 /* The exact 64-bit products of two 32-bit words. Cores without a 32 x 32 -> 64 multiply
  * (ARMv6-M: the Cortex-M0) form them from four 16 x 16 products instead of calling the
  * library's 64 x 64 multiply. */
+/*@ assigns \nothing;
+    ensures \result == a * b; */
 static inline uint64_t smo_umul32(uint32_t a, uint32_t b)
 {
 #if defined(__ARM_ARCH_6M__)
@@ -84,6 +100,8 @@ static inline uint64_t smo_umul32(uint32_t a, uint32_t b)
 #endif
 }
 
+/*@ assigns \nothing;
+    ensures \result == a * b; */
 static inline int64_t smo_smul32(int32_t a, int32_t b)
 {
 #if defined(__ARM_ARCH_6M__)
@@ -105,6 +123,9 @@ static inline int64_t smo_smul32(int32_t a, int32_t b)
  * it) the portable C. All three give the same bits (tests/test_fixed_kernels.py,
  * tests/test_cortex_m.py). */
 #if defined(__GNUC__) && defined(__ARM_FEATURE_DSP) && defined(__ARM_FEATURE_SIMD32)
+/*@ assigns \nothing;
+    ensures \result == ((a * b + 0x80000000) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
     int32_t high;
@@ -112,6 +133,9 @@ static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
     return high;
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
     int32_t high;
@@ -123,6 +147,9 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
  * halves: a b = ah bh 2^32 + (ah bl + al bh) 2^16 + al bl. Each partial sum below stays
  * inside int32 for every a and b (t <= 2^31 - 1 and |middle| < 2^31, at the extremes too),
  * so four 16 x 16 products and no 64-bit arithmetic give the exact high word. */
+/*@ requires bias == 0 || bias == 0x8000;
+    assigns \nothing;
+    ensures \result == ((a * b + bias * 0x10000) >> 32); */
 static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, int32_t bias)
 {
     const int32_t ah = smo_floor_shr32(a, 16u);
@@ -138,21 +165,33 @@ static inline int32_t smo_mulhi_biased(int32_t a, int32_t b, int32_t bias)
     return (ah * bh) + smo_floor_shr32(t, 16u) + smo_floor_shr32(middle, 16u);
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b + 0x80000000) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
     return smo_mulhi_biased(a, b, 0x8000);
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
     return smo_mulhi_biased(a, b, 0);
 }
 #else
+/*@ assigns \nothing;
+    ensures \result == ((a * b + 0x80000000) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_round(int32_t a, int32_t b)
 {
     return (int32_t)smo_floor_shr(smo_smul32(a, b) + ((int64_t)1 << 31), 32u);
 }
 
+/*@ assigns \nothing;
+    ensures \result == ((a * b) >> 32);
+    ensures -0x40000000 <= \result <= 0x40000000; */
 static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 {
     return (int32_t)smo_floor_shr(smo_smul32(a, b), 32u);
@@ -162,6 +201,9 @@ static inline int32_t smo_mulhi_floor(int32_t a, int32_t b)
 /* a / 2^s rounded as r, s in [1, 31], in 32-bit arithmetic: nearest is floor(a / 2^s)
  * plus the first bit shifted out, floor(a / 2^s + 1/2) without forming a + 2^(s-1), which
  * could overflow. */
+/*@ requires 1u <= s <= 31u;
+    assigns \nothing;
+    ensures \result == ((a + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s); */
 static inline int32_t smo_shr32_round(int32_t a, uint32_t s, smo_rounding_t r)
 {
     const int32_t floor = smo_floor_shr32(a, s);
@@ -171,6 +213,10 @@ static inline int32_t smo_shr32_round(int32_t a, uint32_t s, smo_rounding_t r)
 
 /* a from frac f to frac g, shift = f - g in [-32, 62], as a 64-bit value: right shifts round
  * as r, left shifts are exact. Words (|shift| <= 30) never leave 32-bit arithmetic. */
+/*@ requires -32 <= shift <= 62;
+    assigns \nothing;
+    ensures shift <= 0 ==> \result == a * (1 << -shift);
+    ensures shift > 0 ==> \result == ((a + ((r == SMO_ROUND_NEAREST && shift != 0) ? (1 << (shift - 1)) : 0)) >> shift); */
 static inline int64_t smo_shift_wide(int32_t a, int32_t shift, smo_rounding_t r)
 {
     int64_t moved;
@@ -186,6 +232,8 @@ static inline int64_t smo_shift_wide(int32_t a, int32_t shift, smo_rounding_t r)
 
 /* The rounded or floored high word of the 64-bit product, a b / 2^32: SMMULR and SMMUL, the
  * estimator's own products wherever the generator chose the shift 32 for them. */
+/*@ assigns \nothing;
+    ensures \result == ((a * b + ((r == SMO_ROUND_NEAREST && 32 != 0) ? (1 << (32 - 1)) : 0)) >> 32); */
 static inline int32_t smo_mulhi(int32_t a, int32_t b, smo_rounding_t r)
 {
     return (r == SMO_ROUND_NEAREST) ? smo_mulhi_round(a, b) : smo_mulhi_floor(a, b);
@@ -195,6 +243,10 @@ static inline int32_t smo_mulhi(int32_t a, int32_t b, smo_rounding_t r)
  * for FLOOR); the result fits int32 (proven). s in [0, 62]; s = 32 is the high word. Beyond
  * 32 the floored high word shifted on in 32 bits gives the same bits as the 64-bit product:
  * floor((floor(a b / 2^32) + k) / 2^n) = floor((a b / 2^32 + k) / 2^n) for integers k, n. */
+/*@ requires s <= 62u;
+    requires INT32_MIN <= ((a * b + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s) <= INT32_MAX;
+    assigns \nothing;
+    ensures \result == ((a * b + ((r == SMO_ROUND_NEAREST && s != 0) ? (1 << (s - 1)) : 0)) >> s); */
 static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r)
 {
     int32_t product;
@@ -210,6 +262,11 @@ static inline int32_t smo_mul(int32_t a, int32_t b, uint32_t s, smo_rounding_t r
 
 /* a from frac f to frac g, shift = f - g in [-32, 62]: right shifts round as r, left shifts
  * are exact; the result fits int32 (proven). */
+/*@ requires -32 <= shift <= 62;
+    requires shift <= 0 ==> INT32_MIN <= a * (1 << -shift) <= INT32_MAX;
+    assigns \nothing;
+    ensures shift <= 0 ==> \result == a * (1 << -shift);
+    ensures shift > 0 ==> \result == ((a + ((r == SMO_ROUND_NEAREST && shift != 0) ? (1 << (shift - 1)) : 0)) >> shift); */
 static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
 {
     int32_t moved;
@@ -229,6 +286,12 @@ static inline int32_t smo_requant(int32_t a, int32_t shift, smo_rounding_t r)
  * a right shift cannot overflow, and a left shift by n is compared through the bounds moved
  * the other way (a 2^n > hi iff a > floor(hi / 2^n), a 2^n < lo iff a < ceil(lo / 2^n)), so
  * a value that is stored fits. The rare shifts beyond (-32, -31, 32 to 62) take 64 bits. */
+/*@ requires -32 <= shift <= 62;
+    requires lo <= hi;
+    requires \valid(status);
+    assigns *status;
+    ensures lo <= \result <= hi;
+    ensures *status == \old(*status) || *status == (\old(*status) | bit); */
 static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi,
                                 smo_rounding_t r, uint32_t *status, uint32_t bit)
 {
@@ -260,28 +323,45 @@ static inline int32_t smo_store(int32_t a, int32_t shift, int32_t lo, int32_t hi
 }
 
 /* |a|, with |INT32_MIN| saturated to INT32_MAX. */
+/*@ assigns \nothing;
+    ensures 0 <= \result;
+    ensures a != INT32_MIN ==> \result == \abs(a);
+    ensures a == INT32_MIN ==> \result == INT32_MAX; */
 static inline int32_t smo_abs(int32_t a)
 {
     return (a == INT32_MIN) ? INT32_MAX : ((a < 0) ? -a : a);
 }
 
 /* -1, 0 or +1 (sign(0) = 0). */
+/*@ assigns \nothing;
+    ensures -1 <= \result <= 1;
+    ensures a > 0 ==> \result == 1;
+    ensures a < 0 ==> \result == -1;
+    ensures a == 0 ==> \result == 0; */
 static inline int32_t smo_sign(int32_t a)
 {
     return (a > 0) ? 1 : ((a < 0) ? -1 : 0);
 }
 
+/*@ assigns \nothing;
+    ensures \result == \min(a, b); */
 static inline int32_t smo_min(int32_t a, int32_t b)
 {
     return (a < b) ? a : b;
 }
 
+/*@ assigns \nothing;
+    ensures \result == \max(a, b); */
 static inline int32_t smo_max(int32_t a, int32_t b)
 {
     return (a > b) ? a : b;
 }
 
 /* a limited to [lo, hi], lo <= hi. */
+/*@ requires lo <= hi;
+    assigns \nothing;
+    ensures lo <= \result <= hi;
+    ensures lo <= a <= hi ==> \result == a; */
 static inline int32_t smo_clamp(int32_t a, int32_t lo, int32_t hi)
 {
     return (a < lo) ? lo : ((a > hi) ? hi : a);
@@ -290,6 +370,11 @@ static inline int32_t smo_clamp(int32_t a, int32_t lo, int32_t hi)
 /* Leading zero bits of a != 0: CLZ where the core has it (the library's __clzsi2 on ARMv6-M),
  * through the builtin on unsigned long, which has at least 32 bits (int may have 16, as on
  * AVR), less the bits it has beyond 32 (64-bit hosts). */
+/*@ requires a != 0u;
+    assigns \result \from a;
+    ensures \result <= 31u;
+    ensures a < 0x80000000u ==> 1u <= \result;
+    ensures (a >> (31u - \result)) == 1u; */
 static inline uint32_t smo_clz32(uint32_t a)
 {
 #if defined(__GNUC__)
@@ -311,6 +396,9 @@ static inline uint32_t smo_clz32(uint32_t a)
 
 /* The word x, |x| < 2^31 as a two's complement difference, read as signed (no
  * implementation-defined conversion; compilers emit nothing for it). */
+/*@ assigns \nothing;
+    ensures x <= INT32_MAX ==> \result == x;
+    ensures x > INT32_MAX ==> \result == x - 0x100000000; */
 static inline int32_t smo_signed_difference(uint32_t x)
 {
     const uint32_t complement = ~x;
@@ -340,6 +428,10 @@ static inline int32_t smo_signed_difference(uint32_t x)
  *    error from 2^11 to 2^6 to below 1; then at most one step down.
  * 2. rest = u - root^2 in [0, 2 root], digit and its remainder part from one divide.
  * 3. (root 2^16 + digit)^2 exceeds u 2^32 by at most one step: then digit - 1. */
+/*@ requires 0x40000000u <= u;
+    assigns \result \from u;
+    ensures 0x80000000u <= \result;
+    ensures \result * \result <= u * 0x100000000 < (\result + 1) * (\result + 1); */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
     static const uint16_t root_seed[12] = SMO_ROOT_SEED_Q16;
@@ -376,6 +468,10 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
  * (4 and 5 for the high digit, 4 and 6 for the low one), a fixed worst case for timing, and
  * python -m firmware_sim.isqrt_check proves the result exact for every u with these bounds
  * (tests/test_isqrt_exhaustive.py). Internal to smo_sqrt, which normalises u. */
+/*@ requires 0x40000000u <= u;
+    assigns \result \from u;
+    ensures 0x80000000u <= \result;
+    ensures \result * \result <= u * 0x100000000 < (\result + 1) * (\result + 1); */
 static inline uint32_t smo_isqrt_top(uint32_t u)
 {
     static const uint16_t rsqrt_seed[12] = SMO_RSQRT_SEED_Q14;
@@ -439,6 +535,10 @@ static inline uint32_t smo_isqrt_top(uint32_t u)
  * 0. NEAREST is exactly rounded (error <= 1/2 LSB), FLOOR exactly truncated (< 1 LSB).
  * a 2^shift 4^halving = u 2^32 with u = a 2^normalise in [2^30, 2^32), so the result is
  * floor(sqrt(u 2^32)) / 2^halving, rounded as r. */
+/*@ requires shift <= 33u;
+    assigns \nothing;
+    ensures 0 <= \result;
+    ensures a <= 0 ==> \result == 0; */
 static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
 {
     uint32_t result = 0u;
@@ -446,7 +546,10 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
         const uint32_t zeros = smo_clz32((uint32_t)a);                 /* >= 1 */
         const uint32_t normalise = zeros - ((zeros ^ shift) & 1u);     /* shift's parity */
         const uint32_t halving = ((normalise + 32u) - shift) >> 1;     /* in [0, 31] */
-        const uint32_t root = smo_isqrt_top((uint32_t)a << normalise);
+        const uint32_t moved = (uint32_t)a << normalise;                /* >= 2^30 */
+        /* held at 2^30 from below, where it never is: the bound that an analyser which does
+         * not relate a to its leading zeros can check (smo_isqrt_top's contract) */
+        const uint32_t root = smo_isqrt_top((moved < 0x40000000u) ? 0x40000000u : moved);
         if (halving == 0u) {
             result = root; /* >= 2^31: held at INT32_MAX below */
         } else {
@@ -467,6 +570,10 @@ static inline int32_t smo_sqrt(int32_t a, uint32_t shift, smo_rounding_t r)
  * its term t^k needs (codegen/fixed/coefficients.py). */
 
 /* Index of the highest set bit of a > 0: one CLZ of the word. */
+/*@ requires a > 0;
+    assigns \nothing;
+    ensures \result <= 30u;
+    ensures (a >> \result) == 1; */
 static inline uint32_t smo_msb(int32_t a)
 {
     return 31u - smo_clz32((uint32_t)a);
@@ -476,6 +583,12 @@ static inline uint32_t smo_msb(int32_t a)
  * in s32.30, in [0, 1]. The mantissa m in [1, 2) falls in one of SMO_LOG2_BINS bins; m times the
  * bin's 1/c is 1 + r with |r| < 0.0304 (r in s32.36, exact to 2^-36), log2(1 + r) is r times a
  * polynomial (SMO_LOG2_POLY), and the table adds log2(c). */
+/*@ requires a > 0;
+    requires f_in <= 31u;
+    requires \valid(exponent);
+    assigns *exponent;
+    ensures -31 <= *exponent <= 30;
+    ensures 0 <= \result <= 0x40000000; */
 static inline int32_t smo_log2_split(int32_t a, uint32_t f_in, int32_t *exponent)
 {
     static const uint32_t inverse[SMO_LOG2_BINS] = SMO_LOG2_INV_Q32;
@@ -493,6 +606,10 @@ static inline int32_t smo_log2_split(int32_t a, uint32_t f_in, int32_t *exponent
 
 /* log2(a) for a > 0 in frac f_in (f_in in [0, 31]), in s32.SMO_LOG_FRAC; a <= 0 gives
  * INT32_MIN. Worst-case error: smo_fixed_tables.h (measured, tests/test_fixed_kernels.py). */
+/*@ requires f_in <= 31u;
+    assigns \nothing;
+    ensures a <= 0 ==> \result == INT32_MIN;
+    ensures a > 0 ==> -(int)f_in * 0x4000000 <= \result <= (31 - (int)f_in) * 0x4000000; */
 static inline int32_t smo_log2(int32_t a, uint32_t f_in)
 {
     int32_t exponent;
@@ -510,6 +627,10 @@ static inline int32_t smo_log2(int32_t a, uint32_t f_in)
  * exponent ln 2 (exact to 2^-48: ln 2 = (SMO_LN2_HI_Q26 + SMO_LN2_LO_Q52 / 2^26) / 2^26) plus
  * the mantissa log times ln 2; a <= 0 gives INT32_MIN. Worst-case error:
  * smo_fixed_tables.h (measured). */
+/*@ requires f_in <= 31u;
+    assigns \nothing;
+    ensures a <= 0 ==> \result == INT32_MIN;
+    ensures a > 0 ==> -(int)f_in * 46516321 <= \result <= (31 - (int)f_in) * 46516321; */
 static inline int32_t smo_ln(int32_t a, uint32_t f_in)
 {
     int32_t exponent;
@@ -526,6 +647,10 @@ static inline int32_t smo_ln(int32_t a, uint32_t f_in)
  * in [1, 62]: exp2's final shift in 32-bit words. Below 32, 2^31 / 2^k is an exact integer, so
  * only the fraction is rounded; beyond, the quotient is 0 or 1 (1 where the value reaches half
  * of 2^k rounding to nearest, or all of it rounding down). */
+/*@ requires fraction <= 0x80000000u;
+    requires 1u <= k <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result <= (0x100000000 >> k) + 1; */
 static inline int32_t smo_exp2_scale(uint32_t fraction, uint32_t k, smo_rounding_t r)
 {
     const bool nearest = (r == SMO_ROUND_NEAREST);
@@ -548,6 +673,10 @@ static inline int32_t smo_exp2_scale(uint32_t fraction, uint32_t k, smo_rounding
  * j/SMO_EXP2_BINS (a table of 2^(j/SMO_EXP2_BINS) - 1) and g in [0, 1/SMO_EXP2_BINS), whose
  * 2^g - 1 is g times a polynomial (SMO_EXP2_POLY); 2^f (2^31 + fraction, in units of 2^-31)
  * has the worst-case error smo_fixed_tables.h quotes before the final shift (measured). */
+/*@ requires f_y <= 62u;
+    requires f_out <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result; */
 static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_rounding_t r)
 {
     static const int32_t table[SMO_EXP2_BINS] = SMO_EXP2_TABLE_Q31;
@@ -580,6 +709,10 @@ static inline int32_t smo_exp2(int64_t y, uint32_t f_y, uint32_t f_out, smo_roun
 }
 
 /* e^(x / 2^f_x) for f_x in [0, 32], in frac f_out, rounded as r: exp2 of x log2(e). */
+/*@ requires f_x <= 32u;
+    requires f_out <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result; */
 static inline int32_t smo_exp(int32_t x, uint32_t f_x, uint32_t f_out, smo_rounding_t r)
 {
     return smo_exp2(smo_smul32(x, SMO_LOG2E_Q30), f_x + 30u, f_out, r);
@@ -588,6 +721,11 @@ static inline int32_t smo_exp(int32_t x, uint32_t f_x, uint32_t f_out, smo_round
 /* a^(k / 2^30) for a > 0 in frac f_in, |k| < 2^31, in frac f_out, rounded as r; a <= 0
  * gives 0. The general root: |e|^(i/N) with k = round(i/N 2^30), as exp2(k log2 a) with the
  * exponent product formed in s64.56. Worst-case error: smo_fixed_tables.h (measured). */
+/*@ requires f_in <= 31u;
+    requires f_out <= 62u;
+    assigns \nothing;
+    ensures 0 <= \result;
+    ensures a <= 0 ==> \result == 0; */
 static inline int32_t smo_power(int32_t a, uint32_t f_in, int32_t k, uint32_t f_out,
                                 smo_rounding_t r)
 {

@@ -14,10 +14,11 @@ import sympy as sp
 
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
+from codegen.model.counts import count_ranges, folding_notes, offset_constant, output_scale
 from codegen.model.lowpass_filter import check_dc_gain
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
-from codegen.targets.c_common import Field, header_context
+from codegen.targets.c_common import Field, header_context, sensor_macros
 from codegen.targets.c_float import float32_math
 from codegen.targets.c_float.printer import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.targets.float_limits import check_stroke_resolution
@@ -76,7 +77,7 @@ def init_statements(printer: FloatCPrinter, program: StepProgram, c_type: str,
     lines = []
     for line in _locals(program.init, program.inputs, "first", c_type):
         name = line.split(" = ")[0].split()[-1]
-        low = printer.doprint(sp.Float(getattr(config.ranges, name)[0]))
+        low = printer.doprint(sp.Float(count_ranges(config)[name][0]))
         lines.append(f"const {c_type} {name} = isfinite(first->{name}) ? first->{name} : {low};")
     lines += _temporaries(printer, program.init, c_type)
     lines += [f"s->{name} = {printer.doprint(e)};" for name, e in program.init.results]
@@ -110,7 +111,12 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
         init_statements=init,
         step_statements=step,
     )
-    header = render("c_common/estimator.h.jinja", **context, format_macros=[])
+    scales = {o: output_scale(config, o) for o in program.outputs}
+    offset = offset_constant(config)
+    context["sensor_notes"] = folding_notes(config, None if offset is None else abs(
+        float(ftype.numpy(offset)) - offset))
+    header = render("c_common/estimator.h.jinja", **context,
+                    format_macros=sensor_macros(program.name.upper(), config, scales))
     files = {f"{program.name}.h": header, f"{program.name}.c": source}
     if shared:
         files[shared] = float32_math.header(ftype.literal)
