@@ -514,9 +514,13 @@ def test_generate_counts_honestly(tmp_path, capsys):
         capsys.readouterr()
         assert main(["generate", "--target", "float32", "--out", str(out)]) == 0
         runs.append(capsys.readouterr().out.strip().splitlines()[-1])
-    assert runs[0] == f"generate: 4 file(s) written in {out}"
-    assert runs[1] == f"generate: up to date (4 file(s) unchanged) in {out}"
-    assert runs[2] == f"generate: 1 file(s) written, 3 unchanged in {out}"
+    # two estimators' .c and .h, and the float32 header they share
+    assert sorted(p.name for p in (out / "float32").iterdir()) == [
+        "hosm_observer.c", "hosm_observer.h", "smo_float32.h", "sta_observer.c",
+        "sta_observer.h"]
+    assert runs[0] == f"generate: 5 file(s) written in {out}"
+    assert runs[1] == f"generate: up to date (5 file(s) unchanged) in {out}"
+    assert runs[2] == f"generate: 1 file(s) written, 4 unchanged in {out}"
 
 
 def test_simulate_saves_a_scenario_as_the_recording_it_reads(tmp_path, capsys):
