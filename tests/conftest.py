@@ -19,6 +19,7 @@ from codegen.records.scenario import Scenario
 from codegen.reference import ReferenceResult, run_reference
 from firmware_sim.harness import CompiledEstimator, build
 from firmware_sim.scenarios import PAPER_SCENARIOS
+from tests.shared_results import run_directory, shared
 
 # CI replays a fixed sequence of examples (a red CI is then reproducible); local runs explore
 # new ones each time and record failures in .hypothesis/.
@@ -61,6 +62,23 @@ def compiled(target: str, estimator: str) -> CompiledEstimator:
 @pytest.fixture(scope="session")
 def config() -> Config:
     return default_config()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _each_lowering_once_per_run(tmp_path_factory):
+    """The q31 lowering of a program, a pure function of the program and its ranges, takes
+    seconds (the range and error analysis), and generate, verify, the integer-model checks
+    and the envelope checks ask for the same ones again and again, in every worker: each is
+    computed once per run and shared (tests/shared_results.py). What goes through
+    `fixed_programs` gets a copy of the one lowering; the command-line runs in a process of
+    their own lower as usual."""
+    import codegen.generate
+
+    lowering = shared(codegen.generate.lower_program, run_directory(tmp_path_factory,
+                                                                     "lowerings"))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(codegen.generate, "lower_program", lowering)
+        yield
 
 
 def require_debian_tools(missing: Callable[[], str | None], packages: Sequence[str]) -> None:

@@ -1,0 +1,60 @@
+"""Results of costly pure functions, computed once per test run and shared by every pytest-xdist
+worker: kept by a hash of the pickled arguments in a directory of the run's temporary base, and
+handed out as fresh unpickled copies, so that no test sees what another did to its result.
+
+Only for functions whose result depends on the pickled arguments alone. A call whose arguments
+cannot be pickled, or that raises, is computed as usual and nothing is kept. The directory is
+the run's own, so nothing outlives the run and a change of the code is never answered by an
+older result."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+
+def run_directory(factory: pytest.TempPathFactory, name: str) -> Path:
+    """`name` in the base temporary directory of this run, the same for every xdist worker
+    (each worker's own base is a directory of it)."""
+    base = factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    directory = base / name
+    directory.mkdir(exist_ok=True)
+    return directory
+
+
+def shared(function: Callable, directory: Path) -> Callable:
+    """`function`, each result kept in `directory` by its arguments and returned as a copy."""
+    name = f"{function.__module__}.{function.__qualname__}"
+
+    def call(*args: object, **kwargs: object) -> object:
+        try:
+            arguments = pickle.dumps((name, args, sorted(kwargs.items())), protocol=5)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            return function(*args, **kwargs)
+        path = directory / f"{hashlib.sha256(arguments).hexdigest()}.pickle"
+        try:
+            return pickle.loads(path.read_bytes())
+        except FileNotFoundError:
+            pass
+        result = function(*args, **kwargs)
+        try:
+            data = pickle.dumps(result, protocol=5)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            return result
+        # written beside and renamed, so that another worker reads all of it or nothing
+        handle, temporary = tempfile.mkstemp(dir=directory, prefix=".", suffix=".tmp")
+        with os.fdopen(handle, "wb") as out:
+            out.write(data)
+        os.replace(temporary, path)
+        return result
+
+    call.__wrapped__ = function  # type: ignore[attr-defined]
+    return call
