@@ -11,21 +11,31 @@ execution: some PLCs fault there, so the printed branches must keep them from ha
 
 blark's Earley parser takes about 10 ms per element of an ARRAY initialiser, so the test
 bench's vectors (thousands of literals) are cut out before parsing, checked against IEC
-61131-3's literal syntax here, and handed to the compiled program as its initial values.
+61131-3's literal syntax here, and handed to the compiled program as its initial values. A
+parse still takes seconds, so its result is kept by content in the build cache of
+firmware_sim/harness.py, for every process that meets the same source.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
+import pickle
 import re
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
+from importlib.metadata import version
+from pathlib import Path
 
 import numpy as np
 from blark import parse_source_code
 from blark import transform as tf
 from blark.parse import get_parser
+
+from firmware_sim.harness import cache_dir
 
 REAL_TYPES = {"REAL": np.float32, "LREAL": float}
 INTEGER_TYPES = ("DINT", "DWORD")
@@ -76,10 +86,38 @@ def _parser():
     return get_parser()
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=128)
 def parse(source: str) -> tuple[list, dict[str, list[str]]]:
     """blark's transformed items of `source`, and the cut-out array initialisers by name
     (cached: blark takes seconds for one function block)."""
+    path = _parse_cache(source)
+    try:
+        return pickle.loads(path.read_bytes())
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
+        pass  # not kept yet, or kept by another version: parsed again
+    result = _parse(source)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".tmp")
+        with os.fdopen(handle, "wb") as out:
+            pickle.dump(result, out, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(temporary, path)  # whole or not at all for a process reading it
+    except OSError:
+        pass  # a cache that cannot be written costs time, nothing else
+    return result
+
+
+def _parse_cache(source: str) -> Path:
+    """Where the parse of `source` is kept: named by the source, this file (what it cuts
+    out and how) and the versions of blark and lark (what their trees are)."""
+    digest = hashlib.sha256()
+    for part in (source, Path(__file__).read_text(), version("blark"), version("lark")):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    return cache_dir() / "st" / f"parse_{digest.hexdigest()[:32]}.pickle"
+
+
+def _parse(source: str) -> tuple[list, dict[str, list[str]]]:
     arrays: dict[str, list[str]] = {}
 
     def cut(match: re.Match) -> str:
