@@ -19,7 +19,7 @@ from codegen.records.scenario import Scenario
 from codegen.reference import ReferenceResult, run_reference
 from firmware_sim.harness import CompiledEstimator, build
 from firmware_sim.scenarios import PAPER_SCENARIOS
-from tests.shared_results import run_directory, shared
+from tests.shared_results import binding_modules, run_directory, shared
 
 # CI replays a fixed sequence of examples (a red CI is then reproducible); local runs explore
 # new ones each time and record failures in .hypothesis/.
@@ -78,6 +78,28 @@ def _each_lowering_once_per_run(tmp_path_factory):
                                                                      "lowerings"))
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(codegen.generate, "lower_program", lowering)
+        yield
+
+
+#: Where the float64 reference is run on data that other tests run it on too: the tests'
+#: own expectations, verify's, the ST test bench's vectors and simulate's.
+REFERENCE_USERS = ("tests.", "codegen.verify.", "codegen.backends.st", "codegen.cli.simulate")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _each_reference_run_once_per_run(tmp_path_factory):
+    """The float64 reference is a pure function of the model and the inputs, 40000 Python
+    steps on a paper scenario: each run is computed once per run and shared by the workers
+    (tests/shared_results.py), wherever the tests, verify, the ST test bench or simulate
+    ask for it in this process. The tests of the reference itself get its results as
+    before."""
+    import codegen.reference.float64
+
+    original = codegen.reference.float64.run_reference
+    once = shared(original, run_directory(tmp_path_factory, "references"))
+    with pytest.MonkeyPatch.context() as patch:
+        for module in binding_modules(original, REFERENCE_USERS):
+            patch.setattr(module, original.__name__, once)
         yield
 
 

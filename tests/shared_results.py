@@ -12,11 +12,17 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
+import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from types import ModuleType
 
 import pytest
+
+#: A result whose pickle is larger is computed again rather than kept (the design searches'
+#: batches of runs).
+LARGEST = 64 << 20
 
 
 def run_directory(factory: pytest.TempPathFactory, name: str) -> Path:
@@ -49,6 +55,8 @@ def shared(function: Callable, directory: Path) -> Callable:
             data = pickle.dumps(result, protocol=5)
         except (pickle.PicklingError, TypeError, AttributeError):
             return result
+        if len(data) > LARGEST:
+            return result
         # written beside and renamed, so that another worker reads all of it or nothing
         handle, temporary = tempfile.mkstemp(dir=directory, prefix=".", suffix=".tmp")
         with os.fdopen(handle, "wb") as out:
@@ -58,3 +66,11 @@ def shared(function: Callable, directory: Path) -> Callable:
 
     call.__wrapped__ = function  # type: ignore[attr-defined]
     return call
+
+
+def binding_modules(function: Callable, prefixes: tuple[str, ...]) -> Iterator[ModuleType]:
+    """The loaded modules under `prefixes` that hold `function` under its own name (a
+    `from ... import` binds it in each importer)."""
+    for name, module in list(sys.modules.items()):
+        if name.startswith(prefixes) and getattr(module, function.__name__, None) is function:
+            yield module

@@ -5,7 +5,6 @@ nothing). Bad input: exit 2, one line, nothing written."""
 
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 import shutil
@@ -22,8 +21,6 @@ from codegen.cli.smo_codegen import main
 from codegen.config import config_from_dict
 from codegen.generate import generate
 from codegen.model.estimators import build_models
-from codegen.reference import run_reference
-from codegen.verify import references
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
 from codegen.verify.run import verify
@@ -39,31 +36,6 @@ from tests.conftest import ROOT, default_config, require_debian_tools
 TARGETS = ("float64", "float32", "q31")
 NAMES = ("sta_observer", "hosm_observer")
 CMAKE = ("cmake",)
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _each_reference_run_once():
-    """verify runs the float64 reference of each estimator on the recording it checks: the
-    paper scenarios on three targets and four cores ask 32 times for 4 runs, 40000 Python
-    steps each. The reference is a function of the model and the inputs alone, so this module
-    keeps each run by their content (the model's repr holds every expression and parameter);
-    the C is built, run and compared every time as before."""
-    runs = {}
-
-    def remembered(model, inputs, record_states=False):
-        digest = hashlib.sha256(repr(model).encode())
-        for name in sorted(inputs):
-            values = np.ascontiguousarray(inputs[name])
-            digest.update(f"{name} {values.dtype} {values.shape}".encode())
-            digest.update(values.tobytes())
-        key = (digest.hexdigest(), record_states)
-        if key not in runs:
-            runs[key] = run_reference(model, inputs, record_states=record_states)
-        return runs[key]
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(references, "run_reference", remembered)
-        yield
 
 
 def _cmake() -> None:
