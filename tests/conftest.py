@@ -121,3 +121,41 @@ def assert_nontrivial_png(path: Path) -> None:
     assert data.startswith(b"\x89PNG") and len(data) > 5000
     image = imread(path)
     assert image.std() > 0.01 and len(np.unique(image.reshape(-1, image.shape[-1]), axis=0)) > 3
+
+
+# --- spreading the suite over the pytest-xdist workers ----------------------------------------
+# `--dist loadgroup` (pyproject.toml) sends each group to one worker. A test's group is its
+# file, so that a file's tests share what the file caches per process, unless the test is
+# marked `spread`: then each of its cases is a group of its own, or, with parameter names,
+# one with every case of the file that has the same values of them. Groups holding `slow`
+# tests go first, the longest first, so that no worker is left with one at the end.
+
+
+def _group(item: pytest.Item) -> str:
+    module = item.nodeid.split("::")[0]
+    spread = item.get_closest_marker("spread")
+    if spread is None:
+        return module
+    params = getattr(getattr(item, "callspec", None), "params", {})
+    if spread.args and all(name in params for name in spread.args):
+        values = "-".join(f"{params[name]}" for name in spread.args)
+        return f"{module}::{values}"
+    return item.nodeid if not spread.args else f"{module}::{item.originalname}"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Each test in its group (xdist_group: where none is given), the groups in the order
+    of the worker's queue: most `slow` tests first, then most tests, then as collected. The
+    order is a function of the collection alone, the same in every worker."""
+    groups: dict[str, list[pytest.Item]] = {}
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            # a group name is what follows the last "@" of a node id: no "@", "[" or "]"
+            name = _group(item).translate(str.maketrans("@[]", "___"))
+            item.add_marker(pytest.mark.xdist_group(name))
+        marker = item.get_closest_marker("xdist_group")
+        groups.setdefault(str(marker.args[0] if marker.args else marker.kwargs.get("name")),
+                          []).append(item)
+    ranked = sorted(groups.values(), key=lambda group: (
+        -sum(1 for item in group if item.get_closest_marker("slow")), -len(group)))
+    items[:] = [item for group in ranked for item in group]
