@@ -103,6 +103,23 @@ def _each_reference_run_once_per_run(tmp_path_factory):
         yield
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _each_scenario_simulated_once_per_run(tmp_path_factory):
+    """A simulated scenario is a function of its arguments (the noise is seeded): the paper
+    scenarios, which verify, simulate, the fixtures and many tests make again and again,
+    each take seconds of true friction at ten times the rate, so each is simulated once per
+    run and shared by the workers. A motion or load that cannot be pickled (a lambda) is
+    simulated each time, as before."""
+    import firmware_sim.scenarios
+
+    original = firmware_sim.scenarios.simulate
+    once = shared(original, run_directory(tmp_path_factory, "scenarios"))
+    with pytest.MonkeyPatch.context() as patch:
+        for module in binding_modules(original, ("firmware_sim.", "tests.")):
+            patch.setattr(module, original.__name__, once)
+        yield
+
+
 def require_debian_tools(missing: Callable[[], str | None], packages: Sequence[str]) -> None:
     """Go on only when `missing()` says the tools are here; else skip saying how to install
     `packages`, or fail where SMO_REQUIRE_EMBEDDED is set (.ci/run installs them and sets
