@@ -22,7 +22,6 @@ import pytest
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
 from codegen.design.score import force_score
-from codegen.fixed.integer_model import IntegerModel
 from codegen.generate import fixed_programs
 from codegen.model.estimators import build_models
 from codegen.program import build_program
@@ -30,6 +29,7 @@ from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import INPUT_COLUMNS, Scenario
 from codegen.reference import run_reference
 from codegen.verify.report import ACCURACY_CASE
+from firmware_sim.envelope_check import integer_closed_loop
 from firmware_sim.harness import frac_bits, quantize
 from firmware_sim.recording import load_csv, save_csv
 from firmware_sim.scenarios import MoveAndHold, simulate
@@ -103,14 +103,18 @@ def _reference_score(press: dict[str, Path], data: Scenario):
 
 def _integer_model_score(press: dict[str, Path], data: Scenario):
     """force_score of the q31 integer model's STA estimate on `data`, the inputs quantized
-    as the generated header's formats say."""
+    as the generated header's formats say. The closed loop is integer_closed_loop's: the
+    integer model's values (each step of a C build of the lowering checked against the
+    model's from the same state), far faster than the model stepping alone."""
     config = load_config(str(press["config"]))
     model = build_models(config, "sta")[0]
     header = (press["generated"] / "q31" / f"{model.name}.h").read_text()
     bits = frac_bits(header, model.name)
-    fixed = fixed_programs(config, [build_program(model)])[0]
-    words = IntegerModel(fixed).run(quantize(data.inputs(), bits))
-    return force_score(words["force"] * 2.0 ** -bits["force"], data)
+    program = build_program(model)
+    fixed = fixed_programs(config, [program])[0]
+    words = integer_closed_loop(model, program, fixed, config,
+                                {k: v[:, None] for k, v in quantize(data.inputs(), bits).items()})
+    return force_score(words["force"][:, 0] * 2.0 ** -bits["force"], data)
 
 
 def _verify(press, capsys, accuracy: dict[str, float] | None, source: list[str],
