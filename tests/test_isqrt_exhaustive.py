@@ -22,6 +22,7 @@ def test_the_parts_are_every_argument_once():
 
 
 @pytest.mark.slow
+@pytest.mark.spread
 @pytest.mark.parametrize("part", isqrt_check.PARTS, ids=lambda p: f"{p[0]}-{p[1]}")
 @pytest.mark.parametrize("form", list(isqrt_check.FORMS))
 def test_isqrt_top_is_exact_on_every_argument(form, part, capfd):

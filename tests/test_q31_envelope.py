@@ -20,7 +20,8 @@ import pytest
 from firmware_sim.envelope_check import VARIANTS, EnvelopeResult, run_envelope
 from firmware_sim.envelope_scenarios import PLANTS
 
-pytestmark = pytest.mark.slow
+# each case (plant, variant) a group of its own, on any worker: its three tests share its runs
+pytestmark = [pytest.mark.slow, pytest.mark.spread("plant", "variant")]
 
 CASES = [(plant, variant) for plant in PLANTS for variant in VARIANTS]
 
