@@ -3,8 +3,10 @@ their float64 reference runs and the compiled generated targets. All built once 
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -83,7 +85,10 @@ def _each_lowering_once_per_run(tmp_path_factory):
 
 #: Where the float64 reference is run on data that other tests run it on too: the tests'
 #: own expectations, verify's, the ST test bench's vectors and simulate's.
-REFERENCE_USERS = ("tests.", "codegen.verify.", "codegen.backends.st", "codegen.cli.simulate")
+#: (Imported here if a command has not loaded them yet; bench, which times the reference, and
+#: the design searches are left alone.)
+REFERENCE_USERS = ("codegen.verify.references", "codegen.verify.testbench",
+                   "codegen.backends.st", "codegen.cli.simulate")
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -95,10 +100,25 @@ def _each_reference_run_once_per_run(tmp_path_factory):
     before."""
     import codegen.reference.float64
 
+    for name in REFERENCE_USERS:
+        importlib.import_module(name)
     original = codegen.reference.float64.run_reference
-    once = shared(original, run_directory(tmp_path_factory, "references"))
+    stored = shared(original, run_directory(tmp_path_factory, "references"))
+
+    def once(model, inputs, record_states=False, **options):
+        """A run without its states is the run with them, less the states (the same
+        outputs: tests/test_suite_infrastructure.py), so both kinds of request share it;
+        with non-finite inputs, which a recording of states refuses, it is a run of its
+        own."""
+        if record_states or options:
+            return stored(model, inputs, record_states, **options)
+        try:
+            return replace(stored(model, inputs, True), states=None)
+        except ValueError:
+            return stored(model, inputs, False)
+
     with pytest.MonkeyPatch.context() as patch:
-        for module in binding_modules(original, REFERENCE_USERS):
+        for module in binding_modules(original, ("tests.", *REFERENCE_USERS)):
             patch.setattr(module, original.__name__, once)
         yield
 

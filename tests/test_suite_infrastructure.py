@@ -9,6 +9,7 @@ import ast
 import pickle
 from collections import Counter
 
+import numpy as np
 import pytest
 
 from tests.conftest import ROOT
@@ -104,3 +105,18 @@ def test_spread_cases_go_alone_or_with_their_parameter_values(request):
         params = item.callspec.params
         assert _group(item).endswith(f"{params['plant']}-{params['variant']}")
     assert len({_group(i) for i in isqrt}) == len(isqrt) == 8
+
+
+def test_a_reference_run_has_the_same_outputs_with_and_without_its_states():
+    """What lets the suite serve a run without states from the stored run with them."""
+    from codegen.reference.float64 import run_reference  # the function, not the suite's
+    from tests.conftest import model, paper_scenario
+
+    inputs = {k: v[:4000] for k, v in paper_scenario("saw").inputs().items()}
+    for estimator in ("sta", "hosm"):
+        with_states = run_reference(model(estimator), inputs, record_states=True)
+        without = run_reference(model(estimator), inputs)
+        assert without.states is None and with_states.states
+        for field, values in with_states.outputs.items():
+            np.testing.assert_array_equal(without.outputs[field], values, err_msg=field)
+        np.testing.assert_array_equal(without.status, with_states.status)
