@@ -24,11 +24,17 @@ STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's
 Variants (issue 14; alone with --variants): `standstill`, every standstill rule against the
 paper's friction machine, RMS by holding, moving and reversing samples of the scenarios of
 firmware_sim/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
-no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass); `hosm_filter`,
+no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass);
+`standstill_sensors`, the paper's semantics and "hold" on stroke sensors of 12 to 18 bits
+with matching noise on examples/press (not --config; its duty cycle, long holds and the
+creep at twice the band: RMS, its share of the peak, holding and moving); `hosm_filter`,
 HOSM with eq. (29)
 against "inertia" and STA, and the pressure low-pass on noisier pressure sensors;
 `variants_q31`, each variant's q31 integer model against its float64 (firmware_sim/
 variants_check.py).
+Design (alone with --design): `press_design`, the design tune --duty-cycle writes per stroke
+sensor grade on the press of examples/press, judged on its second job (codegen/bench/
+press_design.py), and tune's wall time on the press's 58.8 s cycle.
 Goals: generate all < 5 s, float64 STA >= 1e7 samples/s, reference >= 1e6 at batch 256
 (issue 2); generate q31 < 10 s, integer model >= 2e5 at batch 256 (issue 3); instructions
 per step, code, state and stack on the cores (issue 5), each reported met or not.
@@ -46,6 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.bench.press_design import press_design
 from codegen.cli.common import dump_json
 from codegen.config import Config, load_config
 from codegen.fixed.analysis import input_intervals, simulated_ranges
@@ -66,7 +73,9 @@ from firmware_sim.metrics import error_metrics
 from firmware_sim.scenarios import PAPER_SCENARIOS
 from firmware_sim.variants_check import (
     hosm_filter,
+    press_example,
     standstill,
+    standstill_sensors,
     standstill_unseen,
     variants_q31,
 )
@@ -405,8 +414,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "Cortex-M or envelope)")
     p.add_argument("--variants", action="store_true",
                    help="only the figures of the standstill and HOSM filter variants "
-                   "(sections standstill, standstill_unseen, hosm_filter, "
-                   "variants_q31)")
+                   "(sections standstill, standstill_unseen, standstill_sensors, "
+                   "hosm_filter, variants_q31)")
+    p.add_argument("--design", action="store_true",
+                   help="only section press_design: tune --duty-cycle's design per stroke "
+                   "sensor grade on the press of examples/press, judged on its second job, "
+                   "float64 and q31, and tune's wall time")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
 
@@ -479,12 +492,15 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         report["riscv"] = riscv(config, generated)
         report["envelope"] = envelope()
         report |= variants(config)
+        report["press_design"] = press_design()
     return report
 
 
 def variants(config: Config) -> dict:
-    """The sections of the variants of issue 14 (firmware_sim/variants_check.py)."""
+    """The sections of the variants of issue 14 (firmware_sim/variants_check.py); the
+    sensor grades on examples/press, whatever the configuration."""
     return {"standstill": standstill(config), "standstill_unseen": standstill_unseen(config),
+            "standstill_sensors": standstill_sensors(*press_example()),
             "hosm_filter": hosm_filter(config), "variants_q31": variants_q31(config)}
 
 
@@ -503,6 +519,8 @@ def run(args: argparse.Namespace) -> int:
         check_writable([Path(args.out)])  # now, not after the whole bench
     if args.variants:
         report = variants(config)
+    elif args.design:
+        report = {"press_design": press_design()}
     else:
         with tempfile.TemporaryDirectory() as work:
             generated = Path(work)

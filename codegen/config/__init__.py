@@ -23,6 +23,7 @@ from codegen.config.names import check_name, check_pair
 from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
 from codegen.design.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.errors import UserError
+from codegen.output import open_regular
 
 
 @dataclass(frozen=True)
@@ -229,7 +230,8 @@ def load_config(path: str | Path | None = None) -> Config:
         return config_from_dict({}, source="built-in default (paper Table 1, docs/semantics.md)")
     given, path = str(path), Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with open_regular(path, "configuration file") as handle:
+            text = handle.read()
     except OSError as err:
         raise UserError(f"cannot read configuration file {path}: {err.strerror}") from None
     except UnicodeDecodeError:
@@ -248,6 +250,9 @@ def read_toml(text: str, source: str) -> dict[str, Any]:
     except RecursionError:
         raise UserError(f"{source}: values nested too deeply to read; the configuration "
                         "needs at most a list of numbers inside a table") from None
+    except ValueError:  # an integer longer than Python converts (4300 digits)
+        raise UserError(f"{source}: an integer of more than {sys.get_int_max_str_digits()} "
+                        "digits; allowed: numbers a float64 holds") from None
 
 
 def config_from_dict(raw: dict[str, Any], source: str = "dictionary") -> Config:
@@ -321,12 +326,17 @@ def _number(label: str, value: Any, where: str, spec: Key) -> float:
     if not math.isfinite(value):
         raise UserError(f"{where}: {label} = {value} is not finite; a finite number is needed")
     if spec.positive and value <= 0:
-        raise UserError(f"{where}: {label} = {value} must be > 0")
+        raise UserError(f"{where}: {label} = {value} must be > 0; allowed: "
+                        f"{allowed_magnitudes(spec, markdown=False)} {spec.unit}"
+                        .removesuffix(" -"))
+    if spec.nonnegative and value < 0:
+        raise UserError(f"{where}: {label} = {value} must be >= 0; allowed: "
+                        f"{allowed_magnitudes(spec, markdown=False)} {spec.unit}")
     if spec.limits is not None and value != 0:
         low, high = spec.limits
         if not low <= abs(value) <= high:
             raise UserError(f"{where}: {label} = {value:g} is outside what the targets compute "
-                            f"safely; allowed: {allowed_magnitudes(spec)} "
+                            f"safely; allowed: {allowed_magnitudes(spec, markdown=False)} "
                             f"{spec.unit}".removesuffix(" -"))
     return float(value)
 
@@ -487,7 +497,7 @@ def _check_cross_rules(config: Config, where: str) -> None:
         )
     if config.Ts > fr.tau:
         ratio = config.Ts / fr.tau
-        gain = ratio / (1.0 - abs(1.0 - ratio))
+        gain = ratio / (1.0 - abs(1.0 - ratio)) if ratio < 2.0 else math.inf
         raise UserError(
             f"{where}: sampling.fs = {config.fs:g} gives Ts = {config.Ts:g} s > friction.tau = "
             f"{fr.tau:g} s: the forward-Euler frictional lag f += (Ts/tau) (target - f) has "

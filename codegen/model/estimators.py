@@ -10,6 +10,7 @@ velocity band and the rest detector on the measured stroke).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import sympy as sp
@@ -29,12 +30,16 @@ from codegen.model.friction import (
     PaperFriction,
     RestDetector,
     Standstill,
+    smoothed_error,
 )
 from codegen.model.lowpass import lowpass
 from codegen.model.plant import hydraulic_force, load_force
 
 
+@functools.lru_cache(maxsize=64)
 def _clamp(value: sp.Expr, low: float, high: float) -> sp.Expr:
+    """value clamped to [low, high]; cached, since building a Piecewise is sympy's slow part
+    and every model of one machine clamps the same inputs."""
     return sp.Piecewise((sp.Float(low), value < low), (sp.Float(high), value > high), (value, True))
 
 
@@ -73,9 +78,13 @@ def _motion(differentiator: Block, config: Config) -> MotionBounds:
 #: chatters by up to 3.5 of its steps on the project's scenarios (bench, standstill), and 5
 #: leaves room.
 BAND_STEPS = {"sta": 2.5, "hosm": 5.0}
-#: The stroke sensor the HOSM band assumes: this many bits over the declared stroke (the
-#: project's simulated sensor has 1 um steps over 0.25 m, 18 bits).
-STROKE_SENSOR_BITS = 18
+
+
+def stroke_error_width(config: Config) -> float:
+    """eps, the width of the stroke sensor's reading error: sqrt(12) times its RMS (noise and
+    quantisation), the width of a uniform error of that RMS; one step for a noiseless
+    quantiser."""
+    return math.sqrt(12.0) * config.sensors.x_error
 
 
 def standstill_band(config: Config, estimator: str) -> float:
@@ -88,30 +97,50 @@ def standstill_band(config: Config, estimator: str) -> float:
     if estimator == "sta":
         step = sta_velocity_step(config.sta.k2, config.Ts)
     else:
-        low, high = config.ranges.x
         hc = config.hosm
         step = levant_velocity_step(hc.order, hc.L, hc.gains, config.Ts,
-                                    (high - low) / 2.0**STROKE_SENSOR_BITS)
+                                    stroke_error_width(config))
     return min(BAND_STEPS[estimator] * step, config.friction.V)
 
 
-#: The rest detector's derived travel in steps of that stroke sensor: at rest the project's
-#: (0.3 um noise on 1 um steps) spans at most 2 steps within a hold of its scenarios.
-REST_TRAVEL_STEPS = 4.0
+#: The rest travel over the RMS of the smoothed stroke's error: the range (peak to peak) of
+#: 10^4 samples of Gaussian noise, white or through the detector's low-pass (a 5 s hold at
+#: 2 kHz), exceeds 10 RMS about once in 10^4 holds, of 10^5 samples once in 200. A
+#: quantised reading with noise of a quarter step spans about 1.25 steps over a long hold,
+#: against a travel of 1.44.
+REST_TRAVEL_RMS = 10.0
 #: The shortest rest window, samples: one quiet sample is no rest (at 500 Hz the band's
 #: window is 1 sample, and 2 measured better on creep and after the strokes; bench, unseen).
 REST_WINDOW_MIN = 2
+#: The rest window over the time in which the finer band covers the travel: only motion
+#: slower than a third of the band is taken for rest. A reversal that decelerates at a stays
+#: within the travel c of its turning point for 2 sqrt(2 c / a), longer than c / b once the
+#: stroke sensor is coarse, and a rest seen there holds the friction machine while the true
+#: friction swings through its presliding (`smo-codegen bench`, section standstill_sensors:
+#: a 12-bit sensor's creep).
+REST_WINDOW_BANDS = 3.0
+
+
+def rest_travel(config: Config) -> float:
+    """friction.standstill_travel, else REST_TRAVEL_RMS times the RMS of the stroke
+    reading's error (noise and quantisation) after the detector's low-pass: more than the
+    smoothed reading spans at rest over a long hold, so that the sensor never moves the
+    resting piston nor turns it. (A noiseless quantiser's reading does not move at rest;
+    10 x 0.38 x step / sqrt(12) = 1.09 steps still exceeds the one step it can flip.)"""
+    if config.standstill.travel is not None:
+        return config.standstill.travel
+    return REST_TRAVEL_RMS * smoothed_error(config.sensors.x_error)
 
 
 def rest_detector(config: Config) -> RestDetector:
     """The rest detector of standstill = "hold" (README, "The load at standstill"): the travel
-    friction.standstill_travel, else REST_TRAVEL_STEPS sensor steps; the window the samples
-    in which a speed of the finer band of the two estimators covers the travel, so that
-    motion faster than either band is never taken for rest."""
-    low, high = config.ranges.x
-    travel = config.standstill.travel or REST_TRAVEL_STEPS * (high - low) / 2.0**STROKE_SENSOR_BITS
+    `rest_travel`; the window REST_WINDOW_BANDS times the samples in which a speed of the
+    finer band of the two estimators covers the travel, so that motion faster than a third
+    of either band is never taken for rest."""
+    travel = rest_travel(config)
     band = min(standstill_band(config, "sta"), standstill_band(config, "hosm"))
-    return RestDetector(travel, max(REST_WINDOW_MIN, math.ceil(travel / (band * config.Ts))))
+    return RestDetector(travel, max(REST_WINDOW_MIN,
+                                    math.ceil(REST_WINDOW_BANDS * travel / (band * config.Ts))))
 
 
 def _default_friction(config: Config, estimator: str) -> PaperFriction:
