@@ -18,13 +18,15 @@ firmware_sim/harness.py, for every process that meets the same source.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import hashlib
 import math
 import os
 import pickle
 import re
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from importlib.metadata import version
@@ -79,6 +81,11 @@ _ARRAY = re.compile(r"(\w+) : ARRAY\[(-?\d+)\.\.(-?\d+)\] OF (\w+) := \[(.*?)\];
 _COMMENT = re.compile(r"\(\*.*?\*\)", re.S)
 _REAL_LITERAL = re.compile(r"-?[0-9]+\.[0-9]+(E[+-]?[0-9]+)?")
 _BIT_LITERAL = re.compile(r"16#[0-9A-F]+")
+#: A typed real literal: its type prefix and its number (blark's tf.Real.value, sign and all).
+_TYPED_REAL = re.compile(r"(?<![\w#])(L?REAL#)(-?[0-9]+\.[0-9]+(?:E[+-]?[0-9]+)?)", re.I)
+#: What follows a placeholder's number in the template parse() hands blark: no literal of a
+#: generated file ends so.
+_PLACEHOLDER = ".0E-99999"
 
 
 @cache
@@ -88,36 +95,11 @@ def _parser():
 
 @lru_cache(maxsize=128)
 def parse(source: str) -> tuple[list, dict[str, list[str]]]:
-    """blark's transformed items of `source`, and the cut-out array initialisers by name
-    (cached: blark takes seconds for one function block)."""
-    path = _parse_cache(source)
-    try:
-        return pickle.loads(path.read_bytes())
-    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
-        pass  # not kept yet, or kept by another version: parsed again
-    result = _parse(source)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".tmp")
-        with os.fdopen(handle, "wb") as out:
-            pickle.dump(result, out, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(temporary, path)  # whole or not at all for a process reading it
-    except OSError:
-        pass  # a cache that cannot be written costs time, nothing else
-    return result
-
-
-def _parse_cache(source: str) -> Path:
-    """Where the parse of `source` is kept: named by the source, this file (what it cuts
-    out and how) and the versions of blark and lark (what their trees are)."""
-    digest = hashlib.sha256()
-    for part in (source, Path(__file__).read_text(), version("blark"), version("lark")):
-        digest.update(part.encode())
-        digest.update(b"\0")
-    return cache_dir() / "st" / f"parse_{digest.hexdigest()[:32]}.pickle"
-
-
-def _parse(source: str) -> tuple[list, dict[str, list[str]]]:
+    """blark's transformed items of `source`, and the cut-out array initialisers by name.
+    Sources that differ only in the values of their typed real literals (a block's
+    constants on another configuration, a mutant, a test bench's tolerances) have one
+    parse: blark reads a template with numbered placeholders, and each copy of its tree
+    gets the source's own values back."""
     arrays: dict[str, list[str]] = {}
 
     def cut(match: re.Match) -> str:
@@ -129,12 +111,72 @@ def _parse(source: str) -> tuple[list, dict[str, list[str]]]:
             raise StError(f"array {name}: {len(elements)} elements for [{low}..{high}], "
                           f"not literals of {element_type}: {bad[:3]}")
         arrays[name.lower()] = elements
-        return f"{name} : ARRAY[{low}..{high}] OF {element_type} := [{elements[0]}];"
+        # the initial values are `arrays`' (_Compiler._declare): one element of the type
+        # keeps the syntax
+        first = "16#0" if element_type == "DWORD" else "0.0"
+        return f"{name} : ARRAY[{low}..{high}] OF {element_type} := [{first}];"
 
-    result = parse_source_code(_ARRAY.sub(cut, source), parser=_parser())
+    values: list[str] = []
+
+    def placeholder(match: re.Match) -> str:
+        values.append(match.group(2))
+        return f"{match.group(1)}{len(values) - 1}{_PLACEHOLDER}"
+
+    template = _TYPED_REAL.sub(placeholder, _ARRAY.sub(cut, source))
+    items = copy.deepcopy(_parse_template(template))
+    for node in _nodes(items):
+        text = str(getattr(node, "value", ""))
+        if isinstance(node, tf.Real) and text.endswith(_PLACEHOLDER):
+            node.value = node.value.update(value=values[int(text.removesuffix(_PLACEHOLDER))])
+    return items, arrays
+
+
+def _nodes(tree: object) -> Iterator[object]:
+    """Every node of blark's transformed `tree` (dataclasses, lists and tuples of them)."""
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, list | tuple):
+            stack.extend(node)
+        elif dataclasses.is_dataclass(node) and not isinstance(node, type):
+            yield node
+            stack.extend(getattr(node, f.name) for f in dataclasses.fields(node)
+                         if f.name != "meta")
+
+
+@lru_cache(maxsize=128)
+def _parse_template(template: str) -> list:
+    """blark's items of `template`, kept by content in the build cache of
+    firmware_sim/harness.py too, for every process that meets it (blark takes seconds for
+    one function block)."""
+    path = _parse_cache(template)
+    try:
+        return pickle.loads(path.read_bytes())
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
+        pass  # not kept yet, or kept by another version: parsed again
+    result = parse_source_code(template, parser=_parser())
     if result.exception is not None:
         raise StError(f"blark cannot parse the source: {result.exception}")
-    return result.transform().items, arrays
+    items = result.transform().items
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=".", suffix=".tmp")
+        with os.fdopen(handle, "wb") as out:
+            pickle.dump(items, out, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(temporary, path)  # whole or not at all for a process reading it
+    except OSError:
+        pass  # a cache that cannot be written costs time, nothing else
+    return items
+
+
+def _parse_cache(template: str) -> Path:
+    """Where the parse of `template` is kept: named by it, this file (what it cuts out and
+    how) and the versions of blark and lark (what their trees are)."""
+    digest = hashlib.sha256()
+    for part in (template, Path(__file__).read_text(), version("blark"), version("lark")):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    return cache_dir() / "st" / f"parse_{digest.hexdigest()[:32]}.pickle"
 
 
 # --- compilation --------------------------------------------------------------------------

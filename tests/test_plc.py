@@ -230,6 +230,25 @@ def test_a_mutated_block_fails_the_executor_check_and_its_test_bench(target):
     assert final["done"] and not final["passed"] and final["first_failure"] >= 1
 
 
+def test_sources_that_differ_in_real_values_share_one_parse_and_keep_their_values():
+    """A mutant (one constant changed) is not parsed again: blark's tree of the template
+    is copied and gets the mutant's values, so that it reads as blark reads the mutant."""
+    from blark import parse_source_code
+
+    from firmware_sim import st_executor
+
+    source = _source("st-real", "sta_observer.st")
+    mutant = _mutated(source, "viscous")
+    original_items, _ = st_executor.parse(source)
+    parses = st_executor._parse_template.cache_info().misses
+    items, _ = st_executor.parse(mutant)
+    assert st_executor._parse_template.cache_info().misses == parses
+    direct = parse_source_code(mutant, parser=st_executor._parser()).transform().items
+    assert [str(i) for i in items] == [str(i) for i in direct]
+    assert [str(i) for i in items] != [str(i) for i in original_items]
+    assert [str(i) for i in st_executor.parse(source)[0]] == [str(i) for i in original_items]
+
+
 def test_the_executor_refuses_what_the_printer_never_emits():
     base = "FUNCTION_BLOCK f\nVAR_INPUT a : LREAL; END_VAR\nVAR_OUTPUT y : {t}; END_VAR\n{s}\n" \
            "END_FUNCTION_BLOCK\n"
