@@ -103,6 +103,7 @@ def test_verify_passes_on_an_emulated_core(target, core):
 
 
 @pytest.mark.slow
+@pytest.mark.spread  # 24 runs of 40000 samples, most of them emulated: each on any worker
 @pytest.mark.parametrize("scenario", ["trapezoid", "saw"])
 @pytest.mark.parametrize("core", ["host", "m0", "m3", "m4"])
 @pytest.mark.parametrize("target", TARGETS)
