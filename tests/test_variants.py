@@ -444,7 +444,10 @@ def _integer_model_run(key: str, estimator: str, words: dict[str, np.ndarray]
     return {k: v[:, 0] for k, v in columns.items()}
 
 
+# The slow checks of a variant run together (they share its generated targets and lowering),
+# each variant on any worker.
 @pytest.mark.slow
+@pytest.mark.spread("key", "estimator")
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
 def test_float64_c_computes_the_variant(key, estimator):
@@ -461,6 +464,7 @@ def test_float64_c_computes_the_variant(key, estimator):
 
 
 @pytest.mark.slow
+@pytest.mark.spread("key", "estimator")
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
 def test_float32_c_is_as_accurate_as_float64(key, estimator):
@@ -474,6 +478,7 @@ def test_float32_c_is_as_accurate_as_float64(key, estimator):
 
 
 @pytest.mark.slow
+@pytest.mark.spread("key", "estimator")
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm"), ("coarse", "sta"),
                                                 ("coarse+inertia", "hosm")])
@@ -496,6 +501,7 @@ def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
 
 
 @pytest.mark.slow
+@pytest.mark.spread("key", "estimator")
 @pytest.mark.parametrize("core", list(CORES))
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
@@ -523,6 +529,7 @@ PRESS_ROWS = np.r_[0:150, 700:1000]
 
 
 @pytest.mark.slow
+@pytest.mark.spread("key", "estimator")
 @pytest.mark.parametrize("core", list(BEYOND_ARM))
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm"),
                                                 ("pressure", "hosm")])
@@ -543,6 +550,7 @@ def test_q31_variant_is_bit_exact_beyond_arm(key, estimator, core):
 
 
 @pytest.mark.slow
+@pytest.mark.spread("key", "estimator")
 @pytest.mark.parametrize(("key", "estimator"), [("hold", "sta"), ("hold+inertia", "hosm")])
 def test_st_blocks_compute_the_rest_detector(tmp_path, key, estimator):
     """The PLC targets of "hold" on the short and long strokes up to 200 ms into the hold
