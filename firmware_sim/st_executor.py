@@ -151,7 +151,9 @@ def _parse_template(template: str) -> list:
     one function block)."""
     path = _parse_cache(template)
     try:
-        return pickle.loads(path.read_bytes())
+        kept = pickle.loads(path.read_bytes())
+        if isinstance(kept, list):
+            return kept
     except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
         pass  # not kept yet, or kept by another version: parsed again
     result = parse_source_code(template, parser=_parser())
@@ -173,10 +175,14 @@ def _parse_cache(template: str) -> Path:
     """Where the parse of `template` is kept: named by it, this file (what it cuts out and
     how) and the versions of blark and lark (what their trees are)."""
     digest = hashlib.sha256()
-    for part in (template, Path(__file__).read_text(), version("blark"), version("lark")):
+    for part in (template, _THIS_FILE, version("blark"), version("lark")):
         digest.update(part.encode())
         digest.update(b"\0")
     return cache_dir() / "st" / f"parse_{digest.hexdigest()[:32]}.pickle"
+
+
+#: This file as it was imported: the code that parses, even if the file changes on disk.
+_THIS_FILE = Path(__file__).read_text()
 
 
 # --- compilation --------------------------------------------------------------------------
