@@ -19,8 +19,8 @@ from codegen.config import Config, load_config
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.records.scenario import Scenario
 from codegen.reference import ReferenceResult, run_reference
-from firmware_sim.harness import CompiledEstimator, build
-from firmware_sim.scenarios import PAPER_SCENARIOS
+from firmware_sim.runners.harness import CompiledEstimator, build
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from tests.shared_results import binding_modules, run_directory, shared
 
 # CI replays a fixed sequence of examples (a red CI is then reproducible); local runs explore
@@ -74,12 +74,12 @@ def _each_lowering_once_per_run(tmp_path_factory):
     computed once per run and shared (tests/shared_results.py). What goes through
     `fixed_programs` gets a copy of the one lowering; the command-line runs in a process of
     their own lower as usual."""
-    import codegen.generate
+    import codegen.pipeline
 
-    lowering = shared(codegen.generate.lower_program, run_directory(tmp_path_factory,
+    lowering = shared(codegen.pipeline.lower_program, run_directory(tmp_path_factory,
                                                                      "lowerings"))
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(codegen.generate, "lower_program", lowering)
+        patch.setattr(codegen.pipeline, "lower_program", lowering)
         yield
 
 
@@ -88,7 +88,7 @@ def _each_lowering_once_per_run(tmp_path_factory):
 #: (Imported here if a command has not loaded them yet; bench, which times the reference, and
 #: the design searches are left alone.)
 REFERENCE_USERS = ("codegen.verify.references", "codegen.verify.testbench",
-                   "codegen.backends.st", "codegen.cli.simulate")
+                   "codegen.targets.st.backend", "codegen.cli.simulate")
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -130,9 +130,9 @@ def _each_scenario_simulated_once_per_run(tmp_path_factory):
     each take seconds of true friction at ten times the rate, so each is simulated once per
     run and shared by the workers. A motion or load that cannot be pickled (a lambda) is
     simulated each time, as before."""
-    import firmware_sim.scenarios
+    import firmware_sim.world.scenarios
 
-    original = firmware_sim.scenarios.simulate
+    original = firmware_sim.world.scenarios.simulate
     once = shared(original, run_directory(tmp_path_factory, "scenarios"))
     with pytest.MonkeyPatch.context() as patch:
         for module in binding_modules(original, ("firmware_sim.", "tests.")):

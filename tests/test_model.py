@@ -11,9 +11,9 @@ from codegen.config import config_from_dict
 from codegen.model.blocks import signal
 from codegen.model.differentiators import levant, super_twisting
 from codegen.model.friction import PaperFriction, stribeck_curve, stribeck_speed_cap
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
 from codegen.model.plant import hydraulic_force, load_force
-from firmware_sim.truth import true_friction
+from firmware_sim.world.truth import true_friction
 
 
 def _stribeck(config, v: float) -> float:

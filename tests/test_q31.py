@@ -14,14 +14,14 @@ import pytest
 
 from codegen.config import config_from_dict
 from codegen.fixed.integer_model import IntegerModel
-from codegen.generate import fixed_programs, generate
 from codegen.model.estimators import build_models
+from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
-from firmware_sim.harness import build
-from firmware_sim.metrics import error_metrics
-from firmware_sim.native import run_native
+from codegen.verify.metrics import error_metrics
+from firmware_sim.runners.harness import build
+from firmware_sim.runners.native import run_native
 from tests.conftest import GENERATED, compiled, default_config, paper_scenario, reference
 
 ORDERS = {"sta": {}, "sta_floor": {"q31": {"rounding": "floor"}}, "hosm4": {},
@@ -139,7 +139,7 @@ def test_stress_sets_the_status_bits_and_keeps_running():
 @pytest.mark.parametrize(("estimator", "rms_limit"), [("hosm", 2.0), ("sta", 4.0)])
 def test_closed_loop_against_float64_and_truth(estimator, rms_limit, scenario):
     """HOSM meets the issue's 2 N. STA's goal is 1 N; it measures 2.6-2.9 N, all of it in
-    the friction estimate at standstill (next test, and README, "Accuracy"); the limit here
+    the friction estimate at standstill (next test, and docs/accuracy.md); the limit here
     guards that figure."""
     data = paper_scenario(scenario)
     lib = compiled("q31", estimator)

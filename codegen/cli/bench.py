@@ -1,6 +1,11 @@
-"""`smo-codegen bench`: speed and accuracy figures of smo-codegen (the numbers README quotes).
+"""`smo-codegen bench`: speed and accuracy figures of smo-codegen (the numbers docs/ quotes).
 
-    smo-codegen bench [--quick] [--json] [--out FILE]
+    smo-codegen bench [--quick | --variants | --design | --section NAME] [--json] [--out FILE]
+                      [--markdown FILE]
+
+`--section NAME` measures one section alone; `--markdown FILE` writes what was measured as
+the Markdown page docs/results/NAME.md is (codegen/bench/markdown.py), the commit measured
+in its header, so that no figure of docs/ is pasted by hand.
 
 The estimators are generated from the configuration into a temporary directory and compiled
 there, so the figures are of exactly what `generate` writes.
@@ -14,16 +19,17 @@ q31 formats: per estimator, output and state, the format and LSB under the range
 from the envelope against those of the earlier simulated rule, and the bits given up.
 q31: `generate --target q31` wall time (range analysis included), the Python integer model
 (sample-steps/s at batch 256), the q31 C through cffi, and the operations of one step.
-Faults: per sensor fault of firmware_sim/faults.py, the status bits, largest estimate and
-recovery time. Cortex-M: per target, estimator and core, the figures of firmware_sim/cortex_m.py.
-RISC-V: per estimator, q31 on RV32IMC (firmware_sim/riscv.py): instructions per step, code.
+Faults: per sensor fault of firmware_sim/world/faults.py, the status bits, largest estimate
+and recovery time. Cortex-M: per target, estimator and core, the figures of
+firmware_sim/runners/cortex_m.py. RISC-V: per estimator, q31 on RV32IMC
+(firmware_sim/runners/riscv.py): instructions per step, code.
 Envelope: per estimator (STA, HOSM N = 3, 4, 5) and plant (paper, heavy), on the scenarios of
-firmware_sim/envelope_scenarios.py with their own configurations (not --config): RMS of
+firmware_sim/world/envelope_scenarios.py with their own configurations (not --config): RMS of
 F_hat - F for the float64 reference and the q31 integer model, their ratio, the samples with
 STATE_SATURATED, and per state the float64 hull's magnitude over the q31 range's.
 Variants (issue 14; alone with --variants): `standstill`, every standstill rule against the
 paper's friction machine, RMS by holding, moving and reversing samples of the scenarios of
-firmware_sim/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
+firmware_sim/world/standstill_scenarios.py and the paper's; `standstill_unseen`, "hold" on runs
 no rule was tuned on (a hard stop from 0.8 m/s, 500 Hz, 5 kHz, a 40 kg mass);
 `standstill_sensors`, the paper's semantics and "hold" on stroke sensors of 12 to 18 bits
 with matching noise on examples/press (not --config; its duty cycle, long holds and the
@@ -43,35 +49,22 @@ per step, code, state and stack on the cores (issue 5), each reported met or not
 from __future__ import annotations
 
 import argparse
+import shlex
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from codegen.bench.budget import check_budget
+from codegen.bench.envelope_check import VARIANTS, run_envelope
+from codegen.bench.markdown import markdown_page
 from codegen.bench.press_design import press_design
-from codegen.cli.common import dump_json
-from codegen.config import Config, load_config
-from codegen.fixed.analysis import input_intervals, simulated_ranges
-from codegen.fixed.formats import Rounding
-from codegen.fixed.integer_model import IntegerModel
-from codegen.fixed.lower import lower_program
-from codegen.generate import TARGETS, fixed_programs, generate
-from codegen.model.estimators import hosm_estimator, sta_estimator
-from codegen.output import check_not_inputs, check_writable, write_files
-from codegen.program import build_program
-from codegen.reference import run_reference
-from firmware_sim.budget import check_budget
-from firmware_sim.envelope_check import VARIANTS, run_envelope
-from firmware_sim.envelope_scenarios import PLANTS
-from firmware_sim.faults import CATALOGUE, apply_faults, recovery_time
-from firmware_sim.harness import build
-from firmware_sim.metrics import error_metrics
-from firmware_sim.scenarios import PAPER_SCENARIOS
-from firmware_sim.variants_check import (
+from codegen.bench.variants_check import (
     hosm_filter,
     press_example,
     standstill,
@@ -79,6 +72,23 @@ from firmware_sim.variants_check import (
     standstill_unseen,
     variants_q31,
 )
+from codegen.cli.common import dump_json
+from codegen.config import Config, load_config
+from codegen.fixed.analysis import input_intervals
+from codegen.fixed.formats import Rounding
+from codegen.fixed.integer_model import IntegerModel
+from codegen.fixed.lower_program import lower_program
+from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.output import check_not_inputs, check_writable, write_files
+from codegen.pipeline import TARGETS, fixed_programs, generate
+from codegen.program import build_program
+from codegen.reference import run_reference
+from codegen.verify.metrics import error_metrics
+from firmware_sim.runners.harness import build
+from firmware_sim.world.envelope_scenarios import PLANTS
+from firmware_sim.world.faults import CATALOGUE, apply_faults, recovery_time
+from firmware_sim.world.scenarios import PAPER_SCENARIOS, st_bench_scenario
+from firmware_sim.world.state_hulls import simulated_ranges
 
 DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched reference, the "
                "q31 integer model), accuracy against the simulated truth, equivalence of the "
@@ -267,8 +277,8 @@ def cortex_m(config: Config, generated: Path) -> dict:
     QEMU, per function), the estimator's code and data bytes, its state, worst-case stack
     from -fstack-usage and the call graph, the painted stack's high-water mark of the whole
     test program, the library routines linked, and each goal met or not."""
-    from firmware_sim import bare_metal as bm
-    from firmware_sim import cortex_m as cm
+    from firmware_sim.runners import bare_metal as bm
+    from firmware_sim.runners import cortex_m as cm
 
     problem = cm.missing_tools()
     if problem:
@@ -337,7 +347,7 @@ def _ratio_goal(table: dict, estimator: str, core: str, limit: float) -> None:
 
 def faults(config: Config) -> dict:
     """Per estimator and fault of the catalogue (10 s trapezoid, float64 reference): the
-    status bits seen, the largest |F_hat| and the recovery time (firmware_sim/faults.py)."""
+    status bits seen, the largest |F_hat| and the recovery time (firmware_sim/world/faults.py)."""
     clean = PAPER_SCENARIOS["trapezoid"](config, duration=10.0)
     table = {}
     for estimator, make in BUILDERS.items():
@@ -354,7 +364,7 @@ def faults(config: Config) -> dict:
 
 
 def envelope() -> dict:
-    """Per estimator and plant, on every envelope scenario (firmware_sim/envelope_check.py):
+    """Per estimator and plant, on every envelope scenario (codegen/bench/envelope_check.py):
     RMS of F_hat - F of the float64 reference and of the q31 integer model, their ratio and
     the samples with STATE_SATURATED; per state, the largest ratio over the scenarios of the
     float64 hull's magnitude to the q31 range's (1: the range is all used; 1/2^k: k bits of
@@ -420,16 +430,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="only section press_design: tune --duty-cycle's design per stroke "
                    "sensor grade on the press of examples/press, judged on its second job, "
                    "float64 and q31, and tune's wall time")
+    p.add_argument("--section", metavar="NAME", choices=sorted(SECTIONS),
+                   help="only this section: " + ", ".join(sorted(SECTIONS)))
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
+    p.add_argument("--markdown", metavar="FILE",
+                   help="also write the figures as a Markdown page (docs/results/NAME.md), "
+                   "with the commit measured in its header")
 
 
 def riscv(config: Config, generated: Path) -> dict:
     """Per estimator, q31 on RV32IMC: instructions per step (runs of 100 and 200 steps on
     QEMU, per function), the estimator's code bytes and the test program's stack high-water
     mark."""
-    from firmware_sim import bare_metal as bm
-    from firmware_sim import riscv as rv
+    from firmware_sim.runners import bare_metal as bm
+    from firmware_sim.runners import riscv as rv
 
     problem = rv.missing_tools()
     if problem:
@@ -453,7 +468,17 @@ def riscv(config: Config, generated: Path) -> dict:
 
 
 def measure(config: Config, config_path: str | None, generated: Path, quick: bool) -> dict:
-    repeats = 1 if quick else 3
+    report = speed_figures(config, config_path, generated, 1 if quick else 3)
+    if not quick:
+        for name, (_, section) in SECTIONS.items():
+            if name != "speed":
+                report[name] = section(config, generated)
+    return report
+
+
+def speed_figures(config: Config, config_path: str | None, generated: Path,
+                  repeats: int) -> dict:
+    """The speed section: wall times, throughputs and the goals they meet."""
     scenario = PAPER_SCENARIOS["trapezoid"](config, duration=20.0)
     long_inputs = {k: np.tile(v, 25) for k, v in scenario.inputs().items()}  # 1e6 samples
     speed = {"generate_all_s": time_generate(repeats, config_path),
@@ -479,29 +504,52 @@ def measure(config: Config, config_path: str | None, generated: Path, quick: boo
         value = speed[key]
         met = value <= goal if sense == "at most" else value >= goal
         goals[key] = {"goal": f"{sense} {goal:g}", "measured": value, "met": bool(met)}
-    report = {"speed": speed, "goals": goals,
-              "q31_operations_per_step": {k: v for k, v in q31.items()
-                                          if k.endswith("operations_per_step")}}
-    if not quick:
-        report["accuracy"] = accuracy(config, generated)
-        report["equivalence"] = equivalence(config, generated)
-        report["q31_error_budget"] = error_budget(config)
-        report["q31_formats"] = q31_formats(config)
-        report["faults"] = faults(config)
-        report["cortex_m"] = cortex_m(config, generated)
-        report["riscv"] = riscv(config, generated)
-        report["envelope"] = envelope()
-        report |= variants(config)
-        report["press_design"] = press_design()
-    return report
+    return {"speed": speed, "goals": goals,
+            "q31_operations_per_step": {k: v for k, v in q31.items()
+                                        if k.endswith("operations_per_step")}}
 
 
 def variants(config: Config) -> dict:
-    """The sections of the variants of issue 14 (firmware_sim/variants_check.py); the
+    """The sections of the variants of issue 14 (codegen/bench/variants_check.py); the
     sensor grades on examples/press, whatever the configuration."""
     return {"standstill": standstill(config), "standstill_unseen": standstill_unseen(config),
             "standstill_sensors": standstill_sensors(*press_example()),
             "hosm_filter": hosm_filter(config), "variants_q31": variants_q31(config)}
+
+
+#: Every section but speed, in the order of the full bench: name: (whether it measures the
+#: generated C, what measures it from the configuration and the generated directory).
+SECTIONS: dict[str, tuple[bool, Callable[[Config, Path], dict]]] = {
+    "speed": (True, lambda config, generated: {}),  # speed_figures, which times generate too
+    "accuracy": (True, accuracy),
+    "equivalence": (True, equivalence),
+    "q31_error_budget": (False, lambda config, generated: error_budget(config)),
+    "q31_formats": (False, lambda config, generated: q31_formats(config)),
+    "faults": (False, lambda config, generated: faults(config)),
+    "cortex_m": (True, cortex_m),
+    "riscv": (True, riscv),
+    "envelope": (False, lambda config, generated: envelope()),
+    "standstill": (False, lambda config, generated: standstill(config)),
+    "standstill_unseen": (False, lambda config, generated: standstill_unseen(config)),
+    "standstill_sensors": (False, lambda config, generated: standstill_sensors(
+        *press_example())),
+    "hosm_filter": (False, lambda config, generated: hosm_filter(config)),
+    "variants_q31": (False, lambda config, generated: variants_q31(config)),
+    "press_design": (False, lambda config, generated: press_design()),
+}
+
+
+def section(config: Config, config_path: str | None, name: str) -> dict:
+    """One section alone, generating the estimators only when it measures them."""
+    needs_generated, measure_section = SECTIONS[name]
+    if not needs_generated:
+        return {name: measure_section(config, Path())}
+    with tempfile.TemporaryDirectory() as work:
+        generated = Path(work)
+        generate(config, generated, list(TARGETS))
+        if name == "speed":
+            return speed_figures(config, config_path, generated, 3)
+        return {name: measure_section(config, generated)}
 
 
 def _lines(prefix: str, value: object) -> list[str]:
@@ -514,20 +562,38 @@ def _lines(prefix: str, value: object) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    if args.out:
-        check_not_inputs([args.config], [args.out])
-        check_writable([Path(args.out)])  # now, not after the whole bench
-    if args.variants:
+    outputs = [Path(f) for f in (args.out, args.markdown) if f]
+    if outputs:
+        check_not_inputs([args.config], [str(f) for f in outputs])
+        check_writable(outputs)  # now, not after the whole bench
+    if args.section:
+        report = section(config, args.config, args.section)
+    elif args.variants:
         report = variants(config)
     elif args.design:
         report = {"press_design": press_design()}
     else:
         with tempfile.TemporaryDirectory() as work:
             generated = Path(work)
-            generate(config, generated, list(TARGETS))
+            generate(config, generated, list(TARGETS), st_bench=st_bench_scenario(config))
             report = measure(config, args.config, generated, args.quick)
     text = dump_json(report)
-    if args.out:
-        write_files({Path(args.out): text + "\n"})
+    files = {Path(args.out): text + "\n"} if args.out else {}
+    if args.markdown:
+        files[Path(args.markdown)] = markdown_page(report, bench_command(args), args.config)
+    if files:
+        write_files(files)
     print(text if args.json else "\n".join(_lines("", report)))
     return 0
+
+
+def bench_command(args: argparse.Namespace) -> str:
+    """The command line that measured the page, as its header says it."""
+    words = ["smo-codegen", "bench"]
+    for flag in ("quick", "variants", "design"):
+        if getattr(args, flag):
+            words.append(f"--{flag}")
+    for option in ("config", "section", "markdown"):
+        if getattr(args, option):
+            words += [f"--{option}", getattr(args, option)]
+    return shlex.join(words)
