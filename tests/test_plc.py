@@ -242,7 +242,7 @@ def test_sources_that_differ_in_real_values_share_one_parse_and_keep_their_value
     is copied and gets the mutant's values, so that it reads as blark reads the mutant."""
     from blark import parse_source_code
 
-    from firmware_sim import st_executor
+    from firmware_sim.runners import st_executor
 
     source = _source("st-real", "sta_observer.st")
     mutant = _mutated(source, "viscous")
