@@ -10,7 +10,7 @@ import re
 import signal
 import stat
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import suppress
 from functools import partial
 from pathlib import Path
@@ -56,14 +56,13 @@ def check_not_inputs(inputs: Sequence[str | Path | None],
     """
     seen: dict[tuple[int, int] | str, str] = {}
     for given in inputs:
-        if given is not None and (key := _identity(Path(given))) is not None:
-            seen.setdefault(key, f"the input {given}")
+        if given is not None and (found := _identity(Path(given))) is not None:
+            seen.setdefault(found, f"the input {given}")
     for given in outputs:
         if given is None:
             continue
-        key = _identity(Path(given))
-        if key is None:
-            key = os.path.realpath(given)
+        identity = _identity(Path(given))
+        key = os.path.realpath(given) if identity is None else identity
         if key in seen:
             raise UserError(f"cannot write {given}: it is {seen[key]} (the same file); "
                             "give another output path; nothing was changed")
@@ -257,7 +256,7 @@ def _beside(path: Path, kind: str) -> Path:
 def _roll_back(placed: list[Path], backups: dict[Path, Path], temporaries: dict[Path, Path],
                made_dirs: list[Path]) -> None:
     """Undo a partial write: new files out, old files back, temporaries and new dirs gone."""
-    undo = [*(partial(p.unlink, missing_ok=True) for p in placed),
+    undo: list[Callable[[], object]] = [*(partial(p.unlink, missing_ok=True) for p in placed),
             *(partial(os.replace, backup, p) for p, backup in backups.items()),
             *(partial(t.unlink, missing_ok=True) for t in temporaries.values()),
             *(d.rmdir for d in reversed(made_dirs))]

@@ -506,7 +506,8 @@ def _check_cross_rules(config: Config, where: str) -> None:
                if ratio < 2.0 else "without bound (unstable: Ts >= 2 tau)")
             + f"; allowed: fs >= 1/tau = {1.0 / fr.tau:g} Hz, or tau >= Ts")
     cutoff = config.hosm.pressure_cutoff
-    if config.hosm.pressure_filter_order and not cutoff < math.pi * config.fs:
+    if (config.hosm.pressure_filter_order and cutoff is not None
+            and not cutoff < math.pi * config.fs):
         raise UserError(f"{where}: hosm.pressure_cutoff = {cutoff:g} rad/s is not below the "
                         f"Nyquist frequency pi fs = {math.pi * config.fs:.6g} rad/s; allowed: "
                         "a lower cut-off")
@@ -579,3 +580,12 @@ __all__ = [
     "load_config",
     "read_toml",
 ]
+
+
+def pressure_cutoff(config: Config) -> float:
+    """The pressure low-pass's cut-off, rad/s: given whenever hosm.pressure_filter_order > 0
+    (the configuration refuses the order without it)."""
+    cutoff = config.hosm.pressure_cutoff
+    if cutoff is None:
+        raise ValueError("hosm.pressure_cutoff is unset: the pressure low-pass is off")
+    return cutoff

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import lfilter
 
-from codegen.config import Config
+from codegen.config import Config, pressure_cutoff
 from codegen.model.butterworth import butterworth
 from codegen.model.estimators import hosm_estimator
 from codegen.model.lowpass_filter import discretise
@@ -66,7 +66,7 @@ def _filters(config: Config) -> dict[str, tuple[tuple[float, ...], tuple[float, 
         "estimate": discretise(config.filter, config.Ts), "inertia": ((1.0,), (1.0,))}
     for name, varied in placements(config).items():
         if varied.hosm.pressure_filter_order:
-            design = butterworth(PRESSURE_ORDER, float(varied.hosm.pressure_cutoff), config.Ts,
+            design = butterworth(PRESSURE_ORDER, pressure_cutoff(varied), config.Ts,
                                  config.filter.discretisation)
             chosen[name] = (design.b, design.a)
     return chosen
@@ -108,7 +108,10 @@ def measured(config: Config, recording: Scenario) -> dict[str, Any]:
     errors = {}
     for name, varied in placements(config).items():
         force = run_reference(hosm_estimator(varied), recording.inputs()).outputs["force"]
-        errors[name] = float(np.sqrt(np.mean((force[:, 0] - recording.truth["F"]) ** 2)))
+        truth = recording.truth
+        if truth is None:
+            raise ValueError(f"{recording.name} has no truth column F")
+        errors[name] = float(np.sqrt(np.mean((force[:, 0] - truth["F"]) ** 2)))
     best = min(errors, key=errors.__getitem__)
     return {"rms_N": errors, "best": best}
 

@@ -39,7 +39,9 @@ def _compile(name: str, arguments: list[str], ops: list[Op], results: list[str],
         f"    {line}" for line in body)
     namespace = {"np": np, "k": kernels, "R": rounding}
     exec(compile(source, f"<integer model {name}>", "exec"), namespace)
-    return namespace[name]
+    compiled = namespace[name]
+    assert callable(compiled)
+    return compiled
 
 
 class IntegerModel:

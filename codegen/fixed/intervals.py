@@ -92,11 +92,12 @@ def narrowed(cond: sp.Basic, env: dict, truth: bool, lsb: dict) -> dict | None:
     """env narrowed to where cond == truth, or None where it never is (a branch that no
     value in env takes). A true And, or a false Or, narrows by each of its parts."""
     if isinstance(cond, sp.And if truth else sp.Or):
+        current: dict | None = env
         for part in cond.args:
-            env = narrowed(part, env, truth, lsb)
-            if env is None:
+            current = narrowed(part, current, truth, lsb) if current is not None else None
+            if current is None:
                 return None
-        return env
+        return current
     if not isinstance(cond, sp.core.relational.Relational):
         return env
     lhs, rhs, op = cond.lhs, cond.rhs, cond.rel_op
@@ -219,8 +220,9 @@ def _node(expr: sp.Basic, env: dict[sp.Symbol, Interval], lsb: dict, sub) -> Int
         return inner.monotone(math.log)
     if isinstance(expr, sp.Piecewise):
         result = None
-        branch_env = env
+        branch_env: dict | None = env
         for value, cond in expr.args:
+            assert branch_env is not None  # the loop stops once no value is left
             here = narrowed(cond, branch_env, True, lsb) if cond is not sp.true else branch_env
             part = None
             if here is not None:  # a branch no value reaches adds nothing

@@ -161,7 +161,7 @@ class Lowering(OneSignalBounds):
         factors give), and the caller checks the result once its errors are final."""
         if operand.fmt == fmt:
             return operand
-        shift = operand.fmt.frac_bits - fmt.frac_bits
+        shift = operand.number.frac_bits - fmt.frac_bits
         if self._is_constant(operand.name):  # folded: the constant in the new format
             return self._moved(operand, fmt)
         product = self.op_of.get(operand.name)
@@ -191,7 +191,7 @@ class Lowering(OneSignalBounds):
         constant = next((f for f in factors if self._is_constant(f.name)), None)
         if constant is not None and total > HIGH_WORD_SHIFT:
             other = factors[1] if constant is factors[0] else factors[0]
-            normalised = QFormat(constant.fmt.frac_bits - (total - HIGH_WORD_SHIFT))
+            normalised = QFormat(constant.number.frac_bits - (total - HIGH_WORD_SHIFT))
             constant = self._moved(constant, normalised)
             factors, total = [constant, other], HIGH_WORD_SHIFT
         within = operand.interval if interval is None else intersect(operand.interval,
@@ -244,7 +244,7 @@ class Lowering(OneSignalBounds):
         STATE_SATURATED where it was outside (only when the machine left its envelope)."""
         low = math.ceil(math.ldexp(signal.interval.low, signal.fmt.frac_bits))
         high = math.floor(math.ldexp(signal.interval.high, signal.fmt.frac_bits))
-        shift = value.fmt.frac_bits - signal.fmt.frac_bits
+        shift = value.number.frac_bits - signal.fmt.frac_bits
         rounding = self._rounding(signal.fmt, shift)
         # the word stored is an integer of the signal's format: its reach, on that grid
         lowest = math.ceil(math.ldexp(value.reached.low - rounding, signal.fmt.frac_bits))
@@ -315,7 +315,7 @@ class Lowering(OneSignalBounds):
         if better is not None and better < result.error:
             result = replace(result, error=better)
         result = self._within(result, interval)
-        if result.own > OWN_TIGHTENING_LSBS * result.fmt.lsb:  # worth the one-signal bound
+        if result.own > OWN_TIGHTENING_LSBS * result.number.lsb:  # worth the one-signal bound
             better = self._through_one_signal(expr, result, "own")
             if better is not None and better < result.own:
                 result = self._within(replace(result, own=better), interval)
@@ -345,11 +345,11 @@ class Lowering(OneSignalBounds):
         if isinstance(expr, Cbrt | RootN):
             n = 3 if isinstance(expr, Cbrt) else int(expr.args[1])
             inner = self._bounded_frac(self.lower(expr.args[0]), 31)
-            return self.emit("power", (inner.name, inner.fmt.frac_bits, power_constant(1, n),
+            return self.emit("power", (inner.name, inner.number.frac_bits, power_constant(1, n),
                                        fmt.frac_bits), fmt, interval)
         if isinstance(expr, sp.exp):
             inner = self._bounded_frac(self._exp_argument(self.lower(expr.args[0])), 32)
-            return self.emit("exp", (inner.name, inner.fmt.frac_bits, fmt.frac_bits), fmt,
+            return self.emit("exp", (inner.name, inner.number.frac_bits, fmt.frac_bits), fmt,
                              interval)
         if isinstance(expr, sp.log):
             argument = self.lower(expr.args[0])
@@ -357,10 +357,10 @@ class Lowering(OneSignalBounds):
             if inner is not argument and argument.interval.low > 0:
                 # The requantisation can round a positive argument of a few LSB to 0: keep
                 # it at least one LSB, as the branch that guards the log promises.
-                inner = self.emit("clamp", (inner.name, 1, inner.fmt.max_int), inner.fmt,
-                                  inner.interval, error=inner.error + inner.fmt.lsb,
-                                  own=inner.own + inner.fmt.lsb)
-            return self.emit("ln", (inner.name, inner.fmt.frac_bits), QFormat(LN_FRAC), interval)
+                inner = self.emit("clamp", (inner.name, 1, inner.number.max_int), inner.number,
+                                  inner.interval, error=inner.error + inner.number.lsb,
+                                  own=inner.own + inner.number.lsb)
+            return self.emit("ln", (inner.name, inner.number.frac_bits), QFormat(LN_FRAC), interval)
         if isinstance(expr, sp.Piecewise):
             return self._select(expr, fmt, interval)
         raise NotImplementedError(
@@ -375,17 +375,17 @@ class Lowering(OneSignalBounds):
         ((|v| / V)^delta). The clamp is 1-Lipschitz, so its error is the operand's."""
         if operand.interval.low >= EXP_FLOOR:
             return operand
-        floor = math.floor(math.ldexp(EXP_FLOOR, operand.fmt.frac_bits))
-        interval = Interval(operand.fmt.to_float(floor), max(operand.interval.high,
-                                                              operand.fmt.to_float(floor)))
-        return self.emit("clamp", (operand.name, floor, operand.fmt.max_int), operand.fmt,
+        floor = math.floor(math.ldexp(EXP_FLOOR, operand.number.frac_bits))
+        interval = Interval(operand.number.to_float(floor), max(operand.interval.high,
+                                                              operand.number.to_float(floor)))
+        return self.emit("clamp", (operand.name, floor, operand.number.max_int), operand.number,
                          interval, error=operand.error, own=operand.own)
 
     def _bounded_frac(self, operand: Operand, most: int) -> Operand:
         """The operand with at most `most` (and at least 0) fractional bits, for a kernel: an
         argument beyond a word with 0 fractional bits (2^31) is refused, naming it."""
-        frac = min(max(operand.fmt.frac_bits, 0), most)
-        if frac > operand.fmt.frac_bits and not QFormat(frac).holds(
+        frac = min(max(operand.number.frac_bits, 0), most)
+        if frac > operand.number.frac_bits and not QFormat(frac).holds(
                 operand.reached.low, operand.reached.high):
             reached = operand.reached
             raise FormatError(
@@ -396,7 +396,9 @@ class Lowering(OneSignalBounds):
                 "|e|: a smaller L, a higher sampling.fs or narrower [ranges]; for the Stribeck "
                 "curve's exp: a friction.V nearer the velocity range or a smaller delta), or "
                 "a float target")
-        return self.to_format(operand, QFormat(frac)) if frac != operand.fmt.frac_bits else operand
+        if frac == operand.number.frac_bits:
+            return operand
+        return self.to_format(operand, QFormat(frac))
 
     def finish(self, operand: Operand, fmt: QFormat, target: str | None,
                interval: Interval) -> Operand:
@@ -404,7 +406,7 @@ class Lowering(OneSignalBounds):
         `target` when one is asked for; unchecked until `_lower` has its final errors. An
         operand coarser than fmt (a high-word product) stays as it is: shifting it left
         would add no bits, only an operation."""
-        if operand.fmt is None or operand.fmt.frac_bits >= fmt.frac_bits:
+        if operand.fmt is None or operand.number.frac_bits >= fmt.frac_bits:
             operand = self.to_format(operand, fmt, interval)
         else:
             fmt = operand.fmt
@@ -423,7 +425,7 @@ class Lowering(OneSignalBounds):
         for span in [*spans, *partials[:-1]]:
             work = work.hull(span)
         work_fmt = format_for(work)
-        coarsest = min((o.fmt for o in lowered if o is not None), default=work_fmt)
+        coarsest = min((o.number for o in lowered if o is not None), default=work_fmt)
         if coarsest.frac_bits < work_fmt.frac_bits and keeps_precision(coarsest, work):
             work_fmt = coarsest  # the terms come as high words: no left shift to add them
         terms = [self.constant(float(arg), work_fmt, source_of(self.sources, expr, arg))
@@ -450,7 +452,7 @@ class Lowering(OneSignalBounds):
         for operand in operands[1:]:
             partial = result.interval * operand.interval
             part_fmt = format_for(partial)
-            both = result.fmt.frac_bits + operand.fmt.frac_bits
+            both = result.number.frac_bits + operand.number.frac_bits
             shift = both - part_fmt.frac_bits
             if shift < 0:  # the exact product already fits: keep all its bits
                 part_fmt, shift = QFormat(both), 0
@@ -470,31 +472,31 @@ class Lowering(OneSignalBounds):
         op = self.op_of.get(product.name)
         if op is not None and op.kind == "mul":
             constant = next((self.by_name[a] for a in op.args[:2] if self._is_constant(a)), None)
-            if constant is not None and constant.interval.low != constant.fmt.min_value:
+            if constant is not None and constant.interval.low != constant.number.min_value:
                 other = op.args[1] if op.args[0] == constant.name else op.args[0]
-                negated = self._moved(constant, constant.fmt, sign=-1)
+                negated = self._moved(constant, constant.number, sign=-1)
                 result = self.emit("mul", (negated.name, other, op.args[2]), product.fmt,
                                    interval)
                 self._same_origin(result, op.target)
                 return result
-        if product.fmt.frac_bits > fmt.frac_bits:
+        if product.number.frac_bits > fmt.frac_bits:
             product = self.to_format(product, fmt)
         return self.emit("neg", (product.name,), product.fmt, interval)
 
     def _sqrt(self, expr: Sqrt, fmt: QFormat, interval: Interval) -> Operand:
         inner = self.lower(expr.args[0])
         g = fmt.frac_bits
-        if 2 * g < inner.fmt.frac_bits:
+        if 2 * g < inner.number.frac_bits:
             inner = self.to_format(inner, QFormat(2 * g))
-        g = min(g, (33 + inner.fmt.frac_bits) // 2)  # the radicand has 64 bits at most
-        return self.emit("sqrt", (inner.name, 2 * g - inner.fmt.frac_bits), QFormat(g),
+        g = min(g, (33 + inner.number.frac_bits) // 2)  # the radicand has 64 bits at most
+        return self.emit("sqrt", (inner.name, 2 * g - inner.number.frac_bits), QFormat(g),
                          interval)
 
     def _select(self, expr: sp.Piecewise, fmt: QFormat, interval: Interval) -> Operand:
         """Nested selects. Every branch is computed (straight-line code, as in the integer
         model), each from its operands clamped to where its conditions hold, so that the
         branches not taken stay inside their formats too (log q of a clamped q >= 1 LSB)."""
-        branches = []
+        branches: list[tuple[Operand, Operand | None]] = []
         outer_env, outer_memo, outer_pending = self.env, self.memo, self.pending
         outer = self.intervals()
         reached = outer
@@ -528,6 +530,7 @@ class Lowering(OneSignalBounds):
             reached = narrow(cond, reached, False, self.lsbs())
         result = branches[-1][0]
         for operand, cond in reversed(branches[:-1]):
+            assert cond is not None  # only the last branch has no condition
             result = self.emit("select", (cond.name, operand.name, result.name), fmt, interval)
         return result
 
@@ -536,8 +539,8 @@ class Lowering(OneSignalBounds):
         uses it. Clamping never adds error: it is 1-Lipschitz and, when the branch is
         taken, the exact value is inside."""
         interval = operand.interval
-        low = math.ceil(math.ldexp(interval.low, operand.fmt.frac_bits))
-        high = math.floor(math.ldexp(interval.high, operand.fmt.frac_bits))
+        low = math.ceil(math.ldexp(interval.low, operand.number.frac_bits))
+        high = math.floor(math.ldexp(interval.high, operand.number.frac_bits))
         key = (operand.name, low, high)
         if key not in self.clamps:
             self.clamps[key] = self.emit("clamp", (operand.name, low, high), operand.fmt,
@@ -564,15 +567,16 @@ class Lowering(OneSignalBounds):
             lhs, rhs = rhs, lhs
             op = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}[op]
         left = self.lower(lhs)
+        args: tuple
         if rhs.is_Number:
             # x op c on the integer k of x (value k 2^-f), exactly: compare k with c 2^f.
-            scaled = Fraction(float(rhs)) * Fraction(2) ** left.fmt.frac_bits
+            scaled = Fraction(float(rhs)) * Fraction(2) ** left.number.frac_bits
             op, limit = _integer_comparison(op, scaled)
             kind, args = "cmpc", (op, left.name, limit)
         else:
             right = self.lower(rhs)
-            kind, args = "cmp", (op, left.name, left.fmt.frac_bits, right.name,
-                                 right.fmt.frac_bits)
+            kind, args = "cmp", (op, left.name, left.number.frac_bits, right.name,
+                                 right.number.frac_bits)
         known = self.comparisons.get((kind, args))
         if known is not None and target is None:
             self._threshold(known.name, expr, rhs)

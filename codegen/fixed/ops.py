@@ -34,6 +34,13 @@ class Op:
     args: tuple
     fmt: QFormat | None
 
+    @property
+    def number(self) -> QFormat:
+        """The format of a number result (a boolean has none: asking for it is a bug)."""
+        if self.fmt is None:
+            raise TypeError(f"{self.target} is a boolean: it has no format")
+        return self.fmt
+
 
 @dataclass(frozen=True)
 class Operand:
@@ -53,6 +60,13 @@ class Operand:
     #: an enclosure of the value computed, for any input word and any state in its range:
     #: what the proof that no format overflows needs (None: the interval itself)
     reach: Interval | None = None
+
+    @property
+    def number(self) -> QFormat:
+        """The format of a number result (a boolean has none: asking for it is a bug)."""
+        if self.fmt is None:
+            raise TypeError(f"{self.name} is a boolean: it has no format")
+        return self.fmt
 
     @property
     def reached(self) -> Interval:
@@ -174,13 +188,13 @@ def _exp_error(f: Facts) -> float:
 
 
 def _ln_error(f: Facts) -> float:
-    low = max(f.interval(0).low, f.operand(0).fmt.lsb)
+    low = max(f.interval(0).low, f.operand(0).number.lsb)
     return f.err(0) / low + ERROR_BOUNDS["ln"] * 2.0**-LN_FRAC
 
 
 def _power_error(f: Facts) -> float:
     exponent = f.op.args[2] / 2.0**30
-    low = max(f.interval(0).low, f.operand(0).fmt.lsb)
+    low = max(f.interval(0).low, f.operand(0).number.lsb)
     slope = exponent * low ** (exponent - 1) * f.err(0)
     top = f.mag(0) ** exponent
     return (min(f.err(0) ** exponent, slope) + ERROR_BOUNDS["power"] * 2.0**-30 * top
@@ -190,7 +204,7 @@ def _power_error(f: Facts) -> float:
 def _held(f: Facts, low_index: int, high_index: int) -> Interval:
     """The operand's reach held inside [lo, hi] (integers of the op's format)."""
     inner = f.operand(0).reached
-    low, high = (f.op.fmt.to_float(f.op.args[k]) for k in (low_index, high_index))
+    low, high = (f.op.number.to_float(f.op.args[k]) for k in (low_index, high_index))
     return Interval(min(max(inner.low, low), high), max(min(inner.high, high), low))
 
 
@@ -198,7 +212,7 @@ def _bounds_note(what: str, low_index: int, high_index: int
                  ) -> Callable[[Op, Mapping[str, QFormat]], str]:
     """'held in [lo, hi]' of an op whose bounds are integers of its own format."""
     def note(op: Op, _: Mapping[str, QFormat]) -> str:
-        low, high = (op.fmt.to_float(op.args[k]) for k in (low_index, high_index))
+        low, high = (op.number.to_float(op.args[k]) for k in (low_index, high_index))
         return f"{what} [{low:.9g}, {high:.9g}] in {op.fmt}"
     return note
 
@@ -210,8 +224,8 @@ def _threshold_note(op: Op, formats: Mapping[str, QFormat]) -> str:
 
 
 def _ln_reach(f: Facts) -> Interval:
-    inner, floor = f.operand(0).reached, f.operand(0).fmt.lsb
-    bottom = math.log(inner.low) if inner.low >= floor else f.op.fmt.min_value
+    inner, floor = f.operand(0).reached, f.operand(0).number.lsb
+    bottom = math.log(inner.low) if inner.low >= floor else f.op.number.min_value
     slack = f.own_error()  # of a word <= 0 the kernel answers its bottom
     return Interval(bottom - slack, math.log(max(inner.high, floor)) + slack)
 
@@ -237,7 +251,7 @@ def computed_interval(op: Op, image: Mapping[str, Operand], rounding: Rounding) 
 
 
 def _const_reach(f: Facts) -> Interval:
-    value = f.op.fmt.to_float(f.op.args[0])
+    value = f.op.number.to_float(f.op.args[0])
     return Interval(value, value)
 
 

@@ -50,14 +50,14 @@ def refuse_imprecise(program: StepProgram, fixed: FixedProgram) -> None:
                     f"of {source.name}'s declared range (LSB {needed:.3g}); lower the "
                     "differentiator's L or gains, narrow the declared range, or, for a range "
                     "far from 0, measure the stroke from a reference inside it")
-    for state in program.states:
-        if state.step_change is None:
+    for moving in program.states:
+        if moving.step_change is None:
             continue
-        signal = next(s for s in fixed.states if s.name == state.name)
-        needed = state.step_change * 2.0**-STEP_CHANGE_BITS
+        signal = next(s for s in fixed.states if s.name == moving.name)
+        needed = moving.step_change * 2.0**-STEP_CHANGE_BITS
         if signal.fmt.lsb > needed:
             raise FormatError(
-                f"{program.name}: state {state.name} moves by {state.step_change:.3g} a step "
+                f"{program.name}: state {moving.name} moves by {moving.step_change:.3g} a step "
                 f"in the sliding mode and needs an LSB of {needed:.3g} ({STEP_CHANGE_BITS} "
                 f"bits of it), but its range [{signal.interval.low:.4g}, "
                 f"{signal.interval.high:.4g}] leaves it {signal.fmt} (LSB {signal.fmt.lsb:.3g})"

@@ -17,6 +17,7 @@ from fractions import Fraction
 import numpy as np
 from scipy.signal import lfilter
 
+from codegen.fixed.formats import QFormat
 from codegen.fixed.ops import Op, shift_rounding
 from codegen.fixed.program import FixedProgram
 from codegen.program import StepProgram
@@ -75,7 +76,7 @@ class _Walk:
     def __init__(self, fixed: FixedProgram) -> None:
         self.fixed = fixed
         self.op_of: dict[str, Op] = {op.target: op for op in fixed.step_ops}
-        self.fmt = {s.name: s.fmt for s in [*fixed.inputs, *fixed.states]}
+        self.fmt: dict[str, QFormat] = {s.name: s.fmt for s in [*fixed.inputs, *fixed.states]}
         self.fmt |= {op.target: op.fmt for op in fixed.step_ops if op.fmt is not None}
 
     def depends(self, name: str, roots: set[str], memo: dict[str, bool]) -> bool:
@@ -113,7 +114,7 @@ class _Walk:
                                        and self.op_of[a].kind == "const" for a in op.args[:2])
 
     def _linear(self, op: Op, walk) -> tuple[Form, float]:
-        fixed, out = self.fixed, op.fmt
+        fixed = self.fixed
         if op.kind in _IDENTITY or op.kind == "neg":
             form, rounding = walk(op.args[0])
             sign = -1 if op.kind == "neg" else 1
@@ -122,12 +123,14 @@ class _Walk:
             (left, r1), (right, r2) = walk(op.args[0]), walk(op.args[1])
             return _sum(left, right), r1 + r2
         if op.kind in ("requant", "store"):
+            out = op.number
             form, rounding = walk(op.args[0])
             scale = Fraction(2) ** (self.fmt[op.args[0]].frac_bits - op.args[1]
                                     - out.frac_bits)
             return _scaled(form, scale, float(scale)), rounding + shift_rounding(
                 fixed.rounding, out, op.args[1])
         if op.kind == "mul":
+            out = op.number
             left, right, shift = op.args
             constant = next((a for a in (left, right) if self.op_of.get(a) is not None
                              and self.op_of[a].kind == "const"), None)

@@ -19,7 +19,7 @@ Envelope = Sequence[tuple[float, float]]
 
 
 def envelope_bounds(envelope: Envelope, chattering: Sequence[float], margin: float
-                    ) -> list[tuple[tuple[float, float], str]]:
+                    ) -> list[tuple[tuple[float, float] | None, str]]:
     """The range of each differentiator state z_(k+1), the estimate of x^(k): the envelope
     of x^(k), widened by the chattering amplitude that the sampled sliding mode keeps and by
     `margin` of the envelope's size for the transients.
@@ -31,7 +31,7 @@ def envelope_bounds(envelope: Envelope, chattering: Sequence[float], margin: flo
     the callers pass it per state. The transients (the first samples of a start while moving,
     a differentiator whose L the motion exceeds) have no closed-form bound: `margin` covers
     them, and q31 reports every step where a state still reaches its bound."""
-    bounds = []
+    bounds: list[tuple[tuple[float, float] | None, str]] = []
     for k, ((low, high), chatter) in enumerate(zip(envelope, chattering, strict=True)):
         size = high - low if k == 0 else max(abs(low), abs(high))
         band = margin * size + chatter

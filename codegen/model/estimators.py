@@ -15,7 +15,7 @@ import math
 
 import sympy as sp
 
-from codegen.config import Config, FilterConfig
+from codegen.config import Config, FilterConfig, pressure_cutoff
 from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
 from codegen.model.butterworth import butterworth
 from codegen.model.differentiators import (
@@ -70,6 +70,8 @@ def _motion(differentiator: Block, config: Config) -> MotionBounds:
     friction: its range, and the travel of its integral, the position estimate's range;
     and the declared stroke, the range of the measured x."""
     position, velocity = (s.bound for s in differentiator.states[:2])
+    if position is None or velocity is None:
+        raise ValueError("the differentiator's states have no bounds (no envelope given)")
     return MotionBounds(velocity=velocity, travel=position[1] - position[0],
                         stroke=config.ranges.x)
 
@@ -236,7 +238,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
         inertial = lowpass(config.filter, config.Ts, "inertia_bar", m * acceleration)
         model.steps.append(inertial)
         if hc.pressure_filter_order:
-            design = butterworth(hc.pressure_filter_order, float(hc.pressure_cutoff), config.Ts,
+            design = butterworth(hc.pressure_filter_order, pressure_cutoff(config), config.Ts,
                                  config.filter.discretisation)
             pressure = lowpass(FilterConfig(design.numerator, design.denominator,
                                             design.method), config.Ts, "u_bar",

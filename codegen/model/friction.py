@@ -236,6 +236,7 @@ class PaperFriction:
             vel = blk.define(f"{pre}v", _inside(velocity, band, 0) if kind == "deadband"
                              else velocity)
             if kind in ("hold", "hysteresis"):
+                assert band is not None  # these rules always come with their band
                 direction = sp.Piecewise((1, vel > band), (-1, vel < -band), (d, True))
             else:
                 direction = sp.Piecewise((sp.sign(vel), sp.Ne(vel, 0)), (d, True))

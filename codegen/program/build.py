@@ -149,6 +149,10 @@ def build_program(model: StepModel) -> StepProgram:
         step=_section(named, step_results, "t"),
         parameters=tuple((sym.name, value) for sym, value in model.parameters.items()),
         filters=tuple(f.describe() for f in model.filters),
-        linear_filters=tuple(ProgramFilter(f.name, *map(tuple, f.state_names()), f.l1_gain())
-                             for f in model.filters),
+        linear_filters=tuple(_program_filter(f) for f in model.filters),
     )
+
+
+def _program_filter(filt: LinearFilter) -> ProgramFilter:
+    inputs, outputs = filt.state_names()
+    return ProgramFilter(filt.name, tuple(inputs), tuple(outputs), filt.l1_gain())

@@ -30,7 +30,7 @@ import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -299,7 +299,7 @@ def _segment_motion(segments: list[_Segment], start: float, repeat: int) -> Moti
     column = {name: np.array([getattr(s, name) for s in segments])
               for name in ("duration", "offset", "distance", "peak", "ramp")}
 
-    def chunk(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def chunk(t: np.ndarray) -> tuple[np.ndarray, ...]:
         k, index, tau = _locate(segments, repeat, t)
         here = {name: values[index] for name, values in column.items()}
         relative = here["offset"].copy()  # x from the period's start position
@@ -312,7 +312,7 @@ def _segment_motion(segments: list[_Segment], start: float, repeat: int) -> Moti
         v[move], a[move] = sign * dv, sign * da
         return (start + k * advance) + relative, v, a
 
-    return _in_chunks(chunk)
+    return cast(Motion, _in_chunks(chunk))  # chunk's three arrays, chunked
 
 
 def _in_chunks(f: Callable[[np.ndarray], tuple[np.ndarray, ...]]

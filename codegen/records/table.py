@@ -88,7 +88,8 @@ def read_header(line: str, where: str, units: Mapping[str, str],
         if name in index:
             twice.add(name)
         index[name] = i
-        unit = named["bracket"] if named["bracket"] is not None else named["paren"]
+        unit = (named["bracket"] if named["bracket"] is not None else named["paren"]) \
+            if named else None
         if unit is not None:
             spelled = re.sub(r"\s+", "", unit)
             if UNIT_SPELLINGS.get(spelled, spelled) != units[name]:
@@ -141,10 +142,10 @@ def number(header: Header, cell: str, where: str, row: int, column: str) -> floa
             return value
         raise UserError(f"{where}: row {row}, column {column}: {cell[:40]!r} is not finite")
     try:
-        value = float(text)
+        parsed: float | None = float(text)
     except ValueError:
-        value = None
-    if value is not None and not math.isfinite(value):
+        parsed = None
+    if parsed is not None and not math.isfinite(parsed):
         raise UserError(f"{where}: row {row}, column {column}: {cell[:40]!r} is not finite")
     raise UserError(f"{where}: row {row}, column {column}: {cell[:40]!r} is not a "
                     f"number{_why(cell)}; allowed: a decimal number such as 1.5e6 or -0.25"

@@ -14,7 +14,7 @@ as the low end of its declared range.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -47,7 +47,7 @@ class _Compiled:
 def _first_true(condlist: list, choicelist: list, default: object = np.nan) -> np.ndarray:
     """numpy.select with its semantics (the first true condition wins), as nested where:
     several times faster on the small arrays of one step."""
-    result = default
+    result = np.asarray(default)
     for cond, choice in zip(reversed(condlist), reversed(choicelist), strict=True):
         result = np.where(cond, choice, result)
     return result
@@ -153,7 +153,8 @@ def run_variants(models: list[StepModel], inputs: dict[str, np.ndarray]) -> Refe
             raise ValueError(f"input {name}: {values.shape[1]} columns for {batch} models")
         wide[name] = (values if values.ndim == 2
                       else np.broadcast_to(values[:, None], (len(values), batch)))
-    return run_reference(replace(first, parameters=parameters), wide,
+    # a batch: each parameter holds one value per model, where a model holds a float
+    return run_reference(replace(first, parameters=parameters), wide,  # type: ignore[arg-type]
                          _filters_by_column=coefficients)
 
 
@@ -291,7 +292,7 @@ def _hold_last_valid(values: np.ndarray, finite: np.ndarray) -> np.ndarray:
     return np.where(last >= 0, held, 0.0)
 
 
-def _sorted(symbols: object) -> list[sp.Symbol]:
+def _sorted(symbols: Iterable[sp.Symbol]) -> list[sp.Symbol]:
     return sorted(symbols, key=lambda s: s.name)
 
 
