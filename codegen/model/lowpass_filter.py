@@ -25,7 +25,7 @@ _SCIPY_METHOD = {"tustin": "bilinear", "zoh": "zoh"}
 #: 2.7e-6 at 2 kHz, 2.3e-4 at 5 kHz, 3.5e-4 at 10 kHz, 2.3e-3 at 20 kHz, 8 % at 100 kHz);
 #: 1e-3 keeps a steady load's error a tenth of the 1 % the float targets are held to.
 DC_GAIN_TOLERANCE = {"float64": 1e-6, "float32": 1e-3}
-_NUMPY_TYPE = {"float64": np.float64, "float32": np.float32}
+_NUMPY_TYPE: dict[str, type[np.floating]] = {"float64": np.float64, "float32": np.float32}
 
 
 def transfer_function(numerator: tuple[float, ...], denominator: tuple[float, ...]) -> sp.Expr:
