@@ -22,7 +22,6 @@ from codegen.targets.st.backend import render_st_target
 from codegen.targets.st.printer import ST_TYPES
 
 TARGETS = (*FLOAT_TYPES, "q31", *ST_TYPES)
-ESTIMATORS = ("sta", "hosm")
 
 
 def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedProgram]:

@@ -14,7 +14,7 @@ from hypothesis import settings
 from matplotlib.image import imread
 
 from codegen.config import Config, load_config
-from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.model.estimators import BUILDERS
 from codegen.records.scenario import Scenario
 from codegen.reference import ReferenceResult, run_reference
 from firmware_sim.runners.harness import CompiledEstimator, build
@@ -44,8 +44,7 @@ def paper_scenario(name: str) -> Scenario:
 
 @cache
 def model(estimator: str):
-    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
-    return builder(default_config())
+    return BUILDERS[estimator](default_config())
 
 
 @cache

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.model.estimators import BUILDERS
 from codegen.model.friction import StaticFriction, stribeck_curve, v
 from codegen.pipeline import generate
 from codegen.reference import run_reference
@@ -51,7 +51,7 @@ def test_custom_law_c_matches_reference_and_truth(custom_build, config, estimato
     motion = MoveAndHold(positions=(0.05, 0.15), move_time=0.9, hold_time=0.35)
     scenario = simulate(config, "custom", motion, trapezoid_load, duration=5.0, seed=5,
                         friction=LAW)
-    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
+    builder = BUILDERS[estimator]
     ref = run_reference(builder(config, friction=LAW), scenario.inputs(), record_states=True)
     lib = build(custom_build, f"{estimator}_observer")
     states = {k: v_[:, 0] for k, v_ in ref.states.items()}

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from codegen.verify.compare import within_reference
 from codegen.verify.tolerance import per_step_tolerance
 from tests.conftest import OUTPUTS, compiled, model, paper_scenario, reference
 
@@ -101,4 +102,4 @@ def test_float32_closed_loop_force_statistics(estimator, rms_limit, p999_limit, 
     truth = scenario_data.truth["F"]
     err32 = np.sqrt(np.mean((f32 - truth) ** 2))
     err64 = np.sqrt(np.mean((f64 - truth) ** 2))
-    assert err32 <= 1.01 * err64 + 1.0
+    assert within_reference(err32, err64)

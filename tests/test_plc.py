@@ -12,10 +12,11 @@ import pytest
 import sympy as sp
 from lxml import etree
 
-from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.model.estimators import BUILDERS
 from codegen.pipeline import generate
 from codegen.reference import run_reference
 from codegen.targets.st.backend import LREAL_FRACTION, TESTBENCH_SAMPLES
+from codegen.verify.compare import within_reference
 from codegen.verify.tolerance import per_step_tolerance
 from firmware_sim.runners.st_executor import (
     EstimatorBlock,
@@ -111,7 +112,7 @@ def test_closed_loop_accuracy_against_the_truth(target, estimator, scenario):
     err_st = np.sqrt(np.mean((out["force"] - truth) ** 2))
     err_ref = np.sqrt(np.mean((reference(estimator, scenario).outputs["force"][:, 0]
                                - truth) ** 2))
-    assert err_st <= 1.01 * err_ref + 1.0, (err_st, err_ref)
+    assert within_reference(err_st, err_ref), (err_st, err_ref)
 
 
 @pytest.mark.parametrize("target", TARGETS)
@@ -338,7 +339,7 @@ def test_a_users_friction_law_prints_and_executes(custom_st, config, estimator):
     motion = MoveAndHold(positions=(0.05, 0.15), move_time=0.9, hold_time=0.35)
     scenario = simulate(config, "custom", motion, trapezoid_load, duration=2.0, seed=5,
                         friction=LAW)
-    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
+    builder = BUILDERS[estimator]
     ref = run_reference(builder(config, friction=LAW), scenario.inputs(), record_states=True)
     lib = load_block(str(custom_st / f"{name}.st"), "LREAL")
     out, _ = lib.one_step({k: v[:, 0] for k, v in ref.states.items()}, scenario.inputs())
@@ -394,7 +395,7 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     estimator = "sta" if variant == "sta" else "hosm"
     generate(config, tmp_path, list(TARGETS), estimator, st_bench=st_bench_scenario(config))
     data = envelope_scenario(plant, scenario, min(case.duration, 2.0))
-    builder = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator]
+    builder = BUILDERS[estimator]
     ref = run_reference(builder(config), data.inputs(), record_states=True)
     name = ESTIMATOR_NAMES[estimator]
     lreal = load_block(str(tmp_path / "st-lreal" / f"{name}.st"), "LREAL")
@@ -407,7 +408,7 @@ def test_beyond_the_paper_rig(tmp_path, plant, scenario, variant):
     truth = data.truth["F"]
     err_real = np.sqrt(np.mean((real["force"] - truth) ** 2))
     err_ref = np.sqrt(np.mean((ref.outputs["force"][:, 0] - truth) ** 2))
-    assert err_real <= 1.01 * err_ref + 1.0, (err_real, err_ref)
+    assert within_reference(err_real, err_ref), (err_real, err_ref)
 
 
 def test_readme_figures_are_the_generated_blocks():

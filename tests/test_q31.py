@@ -17,6 +17,7 @@ from codegen.fixed.integer_model import IntegerModel
 from codegen.model.estimators import build_models
 from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
+from codegen.verify.compare import within_reference
 from codegen.verify.directory import Found
 from codegen.verify.host import HostRunner
 from codegen.verify.metrics import error_metrics
@@ -148,7 +149,7 @@ def test_closed_loop_against_float64_and_truth(estimator, rms_limit, scenario):
     assert error_metrics(out["force"], f64)["rms"] <= rms_limit
     q31_error = error_metrics(out["force"], data.truth["F"])["rms"]
     f64_error = error_metrics(f64, data.truth["F"])["rms"]
-    assert q31_error <= 1.01 * f64_error + 1.0
+    assert within_reference(q31_error, f64_error)
     assert np.all(out["status"] == 0)
 
 

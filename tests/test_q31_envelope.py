@@ -18,6 +18,7 @@ from functools import cache
 import pytest
 
 from codegen.bench.envelope_check import VARIANTS, EnvelopeResult, run_envelope
+from codegen.verify.compare import within_reference
 from firmware_sim.world.envelope_scenarios import PLANTS
 
 pytestmark = pytest.mark.slow
@@ -40,7 +41,8 @@ def test_no_state_saturates_inside_the_envelope(plant, variant):
 @pytest.mark.parametrize(("plant", "variant"), CASES)
 def test_q31_is_as_close_to_the_truth_as_float64(plant, variant):
     worse = {r.scenario: f"RMS q31 {r.rms_q31:.1f} N, float64 {r.rms_float64:.1f} N"
-             for r in _results(plant, variant) if r.rms_q31 > 1.01 * r.rms_float64 + 1.0}
+             for r in _results(plant, variant)
+             if not within_reference(r.rms_q31, r.rms_float64)}
     assert not worse, f"{variant} on the {plant} plant: {worse}"
 
 

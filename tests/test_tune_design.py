@@ -16,7 +16,7 @@ import tomli_w
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
 from codegen.design.score import force_score, objective
-from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.model.estimators import BUILDERS
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.recording import save_csv
 from codegen.reference import run_reference
@@ -95,7 +95,6 @@ hold = 1.5
 load = 800.0
 """
 
-BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 
 
 def _press(tmp_path: Path, bits: int) -> Path:

@@ -34,6 +34,7 @@ from codegen.model.lowpass_filter import discretise
 from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.reference import run_reference
+from codegen.verify.compare import within_reference
 from firmware_sim.runners import avr, riscv
 from firmware_sim.runners.bare_metal import run_report
 from firmware_sim.runners.cortex_m import CORES, PACKAGES, build_firmware, missing_tools
@@ -491,7 +492,7 @@ def test_q31_is_bit_exact_and_close_to_float64(key, estimator):
         np.testing.assert_array_equal(integer[field], values, err_msg=field)
     q31 = rms(lib.to_float(out)["force"] - data.truth["F"])
     float64 = rms(_force(key, estimator, "press") - data.truth["F"])
-    assert q31 <= 1.01 * float64 + 1.0, (q31, float64)
+    assert within_reference(q31, float64), (q31, float64)
     assert np.all(out["status"] == 0)
 
 
@@ -567,7 +568,7 @@ def test_st_blocks_compute_the_rest_detector(tmp_path, key, estimator):
     real = load_block(str(tmp_path / "st-real" / f"{name}.st"), "REAL").run(inputs)
     truth = full.truth["F"][rows]
     err_real = rms(real["force"] - truth)
-    assert err_real <= 1.01 * rms(ref.outputs["force"][:, 0] - truth) + 1.0, err_real
+    assert within_reference(err_real, rms(ref.outputs["force"][:, 0] - truth)), err_real
 
 
 def test_simulate_overlays_the_papers_semantics(tmp_path, capsys):

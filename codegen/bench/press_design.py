@@ -27,11 +27,12 @@ import numpy as np
 from codegen.config import Config, config_from_dict
 from codegen.design.score import force_score
 from codegen.design.search import applied, search
-from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.model.estimators import BUILDERS
 from codegen.pipeline import generate
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
+from codegen.verify.compare import within_reference
 from firmware_sim.runners.harness import build
 from firmware_sim.world.plant import simulate_duty_cycle
 from firmware_sim.world.sensors import GRADES, stroke_grade
@@ -39,7 +40,6 @@ from firmware_sim.world.sensors import GRADES, stroke_grade
 PRESS = Path(__file__).resolve().parents[2] / "examples" / "press"
 MACHINE, TUNED_ON, JUDGED_ON = (PRESS / "machine.toml", PRESS / "duty_cycle.toml",
                                 PRESS / "duty_cycle_b.toml")
-BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 #: The goals of issue 21: both estimators within this share of the peak load (RMS) from 12
 #: to 16 bits, q31 within 1 % + 1 N of float64, and tune's wall time on two cores.
 GOAL_PERCENT_OF_PEAK = 0.5
@@ -91,7 +91,7 @@ def grade_figures(bits: int) -> dict[str, Any]:
                 table[f"{design}/{estimator}/{target}"] = {
                     **score.as_dict(), "percent_of_peak": score.percent_of_peak}
             f64, q31 = (table[f"{design}/{estimator}/{t}"]["rms"] for t in ("float64", "q31"))
-            table[f"{design}/{estimator}/q31_within_1pc_1N"] = bool(q31 <= 1.01 * f64 + 1.0)
+            table[f"{design}/{estimator}/q31_within_1pc_1N"] = within_reference(q31, f64)
     for estimator in BUILDERS:
         share = table[f"tuned/{estimator}/float64"]["percent_of_peak"]
         table[f"tuned/{estimator}/goal_{GOAL_PERCENT_OF_PEAK:g}pc_met"] = bool(

@@ -30,6 +30,7 @@ from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.design.score import ForceScore, force_score
 from codegen.fixed.integer_model import IntegerModel
 from codegen.model.estimators import (
+    BUILDERS,
     hosm_estimator,
     rest_detector,
     sta_estimator,
@@ -46,6 +47,7 @@ from codegen.program import build_program
 from codegen.records.duty_cycle import DutyCycle, load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference, run_variants
+from codegen.verify.compare import within_reference
 from firmware_sim.runners.harness import quantize
 from firmware_sim.world.plant import simulate_duty_cycle
 from firmware_sim.world.scenarios import saw_scenario, trapezoid_scenario
@@ -61,8 +63,6 @@ from firmware_sim.world.standstill_scenarios import (
     segments,
     short_long_scenario,
 )
-
-BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 
 #: The scenarios with holds, by name: (config) -> Scenario.
 HOLD_SCENARIOS: dict[str, Callable[[Config], Scenario]] = {
@@ -288,7 +288,7 @@ def variants_q31(config: Config) -> dict[str, Any]:
             for name, scenario in runs.items():
                 figures = q31_against_float64(changed, estimator, scenario)
                 figures["within_1pc_1N"] = bool(
-                    figures["rms_q31"] <= 1.01 * figures["rms_float64"] + 1.0)
+                    within_reference(figures["rms_q31"], figures["rms_float64"]))
                 table[f"{variant}/{estimator}/{name}"] = figures
     return table
 

@@ -70,7 +70,7 @@ from codegen.fixed.analysis import input_intervals
 from codegen.fixed.formats import Rounding
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower_program import lower_program
-from codegen.model.estimators import hosm_estimator, sta_estimator
+from codegen.model.estimators import BUILDERS
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.pipeline import TARGETS, fixed_programs, generate
 from codegen.program import build_program
@@ -90,7 +90,6 @@ DESCRIPTION = ("Measure speed (generate, the compiled estimators, the batched re
                "routines) and of q31 on RV32IMC; print them, or JSON with --json. --quick: "
                "speed only.")
 
-BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 #: figure: (goal, "at most" or "at least")
 GOALS = {"generate_all_s": (5.0, "at most"), "float64_sta_samples_per_s": (1e7, "at least"),
          "reference_sample_steps_per_s_batch256": (1e6, "at least"),

@@ -11,9 +11,9 @@ from codegen.config import Config, load_config
 from codegen.errors import UserError
 from codegen.fixed.analysis import force_envelope
 from codegen.fixed.explain import explain
-from codegen.model.estimators import build_models
+from codegen.model.estimators import ESTIMATORS, build_models
 from codegen.output import check_not_inputs, write_files
-from codegen.pipeline import ESTIMATORS, TARGETS, fixed_programs, render_all, selecting
+from codegen.pipeline import TARGETS, fixed_programs, render_all, selecting
 from codegen.program import build_program
 from codegen.quoting import shell_word
 from codegen.records.scenario import Scenario

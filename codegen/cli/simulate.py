@@ -21,7 +21,7 @@ from codegen.config.variants import paper_semantics
 from codegen.design.l_search import reference_derivative
 from codegen.design.score import force_score, unmet, verdict
 from codegen.errors import UserError
-from codegen.model.estimators import build_models
+from codegen.model.estimators import ESTIMATORS, build_models
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.pipeline import TARGETS, generate
 from codegen.records.recording import csv_text, declared_ranges, load_csv
@@ -58,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="length of a simulated scenario in seconds (default: 20)")
     p.add_argument("--config", metavar="FILE",
                    help="TOML configuration (default: the built-in paper parameters)")
-    p.add_argument("--estimator", choices=("sta", "hosm"), default="sta",
+    p.add_argument("--estimator", choices=ESTIMATORS, default="sta",
                    help="which estimator (default: sta)")
     p.add_argument("--target", nargs="+", choices=RUNNERS, default=["reference"],
                    metavar="TARGET", help="what runs the estimator: reference (Python float64) "

@@ -33,6 +33,7 @@ from codegen.design.search import MIN_SECONDS, Keys, Outcome, applied, expected_
 from codegen.design.search import search as design_search
 from codegen.errors import UserError
 from codegen.model.butterworth import butterworth, gain_at
+from codegen.model.estimators import ESTIMATORS
 from codegen.model.lowpass_filter import discretise
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.records.recording import declared_ranges, load_csv
@@ -144,7 +145,7 @@ def text_report(r: dict[str, Any]) -> str:
         f"  |G(j w_c)|: designed {filt['gain_at_omega_c']:.3f}, configured "
         f"{filt['configured']['gain_at_omega_c']:.3f}",
     ]
-    for estimator in ("sta", "hosm"):
+    for estimator in ESTIMATORS:
         found = r.get(f"L_search_{estimator}")
         if found:
             lines.append(f"L search ({estimator}): L = {found['L']:.4g}, mean squared error "
@@ -314,14 +315,14 @@ def _data(args: argparse.Namespace, config: Config) -> Scenario | None:
 
 def _outcome_lines(outcome: Outcome, config: Config) -> list[str]:
     lines = ["design search against the true load (after the first second):"]
-    for estimator in ("sta", "hosm"):
+    for estimator in ESTIMATORS:
         lines.append(f"  {estimator.upper()} before: {outcome.before[estimator].text()}")
         lines.append(f"  {estimator.upper()} after:  {outcome.after[estimator].text()}")
     if outcome.choices:
         lines.append("  chosen: " + ", ".join(f"{k} {v}" for k, v in outcome.choices.items()))
     lines += [f"  note: {n}" for n in outcome.notes]
     if config.accuracy.required:
-        for estimator in ("sta", "hosm"):
+        for estimator in ESTIMATORS:
             misses = unmet(config.accuracy, outcome.after[estimator])
             lines.append(f"  [accuracy] {estimator.upper()}: "
                          + ("; ".join(misses) if misses else "met"))

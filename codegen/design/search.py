@@ -42,7 +42,12 @@ from codegen.design.score import ForceScore, force_scores, objective
 from codegen.errors import UserError
 from codegen.model.blocks import LinearFilter, StepModel
 from codegen.model.butterworth import butterworth
-from codegen.model.estimators import hosm_estimator, rest_detector, sta_estimator
+from codegen.model.estimators import (
+    BUILDERS,
+    ESTIMATORS,
+    hosm_estimator,
+    rest_detector,
+)
 from codegen.records.scenario import Scenario
 from codegen.reference import run_variants
 
@@ -58,8 +63,6 @@ CUTOFF_RATIOS = (0.5, 0.8, 1.32, 2.0, 3.0)
 TRAVEL_FACTORS = (0.5, 1.0, 2.0, 4.0)
 #: The shortest data a design is scored on, s (the first second is the start-up's).
 MIN_SECONDS = 3.0
-ESTIMATORS = ("sta", "hosm")
-BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 
 #: A design: tuned keys (section, key) -> value; None removes the key (derived again).
 Keys = dict[tuple[str, str], Any]

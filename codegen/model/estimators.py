@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 
 import sympy as sp
 
@@ -283,9 +284,15 @@ def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
     )
 
 
+#: The estimators by the key that the configuration, the commands and the file names use:
+#: the one registry (the order is the order of generated files and reports).
+BUILDERS: dict[str, Callable[..., StepModel]] = {"sta": sta_estimator, "hosm": hosm_estimator}
+#: Their keys.
+ESTIMATORS = tuple(BUILDERS)
+
+
 def build_models(config: Config, which: str = "all",
                  friction: FrictionLaw | None = None) -> list[StepModel]:
     """The estimators selected by `which` ("sta", "hosm" or "all"), in that order."""
-    builders = {"sta": sta_estimator, "hosm": hosm_estimator}
-    chosen = list(builders) if which == "all" else [which]
-    return [builders[key](config, friction) for key in chosen]
+    chosen = list(BUILDERS) if which == "all" else [which]
+    return [BUILDERS[key](config, friction) for key in chosen]

@@ -6,6 +6,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: The closed-loop acceptance rule, the one definition that verify, bench and the tests read:
+#: a target's RMS error against the true load may be RMS_FACTOR times the float64
+#: reference's plus RMS_ALLOWANCE newtons.
+RMS_FACTOR = 1.01
+RMS_ALLOWANCE = 1.0  # N
+
+
+def rms_limit(reference_rms: float) -> float:
+    """The largest RMS error a target may have where the float64 reference has this one."""
+    return RMS_FACTOR * reference_rms + RMS_ALLOWANCE
+
+
+def within_reference(rms: float, reference_rms: float) -> bool:
+    """Whether a target's RMS error meets the acceptance rule (a NaN does not)."""
+    return rms <= rms_limit(reference_rms)
+
 
 @dataclass(frozen=True)
 class Row:
@@ -48,7 +64,8 @@ def accuracy_row(estimator: str, estimate: np.ndarray, reference: np.ndarray,
     error = np.abs(estimate - truth)
     err_c = float(np.sqrt(np.mean(error**2)))
     err_ref = float(np.sqrt(np.mean((reference - truth) ** 2)))
-    worst = None if err_c <= 1.01 * err_ref + 1.0 else int(np.argmax(error))
+    worst = None if within_reference(err_c, err_ref) else int(np.argmax(error))
     return Row(estimator, "force - true load (closed loop)", "N", float(np.max(error)), err_c,
                worst, None if worst is None else float(t[worst]), len(truth),
-               f"RMS <= 1.01 x float64 reference's {err_ref:.4g} N + 1 N")
+               f"RMS <= {RMS_FACTOR:g} x float64 reference's {err_ref:.4g} N "
+               f"+ {RMS_ALLOWANCE:g} N")

@@ -551,14 +551,14 @@ def bench_margins(config_text: str, estimator: str) -> list[tuple[str, int, int,
     """Per window and output of the REAL test bench: (window, first, last, output, the
     largest |executor REAL - float64 reference| in it, its tolerance)."""
     from codegen.config import config_from_dict, read_toml
-    from codegen.model.estimators import hosm_estimator, sta_estimator
+    from codegen.model.estimators import BUILDERS
     from codegen.pipeline import render_all
     from codegen.targets.st.backend import testbench_vectors, windows
     from codegen.targets.st.printer import REAL
     from firmware_sim.world.scenarios import st_bench_scenario
 
     config = config_from_dict(read_toml(config_text, "margins"), "margins")
-    model = {"sta": sta_estimator, "hosm": hosm_estimator}[estimator](config)
+    model = BUILDERS[estimator](config)
     name = config.sta.name if estimator == "sta" else config.hosm.name
     bench = st_bench_scenario(config)
     files = {str(k): v
