@@ -42,3 +42,48 @@ def test_the_acceptance_rule():
 def test_the_registry():
     assert {"sta": sta_estimator, "hosm": hosm_estimator} == BUILDERS
     assert ESTIMATORS == ("sta", "hosm")
+
+
+RULES = [("hosm", "order", 3, 8), ("hosm", "pressure_filter_order", 0, 2),
+         ("tune", "filter_order", 1, 2), ("tune", "L_grid", 5, 1000)]
+
+
+@pytest.mark.parametrize(("section", "key", "lowest", "highest"), RULES)
+def test_the_schema_holds_each_integer_rule(section, key, lowest, highest):
+    """The configuration refuses what the schema's range leaves out, and follows the schema
+    when it changes (the rule is read from it, not written again)."""
+    from dataclasses import replace
+
+    from codegen.config import config_from_dict
+    from codegen.config.schema import SCHEMA
+    from codegen.errors import UserError
+
+    spec = SCHEMA[section][key]
+    assert spec.integers == (lowest, highest)
+    extra = {"hosm": {"filter": "inertia", "pressure_cutoff": 100.0}} if key.startswith(
+        "pressure") else {}
+
+    def accepted(value: int) -> bool:
+        table = {**extra, section: {**extra.get(section, {}), key: value}}
+        try:
+            config_from_dict(table, "rules")
+        except UserError:
+            return False
+        return True
+
+    assert accepted(highest) and not accepted(highest + 1)
+    assert not accepted(lowest - 1)
+    narrower = replace(spec, integers=(lowest, highest - 1))
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setitem(SCHEMA[section], key, narrower)
+        assert not accepted(highest)
+
+
+def test_the_schema_holds_the_other_rules():
+    from codegen.config import load_config
+    from codegen.config.schema import SCHEMA
+
+    assert SCHEMA["tune"]["L_span"].above == 1.0
+    actuator = load_config(None).actuator
+    assert (actuator.omega_h, actuator.zeta_h) == (SCHEMA["actuator"]["omega_h"].fallback,
+                                                   SCHEMA["actuator"]["zeta_h"].fallback)

@@ -22,7 +22,7 @@ import numpy as np
 from codegen.config.actuator import chattering
 from codegen.config.gains import STA_K1_PER_SQRT_K2, STA_K2_PER_L, binomial_gains
 from codegen.config.names import check_name, check_pair
-from codegen.config.schema import SCHEMA, Key, allowed_magnitudes
+from codegen.config.schema import SCHEMA, Key, allowed_magnitudes, integers_in_words
 from codegen.errors import UserError
 from codegen.output import open_regular
 
@@ -384,23 +384,26 @@ def _resolve_sta(values: dict[str, Any]) -> StaConfig:
 
 def _resolve_hosm(values: dict[str, Any], where: str) -> HosmConfig:
     order = values["order"]
-    if order != int(order) or order < 3:
+    lowest, highest = SCHEMA["hosm"]["order"].integer_range()
+    if order != int(order) or order < lowest:
         raise UserError(
-            f"{where}: hosm.order = {order:g}: allowed: an integer >= 3 (N = 2 has no "
+            f"{where}: hosm.order = {order:g}: allowed: an integer >= {lowest} (N = 2 has no "
             "acceleration state and is not a load estimator)"
         )
     order = int(order)
-    if order > 8:
-        raise UserError(f"{where}: hosm.order = {order}: allowed: 3 to 8")
+    if order > highest:
+        raise UserError(f"{where}: hosm.order = {order}: allowed: {lowest} to {highest}")
     gains = values["gains"] if values["gains"] is not None else binomial_gains(order)
     if len(gains) != order:
         raise UserError(
             f"{where}: hosm.gains has {len(gains)} values; hosm.order = {order} needs {order}"
         )
     pressure_order = values["pressure_filter_order"]
-    if pressure_order not in (0, 1, 2):
-        raise UserError(f"{where}: hosm.pressure_filter_order = {pressure_order:g}: allowed: 0 "
-                        "(no pressure low-pass), 1 or 2")
+    lowest, highest = SCHEMA["hosm"]["pressure_filter_order"].integer_range()
+    if pressure_order not in range(lowest, highest + 1):
+        raise UserError(f"{where}: hosm.pressure_filter_order = {pressure_order:g}: allowed: "
+                        f"{lowest} (no pressure low-pass), "
+                        f"{integers_in_words(lowest + 1, highest)}")
     if pressure_order and values["filter"] != "inertia":
         raise UserError(f"{where}: hosm.pressure_filter_order = {pressure_order:g} needs "
                         "hosm.filter = \"inertia\" (with \"estimate\", G already filters u)")
@@ -415,6 +418,7 @@ def _resolve_actuator(values: dict[str, Any], plant: PlantParams, friction: Fric
                       where: str) -> ActuatorConfig:
     """w0,h and zeta_h as given, else from the oil data (eqs. 21-22: the hydraulic spring
     4 beta A^2 / volume against the mass, damped by the viscous friction), else the paper's."""
+    keys = SCHEMA["actuator"]
     beta, volume = values["beta"], values["volume"]
     if (beta is None) != (volume is None):
         raise UserError(f"{where}: actuator.beta and actuator.volume come together (eqs. "
@@ -435,8 +439,9 @@ def _resolve_actuator(values: dict[str, Any], plant: PlantParams, friction: Fric
             zeta_h = _number("actuator.zeta_h, sigma / (2 sqrt(4 beta A^2 m / volume)) by eq. "
                              "22,", zeta, where, derived["zeta_h"])
     return ActuatorConfig(values["omega_v"], values["zeta_v"],
-                          omega_h if omega_h is not None else 5873.0,
-                          zeta_h if zeta_h is not None else 0.5, values["K_omega"])
+                          omega_h if omega_h is not None else keys["omega_h"].fallback_value(),
+                          zeta_h if zeta_h is not None else keys["zeta_h"].fallback_value(),
+                          values["K_omega"])
 
 
 def _resolve_ranges(values: dict[str, Any], order: int, actuator: ActuatorConfig,
@@ -470,13 +475,18 @@ def _resolve_ranges(values: dict[str, Any], order: int, actuator: ActuatorConfig
 
 def _resolve_tune(values: dict[str, Any], where: str) -> TuneConfig:
     order, grid = values["filter_order"], values["L_grid"]
-    if order not in (1, 2):
-        raise UserError(f"{where}: tune.filter_order = {order:g}: allowed: 1 or 2 (one "
-                        "direct-form-I section)")
-    if grid != int(grid) or not 5 <= grid <= 1000:
-        raise UserError(f"{where}: tune.L_grid = {grid:g}: allowed: an integer from 5 to 1000")
-    if values["L_span"] <= 1.0:
-        raise UserError(f"{where}: tune.L_span = {values['L_span']:g}: allowed: > 1")
+    keys = SCHEMA["tune"]
+    lowest, highest = keys["filter_order"].integer_range()
+    if order not in range(lowest, highest + 1):
+        raise UserError(f"{where}: tune.filter_order = {order:g}: allowed: "
+                        f"{integers_in_words(lowest, highest)} (one direct-form-I section)")
+    lowest, highest = keys["L_grid"].integer_range()
+    if grid != int(grid) or not lowest <= grid <= highest:
+        raise UserError(f"{where}: tune.L_grid = {grid:g}: allowed: an integer from {lowest} "
+                        f"to {highest}")
+    above = keys["L_span"].above
+    if above is not None and values["L_span"] <= above:
+        raise UserError(f"{where}: tune.L_span = {values['L_span']:g}: allowed: > {above:g}")
     return TuneConfig(values["cutoff_ratio"], int(order), values["hosm_gains"],
                       values["L_span"], int(grid))
 

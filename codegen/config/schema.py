@@ -28,6 +28,32 @@ class Key:
     #: (smallest nonzero, largest) magnitude of a number, in the key's unit: what every
     #: target computes without overflow, underflow or subnormals (README, "Configuration")
     limits: tuple[float, float] | None = None
+    #: (lowest, highest) of a key that is an integer: both allowed
+    integers: tuple[int, int] | None = None
+    #: a number that must be greater than this (not equal)
+    above: float | None = None
+    #: what an optional number is when neither given nor derived from other keys
+    fallback: float | None = None
+
+    def integer_range(self) -> tuple[int, int]:
+        """The key's (lowest, highest) integer; only for a key that has them."""
+        if self.integers is None:
+            raise ValueError(f"{self.meaning!r} is not an integer key")
+        return self.integers
+
+    def fallback_value(self) -> float:
+        """What the key is when neither given nor derived; only for a key that has one."""
+        if self.fallback is None:
+            raise ValueError(f"{self.meaning!r} has no fallback")
+        return self.fallback
+
+
+def integers_in_words(lowest: int, highest: int) -> str:
+    """"1 or 2", "0, 1 or 2", "3 to 8": an integer range as the messages and the table say it."""
+    if highest - lowest >= 3:
+        return f"{lowest} to {highest}"
+    values = [str(v) for v in range(lowest, highest + 1)]
+    return values[0] if len(values) == 1 else f"{', '.join(values[:-1])} or {values[-1]}"
 
 
 SCHEMA: dict[str, dict[str, Key]] = {
@@ -117,7 +143,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "hosm": {
         "name": Key("name", "hosm_observer", "-",
                     "name of the HOSM estimator in every target (C prefix, ST block, files)"),
-        "order": Key("number", 4, "-", "number of differentiator states N = r + 1, N >= 3"),
+        "order": Key("number", 4, "-", "number of differentiator states N = r + 1, N >= 3",
+                     integers=(3, 8)),
         "L": Key("number", 1040.0, "m/s^N", "bound of the N-th derivative of x (eq. 24)",
                  positive=True, limits=(1e-6, 1e12)),
         "gains": Key("optional_numbers", None, "-",
@@ -130,7 +157,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                       "(eq. 29) or only the inertial term m a, with u as measured",
                       choices=("estimate", "inertia")),
         "pressure_filter_order": Key("number", 0, "-", "order of a Butterworth low-pass on u "
-                                     "with filter = \"inertia\": 0 (none), 1 or 2"),
+                                     "with filter = \"inertia\": 0 (none), 1 or 2",
+                                     integers=(0, 2)),
         "pressure_cutoff": Key("optional_number", None, "rad/s", "cut-off of that low-pass; "
                                "needed when pressure_filter_order > 0", positive=True,
                                limits=(1e-3, 1e7)),
@@ -160,11 +188,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "omega_h": Key("optional_number", None, "rad/s",
                        "hydraulic natural frequency w0,h; default 5873, or sqrt(4 beta A^2 / "
                        "(volume m)) when beta and volume are given (eq. 21)", positive=True,
-                       limits=(1e-2, 1e6)),
+                       limits=(1e-2, 1e6), fallback=5873.0),
         "zeta_h": Key("optional_number", None, "-",
                       "hydraulic damping ratio; default 0.5, or sigma/(4 A) sqrt(volume / "
                       "(beta m)) when beta and volume are given (eq. 22)", positive=True,
-                      limits=(1e-3, 100.0)),
+                      limits=(1e-3, 100.0), fallback=0.5),
         "beta": Key("optional_number", None, "Pa", "oil bulk modulus, for eqs. 21-22",
                     positive=True, limits=(1e5, 1e11)),
         "volume": Key("optional_number", None, "m^3", "oil volume of both chambers (Omega), "
@@ -179,13 +207,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
                             "over w_c (1.32 places it where eq. 23 has its poles)",
                             positive=True, limits=(1e-3, 1e3)),
         "filter_order": Key("number", 2, "-", "order of the designed Butterworth low-pass, "
-                            "1 or 2"),
+                            "1 or 2", integers=(1, 2)),
         "hosm_gains": Key("choice", "binomial", "-", "HOSM gains tune writes: the paper's "
                           "C(N,i)*1.1^(i/N) or Levant's table", choices=("binomial", "levant")),
         "L_span": Key("number", 100.0, "-", "the L search covers [L / L_span, L * L_span] "
                       "around the configured L, on a log scale", positive=True,
-                      limits=(1.0, 1e6)),
-        "L_grid": Key("number", 50, "-", "points of the L cost curve"),
+                      limits=(1.0, 1e6), above=1.0),
+        "L_grid": Key("number", 50, "-", "points of the L cost curve", integers=(5, 1000)),
     },
     "ranges": {
         "x": Key("range", (0.0, 0.25), "m", "declared stroke range; inputs outside are clamped",
