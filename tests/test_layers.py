@@ -18,11 +18,17 @@ import pytest
 
 from tests.conftest import ROOT
 
+#: Inside the core, lowest first: a package imports only the ones before it. The shared
+#: helpers (errors, the I/O contract, files in and out, quoting, templates, the version)
+#: come first.
+CORE_ORDER = ("codegen", "codegen.errors", "codegen.io_contract", "codegen.output",
+              "codegen.quoting", "codegen.rendering", "codegen.config", "codegen.records",
+              "codegen.model", "codegen.reference", "codegen.design", "codegen.program",
+              "codegen.fixed")
+
 #: The layers, lowest first: each is a list of module prefixes (the longest prefix wins).
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("core", ("codegen", "codegen.errors", "codegen.output", "codegen.quoting",
-              "codegen.rendering", "codegen.config", "codegen.records", "codegen.model",
-              "codegen.reference", "codegen.design", "codegen.program", "codegen.fixed")),
+    ("core", CORE_ORDER),
     ("targets", ("codegen.targets",)),
     ("pipeline", ("codegen.pipeline",)),
     ("world and runners", ("firmware_sim",)),
@@ -31,12 +37,6 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # at firmware_sim/isqrt_check.py because the generated smo_fixed.h cites that path
     ("bench", ("codegen.bench", "codegen.cli.bench", "firmware_sim.isqrt_check")),
 ]
-
-#: Inside the core, lowest first: a package imports only the ones before it. The shared
-#: helpers (errors, files in and out, quoting, templates, the version) come first.
-CORE_ORDER = ("codegen", "codegen.errors", "codegen.output", "codegen.quoting",
-              "codegen.rendering", "codegen.config", "codegen.records", "codegen.model",
-              "codegen.reference", "codegen.design", "codegen.program", "codegen.fixed")
 
 PACKAGES = ("codegen", "firmware_sim")
 

@@ -1,6 +1,7 @@
 """One definition of each rule: the acceptance rule of the closed loop
-(`codegen.verify.compare.within_reference`) and the estimator registry
-(`codegen.model.estimators.BUILDERS`) are written once, and everything else reads them."""
+(`codegen.verify.compare.within_reference`), the estimator registry
+(`codegen.model.estimators.BUILDERS`), the I/O contract (`codegen.io_contract`) and the
+configuration's rules (`codegen.config.schema`) are written once, and the rest reads them."""
 
 from __future__ import annotations
 
@@ -20,6 +21,18 @@ SPELLINGS = {
     "estimator registry": (re.compile(r"\"sta\":\s*sta_estimator,\s*\"hosm\":\s*hosm_estimator"),
                            ROOT / "codegen" / "model" / "estimators.py"),
 }
+
+
+#: The I/O contract's names spelt out again in the code (the tests may state it themselves).
+CONTRACT = re.compile(r"\(\"x\", \"p_r\", \"p_l\"\)|\"force\", \"velocity\", \"acceleration\"")
+
+
+def test_the_io_contract_is_written_in_one_place():
+    home = ROOT / "codegen" / "io_contract.py"
+    elsewhere = [str(p.relative_to(ROOT)) for p in SOURCES
+                 if p.parts[len(ROOT.parts)] != "tests" and p != home
+                 and CONTRACT.search(p.read_text())]
+    assert elsewhere == [], f"the I/O contract's names written out again: {elsewhere}"
 
 
 @pytest.mark.parametrize("rule", SPELLINGS)

@@ -29,6 +29,7 @@ from codegen.config import Config, SensorConfig, load_config
 from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.design.score import ForceScore, force_score
 from codegen.fixed.integer_model import IntegerModel
+from codegen.io_contract import INPUT_NAMES
 from codegen.model.estimators import (
     BUILDERS,
     hosm_estimator,
@@ -342,7 +343,7 @@ def sensor_scores(config: Config, duty_cycle: DutyCycle, grades: tuple[int, ...]
         columns = [(bits, name, scenario) for bits in grades
                    for name, scenario in runs[bits, kind].items()]
         inputs = {key: np.stack([s.inputs()[key] for _, _, s in columns], axis=1)
-                  for key in ("x", "p_r", "p_l")}
+                  for key in INPUT_NAMES}
         for semantics in SENSOR_SEMANTICS:
             models = {}
             for bits in grades:

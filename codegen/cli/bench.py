@@ -70,6 +70,7 @@ from codegen.fixed.analysis import input_intervals
 from codegen.fixed.formats import Rounding
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower_program import lower_program
+from codegen.io_contract import OUTPUT_NAMES
 from codegen.model.estimators import BUILDERS
 from codegen.output import check_not_inputs, check_writable, write_files
 from codegen.pipeline import TARGETS, fixed_programs, generate
@@ -164,7 +165,7 @@ def equivalence(config: Config, generated: Path) -> dict:
             key = f"{estimator}/{scenario_name}"
             name = name_of(config, estimator)
             c64 = build(generated / "float64", name).run(scenario.inputs())
-            for field in ("force", "velocity", "acceleration", "friction"):
+            for field in OUTPUT_NAMES:
                 expected = ref.outputs[field][:, 0]
                 relative = np.abs(c64[field] - expected) / np.ptp(expected)
                 table[f"{key}/float64_max_diff_over_range/{field}"] = float(np.max(relative))

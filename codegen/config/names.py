@@ -14,6 +14,7 @@ import keyword
 import re
 
 from codegen.errors import UserError
+from codegen.io_contract import INPUT_NAMES, OUTPUT_NAMES
 
 C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto "
@@ -74,8 +75,7 @@ FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
 #: The support files of a target beside the estimators' files.
 SUPPORT_FILES = ("smo_fixed.h", "smo_fixed_tables.h", "smo_float32.h")
 #: The ST block's own interface and the test bench's instance of it.
-ST_INTERFACE = ("x", "p_r", "p_l", "reset", "force", "velocity", "acceleration", "friction",
-                "status", "initialised", "observer")
+ST_INTERFACE = (*INPUT_NAMES, "reset", *OUTPUT_NAMES, "status", "initialised", "observer")
 
 #: C99 7.1.3 and the future library directions of 7.26, which reserve identifiers by their
 #: beginning: (pattern, what reserves it).

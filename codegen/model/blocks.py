@@ -14,10 +14,9 @@ import numpy as np
 import sympy as sp
 from scipy.signal import lfilter
 
-#: The estimator outputs of docs/semantics.md section 9, in struct order.
-OUTPUT_NAMES = ("force", "velocity", "acceleration", "friction")
-#: The estimator inputs of docs/semantics.md section 9, in struct order.
-INPUT_NAMES = ("x", "p_r", "p_l")
+from codegen.io_contract import INPUT_NAMES, OUTPUT_NAMES
+
+__all__ = ["INPUT_NAMES", "OUTPUT_NAMES"]  # the interface, as the model's users read it
 
 
 def signal(name: str) -> sp.Symbol:

@@ -21,6 +21,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.errors import UserError
+from codegen.io_contract import INPUTS, TIME, TRUTH
 from codegen.output import open_regular
 from codegen.records.scenario import INPUT_COLUMNS, TRUTH_COLUMNS, Scenario
 from codegen.records.table import Header, check_cells, number, read_header
@@ -111,8 +112,7 @@ def _lines(path: Path, handle: TextIO) -> Iterator[str]:
 
 
 #: The columns of a recording and the SI units they are read in.
-UNITS = {"t": "s", "x": "m", "p_r": "Pa", "p_l": "Pa", "F": "N", "v": "m/s", "a": "m/s^2",
-         "f": "N"}
+UNITS = {p.name: p.unit for p in (TIME, *INPUTS, *TRUTH)}
 
 
 def _read(path: Path, handle: TextIO) -> tuple[list[str], np.ndarray]:

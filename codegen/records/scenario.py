@@ -6,11 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: The truth columns of a simulated scenario or a recording that has them: the load, the
-#: piston's velocity and acceleration, and the friction force.
-TRUTH_COLUMNS = ("F", "v", "a", "f")
+from codegen.io_contract import INPUT_NAMES, TRUTH_NAMES
+
+#: The truth columns of a simulated scenario or a recording that has them.
+TRUTH_COLUMNS = TRUTH_NAMES
 #: The measured inputs every estimator takes.
-INPUT_COLUMNS = ("x", "p_r", "p_l")
+INPUT_COLUMNS = INPUT_NAMES
 
 
 @dataclass(frozen=True)

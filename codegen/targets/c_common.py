@@ -6,17 +6,12 @@ from dataclasses import dataclass
 
 from codegen import __version__
 from codegen.config import Config
+from codegen.io_contract import INPUTS, OUTPUTS
 from codegen.program import StepProgram
 from codegen.quoting import shell_word
 
-INPUT_UNITS = {"x": ("m", "piston stroke"), "p_r": ("Pa", "full-side chamber pressure"),
-               "p_l": ("Pa", "rod-side chamber pressure")}
-OUTPUT_UNITS = {
-    "force": ("N", "estimated external load force F"),
-    "velocity": ("m/s", "estimated piston velocity"),
-    "acceleration": ("m/s^2", "acceleration used for the load estimate"),
-    "friction": ("N", "friction force of this step (model driven by the velocity estimate)"),
-}
+INPUT_UNITS = {p.name: (p.unit, p.meaning) for p in INPUTS}
+OUTPUT_UNITS = {p.name: (p.unit, p.meaning) for p in OUTPUTS}
 
 
 def trusted(name: str, target: str) -> list[str]:

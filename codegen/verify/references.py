@@ -24,13 +24,14 @@ import numpy as np
 
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower_program import FixedProgram
+from codegen.io_contract import OUTPUTS
 from codegen.model.blocks import StepModel
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.verify.compare import Row, accuracy_row, compare
 from codegen.verify.tolerance import LAG_STATE, ULPS, per_step_tolerance
 
-OUTPUT_UNITS = {"force": "N", "velocity": "m/s", "acceleration": "m/s^2", "friction": "N"}
+OUTPUT_UNITS = {p.name: p.unit for p in OUTPUTS}
 Columns = dict[str, np.ndarray]
 
 

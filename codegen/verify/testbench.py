@@ -22,6 +22,7 @@ from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower_program import FixedProgram
+from codegen.io_contract import OUTPUT_NAMES
 from codegen.model.blocks import StepModel
 from codegen.pipeline import fixed_programs
 from codegen.program import StepProgram
@@ -33,7 +34,7 @@ from codegen.verify.tolerance import ULPS, injection_differences, per_step_toler
 
 DEFAULT_SAMPLES = 2000
 C_TARGETS = ("float64", "float32", "q31")
-OUTPUTS = ("force", "velocity", "acceleration", "friction")
+OUTPUTS = OUTPUT_NAMES
 
 
 def sample_count(data: Scenario, targets: list[str], requested: int | None,

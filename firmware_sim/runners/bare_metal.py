@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from codegen.io_contract import INPUT_NAMES
 from firmware_sim.runners.harness import (
     STRICT_WARNINGS,
     CompiledEstimator,
@@ -70,7 +71,7 @@ def table_source(lib: CompiledEstimator, header: str, inputs: dict[str, np.ndarr
         text = float(value).hex()
         return f"{text}f" if c_type == "float" else text
 
-    rows = ",\n".join("    {" + ", ".join(literal(inputs[f][k]) for f in ("x", "p_r", "p_l"))
+    rows = ",\n".join("    {" + ", ".join(literal(inputs[f][k]) for f in INPUT_NAMES)
                       + "}" for k in range(count))
     return (f'#include "scenario.h"\n\n'
             f"const {lib.name}_input_t scenario[{count}] IN_FLASH = {{\n{rows}\n}};\n"

@@ -27,6 +27,8 @@ from blark import parse_source_code
 from blark import transform as tf
 from blark.parse import get_parser
 
+from codegen.io_contract import OUTPUT_NAMES
+
 REAL_TYPES = {"REAL": np.float32, "LREAL": float}
 INTEGER_TYPES = ("DINT", "DWORD")
 F32 = np.float32
@@ -467,7 +469,7 @@ _RUNTIME = {"_index": _index, "_divide": _divide, "_sqrt64": _sqrt64, "_ln64": _
 
 
 # --- running an estimator block as the C harness runs the C -------------------------------
-OUTPUTS = ("force", "velocity", "acceleration", "friction", "status")
+OUTPUTS = (*OUTPUT_NAMES, "status")
 
 
 class EstimatorBlock:

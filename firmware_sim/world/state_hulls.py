@@ -10,6 +10,7 @@ import sympy as sp
 from codegen.config import Config
 from codegen.fixed.analysis import DerivedRange, input_intervals
 from codegen.fixed.intervals import Interval, bound
+from codegen.io_contract import INPUT_NAMES
 from codegen.model.blocks import StepModel
 from codegen.program import StepProgram
 from codegen.reference import run_reference
@@ -23,7 +24,7 @@ def simulated_hulls(config: Config, model: StepModel) -> dict[str, Interval]:
     """Each state's extremes over the first seconds of the paper scenarios (float64
     reference): the cross-check that `--explain` prints beside the derived range."""
     runs = [make(config, duration=SIMULATED_SECONDS) for make in PAPER_SCENARIOS.values()]
-    library = {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in ("x", "p_r", "p_l")}
+    library = {k: np.stack([r.inputs()[k] for r in runs], axis=1) for k in INPUT_NAMES}
     history = run_reference(model, library, record_states=True).states
     return {name: Interval(float(np.min(seen)), float(np.max(seen)))
             for name, seen in history.items()}
