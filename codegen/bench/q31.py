@@ -1,0 +1,89 @@
+"""Sections of the q31 target: the integer model's speed and operation counts
+(`q31_operations_per_step`), the cost of the envelope's soundness (`q31_formats`) and the
+error budget (`q31_error_budget`)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from codegen.bench.budget import check_budget
+from codegen.bench.speed import name_of
+from codegen.config import Config
+from codegen.fixed.analysis import input_intervals
+from codegen.fixed.formats import Rounding
+from codegen.fixed.integer_model import IntegerModel
+from codegen.fixed.lower_program import lower_program
+from codegen.model.estimators import BUILDERS
+from codegen.pipeline import fixed_programs
+from codegen.program import build_program
+from codegen.reference import run_reference
+from firmware_sim.runners.harness import build
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
+from firmware_sim.world.state_hulls import simulated_ranges
+
+
+def q31_figures(config: Config, generated: Path, scenario) -> dict:
+    """Integer model speed at batch 256 and operation counts of one step, per estimator."""
+    models = [BUILDERS[e](config) for e in BUILDERS]
+    fixed = fixed_programs(config, [build_program(m) for m in models])
+    figures = {}
+    for estimator, program in zip(BUILDERS, fixed, strict=True):
+        lib = build(generated / "q31", name_of(config, estimator))
+        words = lib.quantize({k: v[:400] for k, v in scenario.inputs().items()})
+        batch = {k: np.repeat(v[:, None], 256, axis=1) for k, v in words.items()}
+        start = time.perf_counter()
+        IntegerModel(program).run(batch)
+        figures[f"integer_model_{estimator}_sample_steps_per_s_batch256"] = (
+            400 * 256 / (time.perf_counter() - start))
+        figures[f"q31_{estimator}_operations_per_step"] = {
+            "total": len(program.step_ops), **program.op_count()}
+    return figures
+
+
+def q31_formats(config: Config) -> dict:
+    """Per estimator, what the soundness of the envelope costs: the format and LSB of the
+    velocity, acceleration and force outputs and of every state under the ranges derived
+    from the declared envelope, against those the earlier rule (the simulated hull of the
+    paper scenarios + q31.margin) would give."""
+    rounding = Rounding(config.q31.rounding)
+    table = {}
+    for estimator, builder in BUILDERS.items():
+        model = builder(config)
+        program = build_program(model)
+        inputs = input_intervals(config, program)
+        derived = fixed_programs(config, [program])[0]
+        simulated = lower_program(program, rounding, inputs,
+                                  simulated_ranges(config, model, program))
+        for kind in ("outputs", "states"):
+            for new, old in zip(getattr(derived, kind), getattr(simulated, kind), strict=True):
+                table[f"{estimator}/{kind[:-1]}/{new.name}"] = {
+                    "derived_range": [new.interval.low, new.interval.high],
+                    "derived_format": str(new.fmt), "derived_lsb": new.fmt.lsb,
+                    "simulated_range": [old.interval.low, old.interval.high],
+                    "simulated_format": str(old.fmt), "simulated_lsb": old.fmt.lsb,
+                    "bits_given_up": old.fmt.frac_bits - new.fmt.frac_bits}
+    return table
+
+
+def error_budget(config) -> dict:
+    """Per estimator and scenario: the share of samples whose decisions agree with float64,
+    and per output and state the q31 one-step budget, the largest error seen, their ratio."""
+    models = [BUILDERS[e](config) for e in BUILDERS]
+    programs = [build_program(m) for m in models]
+    fixed = fixed_programs(config, programs)
+    table = {}
+    for scenario_name, make in PAPER_SCENARIOS.items():
+        scenario = make(config, duration=20.0)
+        for estimator, program, lowered, model in zip(BUILDERS, programs, fixed, models,
+                                                      strict=True):
+            ref = run_reference(model, scenario.inputs(), record_states=True)
+            check = check_budget(program, lowered, scenario.inputs(), ref)
+            key = f"{estimator}/{scenario_name}"
+            table[f"{key}/decisions_agree"] = float(check.agree.mean())
+            for field, (budget, worst, lsb) in check.fields.items():
+                table[f"{key}/{field}"] = {"budget": budget, "max_error": worst, "lsb": lsb,
+                                           "ratio": budget / worst if worst else None}
+    return table
