@@ -145,3 +145,23 @@ def test_lazy_imports_count():
     """An import inside a function is read too (the reader walks the whole tree)."""
     found = {(a, b) for a, b, _ in edges()}
     assert ("codegen.cli.generate", "firmware_sim.world.scenarios") in found
+
+
+def test_every_module_imports():
+    """An import cycle between two of our modules fails here, whichever is imported first:
+    each module is imported with none of ours loaded (the libraries stay loaded)."""
+    import importlib
+    import sys
+
+    ours = [module_name(p) for package in PACKAGES for p in sorted((ROOT / package).rglob("*.py"))
+            if p.name != "__main__.py"]
+    saved = {n: m for n, m in sys.modules.items() if n.split(".")[0] in PACKAGES}
+    try:
+        for name in ours:
+            for loaded in [n for n in sys.modules if n.split(".")[0] in PACKAGES]:
+                del sys.modules[loaded]
+            importlib.import_module(name)
+    finally:
+        for loaded in [n for n in sys.modules if n.split(".")[0] in PACKAGES]:
+            del sys.modules[loaded]
+        sys.modules.update(saved)

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from codegen.bench.goals import CORTEX_INSTRUCTION_GOALS, CORTEX_RATIO_GOALS, CORTEX_SIZE_GOALS
+from codegen.bench.goals import (
+    CORTEX_INSTRUCTION_GOALS,
+    CORTEX_RATIO_GOALS,
+    CORTEX_SIZE_GOALS,
+)
 from codegen.bench.speed import name_of
 from codegen.config import Config
 from codegen.model.estimators import BUILDERS

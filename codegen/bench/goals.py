@@ -3,7 +3,7 @@ cores (issue 5). The sections report each figure against its goal, met or not.""
 
 from __future__ import annotations
 
-#: Speed, figure: (goal, "at most" or "at least").
+#: figure: (goal, "at most" or "at least")
 GOALS = {"generate_all_s": (5.0, "at most"), "float64_sta_samples_per_s": (1e7, "at least"),
          "reference_sample_steps_per_s_batch256": (1e6, "at least"),
          "generate_q31_s": (10.0, "at most"),

@@ -1,46 +1,19 @@
-"""Sections of the q31 target: the integer model's speed and operation counts
-(`q31_operations_per_step`), the cost of the envelope's soundness (`q31_formats`) and the
+"""Sections of the q31 target: the cost of the envelope's soundness (`q31_formats`) and the
 error budget (`q31_error_budget`)."""
 
 from __future__ import annotations
 
-import time
-from pathlib import Path
-
-import numpy as np
-
 from codegen.bench.budget import check_budget
-from codegen.bench.speed import name_of
 from codegen.config import Config
 from codegen.fixed.analysis import input_intervals
 from codegen.fixed.formats import Rounding
-from codegen.fixed.integer_model import IntegerModel
 from codegen.fixed.lower_program import lower_program
 from codegen.model.estimators import BUILDERS
 from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 from codegen.reference import run_reference
-from firmware_sim.runners.harness import build
 from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from firmware_sim.world.state_hulls import simulated_ranges
-
-
-def q31_figures(config: Config, generated: Path, scenario) -> dict:
-    """Integer model speed at batch 256 and operation counts of one step, per estimator."""
-    models = [BUILDERS[e](config) for e in BUILDERS]
-    fixed = fixed_programs(config, [build_program(m) for m in models])
-    figures = {}
-    for estimator, program in zip(BUILDERS, fixed, strict=True):
-        lib = build(generated / "q31", name_of(config, estimator))
-        words = lib.quantize({k: v[:400] for k, v in scenario.inputs().items()})
-        batch = {k: np.repeat(v[:, None], 256, axis=1) for k, v in words.items()}
-        start = time.perf_counter()
-        IntegerModel(program).run(batch)
-        figures[f"integer_model_{estimator}_sample_steps_per_s_batch256"] = (
-            400 * 256 / (time.perf_counter() - start))
-        figures[f"q31_{estimator}_operations_per_step"] = {
-            "total": len(program.step_ops), **program.op_count()}
-    return figures
 
 
 def q31_formats(config: Config) -> dict:

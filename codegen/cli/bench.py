@@ -1,6 +1,11 @@
-"""`smo-codegen bench`: speed and accuracy figures of smo-codegen (the numbers README quotes).
+"""`smo-codegen bench`: speed and accuracy figures of smo-codegen (the numbers docs/ quotes).
 
-    smo-codegen bench [--quick] [--json] [--out FILE]
+    smo-codegen bench [--quick | --variants | --design | --section NAME] [--json] [--out FILE]
+                      [--markdown FILE]
+
+`--section NAME` measures one section alone; `--markdown FILE` writes what was measured as
+the Markdown page docs/results/NAME.md is (codegen/bench/markdown.py), the commit measured
+in its header, so that no figure of docs/ is pasted by hand.
 
 The estimators are generated from the configuration into a temporary directory and compiled
 there, so the figures are of exactly what `generate` writes.
@@ -44,11 +49,13 @@ per step, code, state and stack on the cores (issue 5), each reported met or not
 from __future__ import annotations
 
 import argparse
+import shlex
 import tempfile
 from pathlib import Path
 
+from codegen.bench.markdown import markdown_page
 from codegen.bench.press_design import press_design
-from codegen.bench.suite import measure, variants
+from codegen.bench.suite import SECTIONS, measure, section, variants
 from codegen.cli.common import dump_json
 from codegen.config import load_config
 from codegen.output import check_not_inputs, check_writable, write_files
@@ -78,8 +85,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="only section press_design: tune --duty-cycle's design per stroke "
                    "sensor grade on the press of examples/press, judged on its second job, "
                    "float64 and q31, and tune's wall time")
+    p.add_argument("--section", metavar="NAME", choices=sorted(SECTIONS),
+                   help="only this section: " + ", ".join(sorted(SECTIONS)))
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
+    p.add_argument("--markdown", metavar="FILE",
+                   help="also write the figures as a Markdown page (docs/results/NAME.md), "
+                   "with the commit measured in its header")
 
 
 def _lines(prefix: str, value: object) -> list[str]:
@@ -92,10 +104,13 @@ def _lines(prefix: str, value: object) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    if args.out:
-        check_not_inputs([args.config], [args.out])
-        check_writable([Path(args.out)])  # now, not after the whole bench
-    if args.variants:
+    outputs = [Path(f) for f in (args.out, args.markdown) if f]
+    if outputs:
+        check_not_inputs([args.config], [str(f) for f in outputs])
+        check_writable(outputs)  # now, not after the whole bench
+    if args.section:
+        report = section(config, args.config, args.section)
+    elif args.variants:
         report = variants(config)
     elif args.design:
         report = {"press_design": press_design()}
@@ -105,7 +120,22 @@ def run(args: argparse.Namespace) -> int:
             generate(config, generated, list(TARGETS), st_bench=st_bench_scenario(config))
             report = measure(config, args.config, generated, args.quick)
     text = dump_json(report)
-    if args.out:
-        write_files({Path(args.out): text + "\n"})
+    files = {Path(args.out): text + "\n"} if args.out else {}
+    if args.markdown:
+        files[Path(args.markdown)] = markdown_page(report, bench_command(args), args.config)
+    if files:
+        write_files(files)
     print(text if args.json else "\n".join(_lines("", report)))
     return 0
+
+
+def bench_command(args: argparse.Namespace) -> str:
+    """The command line that measured the page, as its header says it."""
+    words = ["smo-codegen", "bench"]
+    for flag in ("quick", "variants", "design"):
+        if getattr(args, flag):
+            words.append(f"--{flag}")
+    for option in ("config", "section", "markdown"):
+        if getattr(args, option):
+            words += [f"--{option}", getattr(args, option)]
+    return shlex.join(words)
