@@ -18,11 +18,17 @@ import pytest
 
 from tests.conftest import ROOT
 
+#: Inside the core, lowest first: a package imports only the ones before it. The shared
+#: helpers (errors, the I/O contract, files in and out, quoting, templates, the version)
+#: come first.
+CORE_ORDER = ("codegen", "codegen.errors", "codegen.io_contract", "codegen.output",
+              "codegen.quoting", "codegen.rendering", "codegen.config", "codegen.records",
+              "codegen.model", "codegen.reference", "codegen.design", "codegen.program",
+              "codegen.fixed")
+
 #: The layers, lowest first: each is a list of module prefixes (the longest prefix wins).
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("core", ("codegen", "codegen.errors", "codegen.output", "codegen.quoting",
-              "codegen.rendering", "codegen.config", "codegen.records", "codegen.model",
-              "codegen.reference", "codegen.design", "codegen.program", "codegen.fixed")),
+    ("core", CORE_ORDER),
     ("targets", ("codegen.targets",)),
     ("pipeline", ("codegen.pipeline",)),
     ("world and runners", ("firmware_sim",)),
@@ -31,12 +37,6 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # at firmware_sim/isqrt_check.py because the generated smo_fixed.h cites that path
     ("bench", ("codegen.bench", "codegen.cli.bench", "firmware_sim.isqrt_check")),
 ]
-
-#: Inside the core, lowest first: a package imports only the ones before it. The shared
-#: helpers (errors, files in and out, quoting, templates, the version) come first.
-CORE_ORDER = ("codegen", "codegen.errors", "codegen.output", "codegen.quoting",
-              "codegen.rendering", "codegen.config", "codegen.records", "codegen.model",
-              "codegen.reference", "codegen.design", "codegen.program", "codegen.fixed")
 
 PACKAGES = ("codegen", "firmware_sim")
 
@@ -145,3 +145,23 @@ def test_lazy_imports_count():
     """An import inside a function is read too (the reader walks the whole tree)."""
     found = {(a, b) for a, b, _ in edges()}
     assert ("codegen.cli.generate", "firmware_sim.world.scenarios") in found
+
+
+def test_every_module_imports():
+    """An import cycle between two of our modules fails here, whichever is imported first:
+    each module is imported with none of ours loaded (the libraries stay loaded)."""
+    import importlib
+    import sys
+
+    ours = [module_name(p) for package in PACKAGES for p in sorted((ROOT / package).rglob("*.py"))
+            if p.name != "__main__.py"]
+    saved = {n: m for n, m in sys.modules.items() if n.split(".")[0] in PACKAGES}
+    try:
+        for name in ours:
+            for loaded in [n for n in sys.modules if n.split(".")[0] in PACKAGES]:
+                del sys.modules[loaded]
+            importlib.import_module(name)
+    finally:
+        for loaded in [n for n in sys.modules if n.split(".")[0] in PACKAGES]:
+            del sys.modules[loaded]
+        sys.modules.update(saved)

@@ -17,6 +17,7 @@ from codegen.model.estimators import build_models
 from codegen.pipeline import fixed_programs, generate
 from codegen.program import build_program
 from codegen.records.counts import in_step_units, step_inputs
+from codegen.verify.compare import within_reference
 from codegen.verify.run import verify
 from firmware_sim.runners.cortex_m import PACKAGES, missing_tools
 from firmware_sim.runners.harness import build
@@ -146,7 +147,7 @@ def test_counts_are_as_accurate_as_si_on_the_host(target, estimator, scenario) -
     si = _rms(_force("float64" if target == "float32" else target, GENERATED, estimator,
                      data.inputs()), truth)
     got = _rms(_force(target, _generated(), estimator, counts), truth)
-    assert got <= 1.01 * si + 1.0, (got, si)
+    assert within_reference(got, si), (got, si)
 
 
 def test_counts_are_as_accurate_as_si_on_a_cortex_m0() -> None:
@@ -159,7 +160,7 @@ def test_counts_are_as_accurate_as_si_on_a_cortex_m0() -> None:
     assert on_core.equivalent, [r for r in on_core.rows if not r.passed]
     si = verify(config_from_dict({}), GENERATED, "q31", data)
     for mine, theirs in zip(on_core.accuracy, si.accuracy, strict=True):
-        assert mine.score.rms <= 1.01 * theirs.score.rms + 1.0, (mine, theirs)
+        assert within_reference(mine.score.rms, theirs.score.rms), (mine, theirs)
 
 
 def test_the_conversion_rounds_to_the_nearest_count_and_clamps() -> None:

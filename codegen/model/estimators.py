@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import sympy as sp
 
-from codegen.config import Config, FilterConfig
+from codegen.config import Config, FilterConfig, pressure_cutoff
 from codegen.errors import UserError
 from codegen.model.blocks import (
     INPUT_NAMES,
@@ -90,6 +91,8 @@ def _motion(differentiator: Block, config: Config) -> MotionBounds:
     friction: its range, and the travel of its integral, the position estimate's range;
     and the declared stroke, the range of the measured x."""
     position, velocity = (s.bound for s in differentiator.states[:2])
+    if position is None or velocity is None:
+        raise ValueError("the differentiator's states have no bounds (no envelope given)")
     return MotionBounds(velocity=velocity, travel=position[1] - position[0],
                         stroke=config.ranges.x)
 
@@ -260,7 +263,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
         inertial = lowpass(config.filter, config.Ts, "inertia_bar", m * acceleration)
         model.steps.append(inertial)
         if hc.pressure_filter_order:
-            design = butterworth(hc.pressure_filter_order, float(hc.pressure_cutoff), config.Ts,
+            design = butterworth(hc.pressure_filter_order, pressure_cutoff(config), config.Ts,
                                  config.filter.discretisation)
             pressure = lowpass(FilterConfig(design.numerator, design.denominator,
                                             design.method), config.Ts, "u_bar",
@@ -335,6 +338,13 @@ def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
     )
 
 
+#: The estimators by the key that the configuration, the commands and the file names use:
+#: the one registry (the order is the order of generated files and reports).
+BUILDERS: dict[str, Callable[..., StepModel]] = {"sta": sta_estimator, "hosm": hosm_estimator}
+#: Their keys.
+ESTIMATORS = tuple(BUILDERS)
+
+
 def build_models(config: Config, which: str = "all",
                  friction: FrictionLaw | None = None) -> list[StepModel]:
     """The estimators selected by `which` ("sta", "hosm" or "all"), in that order; with
@@ -344,6 +354,5 @@ def build_models(config: Config, which: str = "all",
                         "sensors.input = \"counts\" the step's velocity is in counts/s: "
                         "use sensors.input = \"si\" with it")
     config = in_count_units(config)
-    builders = {"sta": sta_estimator, "hosm": hosm_estimator}
-    chosen = list(builders) if which == "all" else [which]
-    return [builders[key](config, friction) for key in chosen]
+    chosen = list(BUILDERS) if which == "all" else [which]
+    return [BUILDERS[key](config, friction) for key in chosen]

@@ -9,10 +9,8 @@ import numpy as np
 
 from codegen.config import Config, CountMap
 from codegen.config.schema import WORDS
+from codegen.io_contract import INPUT_NAMES
 from codegen.records.scenario import Scenario
-
-#: The step's inputs, in struct order.
-INPUTS = ("x", "p_r", "p_l")
 
 
 def to_counts(values: np.ndarray, found: CountMap, word: str) -> np.ndarray:
@@ -30,7 +28,7 @@ def step_inputs(config: Config, inputs: dict[str, np.ndarray]) -> dict[str, np.n
     if not config.sensors.counts:
         return inputs
     return {name: to_counts(values, config.sensors.map_of(name), config.sensors.word)
-            if name in INPUTS else values for name, values in inputs.items()}
+            if name in INPUT_NAMES else values for name, values in inputs.items()}
 
 
 def in_step_units(config: Config, data: Scenario) -> Scenario:
@@ -38,4 +36,4 @@ def in_step_units(config: Config, data: Scenario) -> Scenario:
     if not config.sensors.counts:
         return data
     converted = step_inputs(config, data.inputs())
-    return replace(data, **{name: converted[name] for name in INPUTS})
+    return replace(data, **{name: converted[name] for name in INPUT_NAMES})
