@@ -28,7 +28,7 @@ from blark import transform as tf
 from blark.parse import get_parser
 
 REAL_TYPES = {"REAL": np.float32, "LREAL": float}
-INTEGER_TYPES = ("DINT", "DWORD")
+INTEGER_TYPES = ("DINT", "DWORD", "WORD")
 F32 = np.float32
 
 
@@ -169,8 +169,8 @@ class _Compiler:
         code = "\n".join(["def run(v):", *loads, *temps, *body, *stores, "    return None"])
         namespace = dict(self.constants, **_RUNTIME)
         exec(compile(code, f"<st {self.item.name}>", "exec"), namespace)
-        return Unit(str(self.item.name).lower(), self.kind, self.variables, namespace["run"],
-                    code)
+        return Unit(str(self.item.name).lower(), self.kind, self.variables,
+                    _quiet(namespace["run"]), code)
 
     def _const(self, value: object) -> str:
         name = f"_k{len(self.constants)}"
@@ -408,6 +408,8 @@ def _common(left: str, right: str, node: object) -> str:
         return "DINT"
     if {left, right} <= {"ANY_INT", "DWORD"}:
         return "DWORD"
+    if {left, right} <= {"ANY_INT", "WORD"}:
+        return "WORD"
     raise StError(f"mixed types {left} and {right}: {node}")
 
 
@@ -415,6 +417,15 @@ def _check_assignable(target: str, value: str, node: object) -> None:
     if target == value or (value == "ANY_INT" and target in INTEGER_TYPES):
         return
     raise StError(f"assignment of {value} to {target}: {node}")
+
+
+def _quiet(run: Callable[[dict], None]) -> Callable[[dict], None]:
+    """IEEE 754's quiet invalid operations (inf - inf is NaN), as on a PLC: numpy would warn
+    on a float32 one."""
+    def quiet(v: dict) -> None:
+        with np.errstate(invalid="ignore"):
+            run(v)
+    return quiet
 
 
 def _index(k: int, low: int, high: int) -> int:
@@ -479,6 +490,10 @@ class EstimatorBlock:
         self.states = [n for n, v in unit.variables.items()
                        if v.section == "var" and v.type == real_type]
 
+    def instance(self) -> dict:
+        """A fresh instance with Enable TRUE, as a task that runs the estimator calls it."""
+        return {**self.unit.instance(), "enable": True}
+
     def _feed(self, instance: dict, inputs: dict[str, np.ndarray], k: int) -> None:
         for name, values in inputs.items():
             instance[name] = self.cast(values[k])
@@ -486,7 +501,7 @@ class EstimatorBlock:
     def run(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Every sample in order from a fresh instance (it initialises on the first call)."""
         count = len(next(iter(inputs.values())))
-        instance = self.unit.instance()
+        instance = self.instance()
         out = {n: np.empty(count, dtype=np.uint32 if n == "status" else np.float64)
                for n in OUTPUTS}
         for k in range(count):
@@ -500,7 +515,7 @@ class EstimatorBlock:
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """For each k, one call from states[k] (initialised) with inputs[k]."""
         count = len(next(iter(inputs.values())))
-        instance = self.unit.instance()
+        instance = self.instance()
         out = {n: np.empty(count, dtype=np.uint32 if n == "status" else np.float64)
                for n in OUTPUTS}
         after = {n: np.empty(count) for n in self.states}

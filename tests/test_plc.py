@@ -58,11 +58,14 @@ def test_block_interface_and_language(target, estimator):
     t = TARGETS[target]
     sections = {s: {n: v.type for n, v in unit.variables.items() if v.section == s}
                 for s in ("input", "output")}
-    assert sections["input"] == {"x": t, "p_r": t, "p_l": t, "reset": "BOOL"}
-    assert sections["output"] == {"force": t, "velocity": t, "acceleration": t,
+    assert sections["input"] == {"enable": "BOOL", "x": t, "p_r": t, "p_l": t,
+                                 "reset": "BOOL"}
+    assert sections["output"] == {"valid": "BOOL", "error": "BOOL", "errorid": "WORD",
+                                  "force": t, "velocity": t, "acceleration": t,
                                   "friction": t, "status": "DWORD"}
     constants = {n: v.initial for n, v in unit.variables.items() if v.section == "constant"}
-    assert constants == {"status_input_clamped": 1, "status_non_finite_input": 4}
+    assert constants == {"status_input_clamped": 1, "status_non_finite_input": 4,
+                         "status_invalid": 5, "error_non_finite_input": 4}
     text = _source(target, f"{ESTIMATOR_NAMES[estimator]}.st")
     calls = set(re.findall(r"\b([A-Z_]+)\(", text))
     assert calls <= {"SQRT", "EXP", "LN", "ABS"}
@@ -202,19 +205,35 @@ def test_a_wrong_constant_fails_the_test_bench(target, mutation):
 _COMMENTS = re.compile(r"\(\*.*?\*\)", re.S)
 
 
-def test_every_real_literal_is_within_float32_range_as_a_decimal():
-    """A decimal above FLT_MAX (3.4028235E38 is, by 1.7e31) may be refused by a compiler that
-    checks the range before rounding; the finiteness limit is 3.4028234E38."""
+@pytest.mark.parametrize("target", TARGETS)
+def test_every_real_literal_reads_in_single_precision_and_none_is_at_an_edge(target):
+    """OpenPLC's and Beremiz's compiler reads real literals in single precision and refuses
+    LREAL#1.7976931348623157E308; a decimal above FLT_MAX may be refused by a compiler that
+    checks the range before rounding. So every literal of both targets is finite as a
+    float32, none within a factor 1e6 of FLT_MAX, and the finiteness test is v - v = 0."""
     from decimal import Decimal
 
-    largest = Decimal(float(np.finfo(np.float32).max))
-    for path in sorted((GENERATED / "st-real").glob("*.st")):
+    limit = Decimal(float(np.finfo(np.float32).max)) / Decimal(10**6)
+    for path in sorted((GENERATED / target).glob("*.st")):
         text = path.read_text()
         numbers = re.findall(r"\b\d+\.\d+(?:E[+-]?\d+)?", _COMMENTS.sub("", text))
         assert numbers, path
-        assert max(Decimal(n) for n in numbers) <= largest, path
-        assert "REAL#3.4028234E38" in text or "testbench" in path.name
-    assert np.float32(float("3.4028234E38")) == np.finfo(np.float32).max
+        assert max(Decimal(n) for n in numbers) <= limit, path
+        assert "E308" not in text and "E38" not in text, path
+        if "testbench" not in path.name:
+            t = TARGETS[target]
+            assert f"IF ((x - x) = {t}#0.0) AND ((p_r - p_r) = {t}#0.0)" in text, path
+            assert "ABS(x) <=" not in text, path
+
+
+def test_the_finiteness_test_is_false_for_nan_and_both_infinities_in_both_types():
+    for cast in (np.float32, np.float64):
+        with np.errstate(invalid="ignore"):
+            for value, finite in ((np.nan, False), (np.inf, False), (-np.inf, False),
+                                  (np.finfo(cast).max, True), (-np.finfo(cast).max, True),
+                                  (np.finfo(cast).smallest_subnormal, True), (0.0, True)):
+                v = cast(value)
+                assert bool((v - v) == cast(0.0)) is finite, (cast, value)
 
 
 @pytest.mark.parametrize("target", ["st-real"])  # REAL's bench has the looser tolerances
@@ -267,14 +286,14 @@ def test_non_finite_inputs_skip_the_step_as_in_c():
 def test_reset_initialises_again_from_the_current_inputs():
     lib = block("st-lreal", "hosm")
     data = paper_scenario("trapezoid").inputs()
-    instance = lib.unit.instance()
+    instance = lib.instance()
     for k in range(500):
         for n, v in data.items():
             instance[n] = float(v[k])
         lib.unit.run(instance)
     instance["reset"] = True
     lib.unit.run(instance)
-    fresh = lib.unit.instance()
+    fresh = lib.instance()
     for n in data:
         fresh[n] = instance[n]
     lib.unit.run(fresh)

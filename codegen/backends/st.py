@@ -4,15 +4,22 @@ as PLCopen TC6 XML.
 
 The block keeps the C targets' semantics: it initialises from its inputs on the first call
 (and whenever `reset` is TRUE), clamps inputs to their declared ranges, and skips a step
-whose input is not finite. ST has no isfinite(); ABS(v) <= the largest finite value is FALSE
-for NaN and for both infinities under IEEE 754, which is what the PLCs' REAL and LREAL are.
-A skipped step leaves the state and the outputs (which a function block keeps between
-calls) as they were and reports NON_FINITE_INPUT alone.
+whose input is not finite. ST has no isfinite(); v - v = 0 is FALSE for NaN and for both
+infinities under IEEE 754 (what the PLCs' REAL and LREAL are) and TRUE for every finite v,
+with no literal at the edge of the type, which a compiler that reads real literals in single
+precision refuses for LREAL. A skipped step leaves the state and the outputs (which a
+function block keeps between calls) as they were and reports NON_FINITE_INPUT alone.
+
+Around that step, PLCopen's convention for a block with an Enable input (docs/plc.md has the
+state diagram): Enable FALSE runs nothing, holds the estimates and the status word, and gives
+Valid = Error = FALSE, ErrorID = 0; the first call with Enable TRUE initialises; Error is
+TRUE on a call whose step was skipped; Valid is TRUE on a call that stepped with no status
+bit that makes the estimate invalid, so Valid and Error are never both TRUE.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
@@ -41,6 +48,15 @@ TESTBENCH_SAMPLES = 2000
 TESTBENCH_SCENARIO = "trapezoid"
 RESET = "reset"
 INITIALISED = "initialised"
+ENABLE = "Enable"
+VALID = "Valid"
+ERROR = "Error"
+ERROR_ID = "ErrorID"
+#: Status bits after which the estimate is still valid (none today): every other bit, and
+#: any a model adds, clears Valid.
+VALID_DESPITE: frozenset[str] = frozenset()
+#: The status bit whose step was skipped: Error, with ErrorID its ERROR_ constant.
+ERROR_FLAGS = (NON_FINITE[0],)
 
 
 @dataclass(frozen=True)
@@ -116,7 +132,13 @@ def _state_writes(statements: StStatements, program: StepProgram) -> None:
 
 
 def _finite(st_type: StType, name: str) -> str:
-    return f"(ABS({name}) <= {st_type.largest})"
+    """TRUE exactly for a finite value: NaN - NaN and inf - inf are NaN, which equals
+    nothing (IEEE 754); no literal at the edge of the type."""
+    return f"(({name} - {name}) = {st_type.literal(0.0)})"
+
+
+def error_constant(flag: str) -> str:
+    return f"ERROR_{flag}"
 
 
 def function_block(program: StepProgram, config: Config, st_type: StType
@@ -125,7 +147,7 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     t = st_type.name
     names = {s.name for s in program.states} | set(program.inputs) | set(program.outputs)
     names |= {s.name for s, _ in program.step.temporaries + program.init.temporaries}
-    names |= {RESET, INITIALISED, "status"}
+    names |= {RESET, INITIALISED, "status", ENABLE, VALID, ERROR, ERROR_ID}
     init_inputs = {n: f"init_{n}" for n in program.inputs}
     names |= set(init_inputs.values())
     init = StStatements(st_type, names)
@@ -159,17 +181,33 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     _state_writes(step, program)
 
     finite = " AND ".join(_finite(st_type, n) for n in program.inputs)
-    body = [f"IF {RESET} OR NOT {INITIALISED} THEN", *(f"    {line}" for line in init.lines),
-            "END_IF;", f"IF {finite} THEN", *(f"    {line}" for line in step.lines), "ELSE",
-            f"    status := {status_constant(NON_FINITE[0])};", "END_IF;"]
+    enabled = [f"IF {RESET} OR NOT {INITIALISED} THEN", *(f"    {line}" for line in init.lines),
+               "END_IF;", f"IF {finite} THEN", *(f"    {line}" for line in step.lines),
+               f"    {ERROR} := FALSE;", f"    {ERROR_ID} := 16#0;", "ELSE",
+               f"    status := {status_constant(NON_FINITE[0])};", f"    {ERROR} := TRUE;",
+               f"    {ERROR_ID} := {error_constant(NON_FINITE[0])};", "END_IF;",
+               f"{VALID} := NOT {ERROR} AND ((status AND STATUS_INVALID) = 16#0);"]
+    body = [f"IF NOT {ENABLE} THEN",
+            f"    {INITIALISED} := FALSE; (* the next call with {ENABLE} TRUE initialises *)",
+            f"    {VALID} := FALSE;", f"    {ERROR} := FALSE;", f"    {ERROR_ID} := 16#0;",
+            "ELSE", *(f"    {line}" for line in enabled), "END_IF;"]
 
     ranges = {name: getattr(config.ranges, name) for name in INPUT_UNITS}
     inputs = [StVariable(n, t, f"{INPUT_UNITS[n][1]}, {INPUT_UNITS[n][0]}; declared range "
                                f"[{ranges[n][0]:g}, {ranges[n][1]:g}]") for n in program.inputs]
-    inputs.append(StVariable(RESET, "BOOL", "TRUE: initialise again from this call's inputs"))
+    inputs.insert(0, StVariable(ENABLE, "BOOL", "TRUE: estimate on every call (a rising edge "
+                                "initialises from that call's inputs); FALSE: hold the "
+                                "outputs, Valid FALSE", "FALSE"))
+    inputs.append(StVariable(RESET, "BOOL", "TRUE: initialise again from this call's inputs",
+                             "FALSE"))
     outputs = [StVariable(n, t, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}")
                for n in program.outputs]
-    outputs.append(StVariable("status", "DWORD", "STATUS_* bits, 0 for a clean step"))
+    outputs.append(StVariable("status", "DWORD", "STATUS_* bits, 0 for a clean step", "16#0"))
+    outputs[:0] = [StVariable(VALID, "BOOL", "TRUE: Enable, the step ran and no status bit "
+                              "makes the estimate invalid", "FALSE"),
+                   StVariable(ERROR, "BOOL", "TRUE: Enable and this call's step was skipped "
+                              "(ErrorID says why); never with Valid", "FALSE"),
+                   StVariable(ERROR_ID, "WORD", "ERROR_* code of Error, 0 without", "16#0")]
     states = [StVariable(s.name, t, s.meaning) for s in program.states]
     states.append(StVariable(INITIALISED, "BOOL", "FALSE until the first call has initialised",
                              "FALSE"))
@@ -180,14 +218,31 @@ def function_block(program: StepProgram, config: Config, st_type: StType
                     for s, _ in program.init.temporaries + program.step.temporaries]
     temporaries += [StVariable(n, "BOOL" if b else t)
                     for n, b in init.temporaries + step.temporaries]
+    flags = _flags(program)
     constants = [StVariable(status_constant(n), "DWORD", meaning, f"16#{1 << bit:X}")
-                 for n, bit, meaning in _flags(program)]
+                 for n, bit, meaning in flags]
+    invalid = sum(1 << bit for n, bit, _ in flags if n not in VALID_DESPITE)
+    constants.append(StVariable("STATUS_INVALID", "DWORD", "the status bits that clear Valid",
+                                f"16#{invalid:X}"))
+    constants += [StVariable(error_constant(n), "WORD", f"ErrorID: {meaning}",
+                             f"16#{1 << bit:X}") for n, bit, meaning in flags
+                  if n in ERROR_FLAGS]
     blocks = [VarBlock("VAR_INPUT", "inputVars", False, tuple(inputs)),
               VarBlock("VAR_OUTPUT", "outputVars", False, tuple(outputs)),
               VarBlock("VAR", "localVars", False, tuple(states)),
               VarBlock("VAR_TEMP", "tempVars", False, tuple(temporaries)),
               VarBlock("VAR CONSTANT", "localVars", True, tuple(constants))]
-    return blocks, body
+    return with_initial_values(blocks, st_type), body
+
+
+def with_initial_values(blocks: list[VarBlock], st_type: StType) -> list[VarBlock]:
+    """Every variable of an elementary type with its initial value written out (0, FALSE),
+    so that no IDE's own default decides it; a function block instance has none."""
+    zero = {st_type.name: st_type.literal(0.0), "BOOL": "FALSE", "DWORD": "16#0",
+            "WORD": "16#0", "DINT": "0"}
+    return [replace(block, variables=tuple(
+        replace(v, initial=zero[v.type]) if v.initial is None and v.elements is None
+        and v.type in zero else v for v in block.variables)) for block in blocks]
 
 
 @lru_cache(maxsize=4)
@@ -352,7 +407,7 @@ def testbench(program: StepProgram, model: StepModel, config: Config, st_type: S
                    f"        ok := {_window_check(window)};", "    ELSE",
                    *(f"    {line}" for line in compare), "    END_IF;"]
     body = ["IF NOT done THEN",
-            f"    observer({call}, {RESET} := FALSE);",
+            f"    observer({ENABLE} := TRUE, {call}, {RESET} := FALSE);",
             *compare,
             "    IF NOT ok THEN",
             "        failures := failures + 1;",
@@ -369,7 +424,7 @@ def testbench(program: StepProgram, model: StepModel, config: Config, st_type: S
     blocks = [VarBlock("VAR_OUTPUT", "outputVars", False, tuple(outputs)),
               VarBlock("VAR", "localVars", False, tuple(local)),
               VarBlock("VAR CONSTANT", "localVars", True, tuple(constants + vectors))]
-    return blocks, body, bench_windows
+    return with_initial_values(blocks, st_type), body, bench_windows
 
 
 def window_notes(bench_windows: list[Window]) -> list[str]:
@@ -406,7 +461,7 @@ def _xml_type(type_text: str) -> dict:
         bounds, base = type_text[len("ARRAY["):].split("] OF ")
         lower, upper = bounds.split("..")
         return {"array": True, "lower": lower, "upper": upper, "base": base}
-    elementary = type_text in ("BOOL", "DWORD", "DINT", "REAL", "LREAL")
+    elementary = type_text in ("BOOL", "WORD", "DWORD", "DINT", "REAL", "LREAL")
     return {"array": False, "elementary": elementary, "name": type_text}
 
 
@@ -443,9 +498,9 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
     head = [st_comment(line) for line in head]
     fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
-                     notes=[f"Standard functions used: only SQRT, EXP, LN and ABS; "
-                            "non-finite inputs are detected as ABS(v) > the largest "
-                            f"{st_type.name} (IEEE 754 comparison)."])
+                     notes=["Standard functions used: only SQRT, EXP, LN and ABS; "
+                            "a non-finite input v is detected as v - v <> 0 (IEEE 754: "
+                            "NaN for NaN and both infinities)."])
     tb_text = render("estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
                      blocks=tb_blocks, body=tb_body, notes=[st_comment(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,

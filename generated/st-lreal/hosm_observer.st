@@ -4,223 +4,241 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest a7fd6e6ab52eed4d.
  * Regenerate with: generate --target st-lreal
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Standard functions used: only SQRT, EXP, LN and ABS; non-finite inputs are detected as ABS(v) > the largest LREAL (IEEE 754 comparison).
+ * Standard functions used: only SQRT, EXP, LN and ABS; a non-finite input v is detected as v - v <> 0 (IEEE 754: NaN for NaN and both infinities).
  *)
 FUNCTION_BLOCK hosm_observer
 VAR_INPUT
-    x : LREAL; (* piston stroke, m; declared range [0, 0.25] *)
-    p_r : LREAL; (* full-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
-    p_l : LREAL; (* rod-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
-    reset : BOOL; (* TRUE: initialise again from this call's inputs *)
+    Enable : BOOL := FALSE; (* TRUE: estimate on every call (a rising edge initialises from that call's inputs); FALSE: hold the outputs, Valid FALSE *)
+    x : LREAL := LREAL#0.0; (* piston stroke, m; declared range [0, 0.25] *)
+    p_r : LREAL := LREAL#0.0; (* full-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
+    p_l : LREAL := LREAL#0.0; (* rod-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
+    reset : BOOL := FALSE; (* TRUE: initialise again from this call's inputs *)
 END_VAR
 VAR_OUTPUT
-    force : LREAL; (* estimated external load force F, N *)
-    velocity : LREAL; (* estimated piston velocity, m/s *)
-    acceleration : LREAL; (* acceleration used for the load estimate, m/s^2 *)
-    friction : LREAL; (* friction force of this step (model driven by the velocity estimate), N *)
-    status : DWORD; (* STATUS_* bits, 0 for a clean step *)
+    Valid : BOOL := FALSE; (* TRUE: Enable, the step ran and no status bit makes the estimate invalid *)
+    Error : BOOL := FALSE; (* TRUE: Enable and this call's step was skipped (ErrorID says why); never with Valid *)
+    ErrorID : WORD := 16#0; (* ERROR_* code of Error, 0 without *)
+    force : LREAL := LREAL#0.0; (* estimated external load force F, N *)
+    velocity : LREAL := LREAL#0.0; (* estimated piston velocity, m/s *)
+    acceleration : LREAL := LREAL#0.0; (* acceleration used for the load estimate, m/s^2 *)
+    friction : LREAL := LREAL#0.0; (* friction force of this step (model driven by the velocity estimate), N *)
+    status : DWORD := 16#0; (* STATUS_* bits, 0 for a clean step *)
 END_VAR
 VAR
-    z1_hat : LREAL; (* estimate of d^0x/dt^0 *)
-    z2_hat : LREAL; (* estimate of d^1x/dt^1 *)
-    z3_hat : LREAL; (* estimate of d^2x/dt^2 *)
-    z4_hat : LREAL; (* estimate of d^3x/dt^3 *)
-    fr_f : LREAL; (* friction force (lagged), N *)
-    fr_z_prev : LREAL; (* presliding state z of the last step *)
-    fr_z_r : LREAL; (* z at the last motion reversal *)
-    fr_d : LREAL; (* direction of motion, -1, 0 or +1 *)
-    fr_p : LREAL; (* presliding coordinate s*(displacement since reversal) *)
-    force_bar_w1 : LREAL; (* force_bar filter input, 1 step(s) back *)
-    force_bar_w2 : LREAL; (* force_bar filter input, 2 step(s) back *)
-    force_bar_y1 : LREAL; (* force_bar filter output, 1 step(s) back *)
-    force_bar_y2 : LREAL; (* force_bar filter output, 2 step(s) back *)
+    z1_hat : LREAL := LREAL#0.0; (* estimate of d^0x/dt^0 *)
+    z2_hat : LREAL := LREAL#0.0; (* estimate of d^1x/dt^1 *)
+    z3_hat : LREAL := LREAL#0.0; (* estimate of d^2x/dt^2 *)
+    z4_hat : LREAL := LREAL#0.0; (* estimate of d^3x/dt^3 *)
+    fr_f : LREAL := LREAL#0.0; (* friction force (lagged), N *)
+    fr_z_prev : LREAL := LREAL#0.0; (* presliding state z of the last step *)
+    fr_z_r : LREAL := LREAL#0.0; (* z at the last motion reversal *)
+    fr_d : LREAL := LREAL#0.0; (* direction of motion, -1, 0 or +1 *)
+    fr_p : LREAL := LREAL#0.0; (* presliding coordinate s*(displacement since reversal) *)
+    force_bar_w1 : LREAL := LREAL#0.0; (* force_bar filter input, 1 step(s) back *)
+    force_bar_w2 : LREAL := LREAL#0.0; (* force_bar filter input, 2 step(s) back *)
+    force_bar_y1 : LREAL := LREAL#0.0; (* force_bar filter output, 1 step(s) back *)
+    force_bar_y2 : LREAL := LREAL#0.0; (* force_bar filter output, 2 step(s) back *)
     initialised : BOOL := FALSE; (* FALSE until the first call has initialised *)
 END_VAR
 VAR_TEMP
-    init_x : LREAL;
-    init_p_r : LREAL;
-    init_p_l : LREAL;
-    t0 : BOOL;
-    x_in : LREAL;
-    t1 : BOOL;
-    p_r_in : LREAL;
-    t2 : BOOL;
-    p_l_in : LREAL;
-    e : LREAL;
-    sg : LREAL;
-    t3 : LREAL;
-    t4 : LREAL;
-    t5 : LREAL;
-    inj1 : LREAL;
-    inj2 : LREAL;
-    inj3 : LREAL;
-    inj4 : LREAL;
-    u : LREAL;
-    fr_d_new : LREAL;
-    t6 : BOOL;
-    fr_z_r_new : LREAL;
-    fr_p_new : LREAL;
-    t7 : LREAL;
-    fr_z : LREAL;
-    fr_zdot : LREAL;
-    t8 : LREAL;
-    fr_S : LREAL;
-    force_bar_in : LREAL;
-    force_bar : LREAL;
-    b0 : LREAL;
-    b1 : LREAL;
-    b2 : LREAL;
+    init_x : LREAL := LREAL#0.0;
+    init_p_r : LREAL := LREAL#0.0;
+    init_p_l : LREAL := LREAL#0.0;
+    t0 : BOOL := FALSE;
+    x_in : LREAL := LREAL#0.0;
+    t1 : BOOL := FALSE;
+    p_r_in : LREAL := LREAL#0.0;
+    t2 : BOOL := FALSE;
+    p_l_in : LREAL := LREAL#0.0;
+    e : LREAL := LREAL#0.0;
+    sg : LREAL := LREAL#0.0;
+    t3 : LREAL := LREAL#0.0;
+    t4 : LREAL := LREAL#0.0;
+    t5 : LREAL := LREAL#0.0;
+    inj1 : LREAL := LREAL#0.0;
+    inj2 : LREAL := LREAL#0.0;
+    inj3 : LREAL := LREAL#0.0;
+    inj4 : LREAL := LREAL#0.0;
+    u : LREAL := LREAL#0.0;
+    fr_d_new : LREAL := LREAL#0.0;
+    t6 : BOOL := FALSE;
+    fr_z_r_new : LREAL := LREAL#0.0;
+    fr_p_new : LREAL := LREAL#0.0;
+    t7 : LREAL := LREAL#0.0;
+    fr_z : LREAL := LREAL#0.0;
+    fr_zdot : LREAL := LREAL#0.0;
+    t8 : LREAL := LREAL#0.0;
+    fr_S : LREAL := LREAL#0.0;
+    force_bar_in : LREAL := LREAL#0.0;
+    force_bar : LREAL := LREAL#0.0;
+    b0 : LREAL := LREAL#0.0;
+    b1 : LREAL := LREAL#0.0;
+    b2 : LREAL := LREAL#0.0;
 END_VAR
 VAR CONSTANT
     STATUS_INPUT_CLAMPED : DWORD := 16#1; (* an input was outside its declared range and was clamped to it *)
     STATUS_NON_FINITE_INPUT : DWORD := 16#4; (* an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
+    STATUS_INVALID : DWORD := 16#5; (* the status bits that clear Valid *)
+    ERROR_NON_FINITE_INPUT : WORD := 16#4; (* ErrorID: an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
 END_VAR
-IF reset OR NOT initialised THEN
-    IF (ABS(x) <= LREAL#1.7976931348623157E308) THEN
-        init_x := x;
-    ELSE
-        init_x := LREAL#0.0;
-    END_IF;
-    IF (ABS(p_r) <= LREAL#1.7976931348623157E308) THEN
-        init_p_r := p_r;
-    ELSE
-        init_p_r := LREAL#0.0;
-    END_IF;
-    IF (ABS(p_l) <= LREAL#1.7976931348623157E308) THEN
-        init_p_l := p_l;
-    ELSE
-        init_p_l := LREAL#0.0;
-    END_IF;
-    IF (init_x < LREAL#0.0) THEN
-        z1_hat := LREAL#0.0;
-    ELSIF (init_x > LREAL#0.25) THEN
-        z1_hat := LREAL#0.25;
-    ELSE
-        z1_hat := init_x;
-    END_IF;
-    z2_hat := LREAL#0.0;
-    z3_hat := LREAL#0.0;
-    z4_hat := LREAL#0.0;
-    fr_f := LREAL#0.0;
-    fr_z_prev := LREAL#0.0;
-    fr_z_r := LREAL#0.0;
-    fr_d := LREAL#0.0;
-    fr_p := LREAL#0.0;
-    force_bar_w1 := LREAL#0.0;
-    force_bar_w2 := LREAL#0.0;
-    force_bar_y1 := LREAL#0.0;
-    force_bar_y2 := LREAL#0.0;
-    force := LREAL#0.0;
-    velocity := LREAL#0.0;
-    acceleration := LREAL#0.0;
-    friction := LREAL#0.0;
-    initialised := TRUE;
-END_IF;
-IF (ABS(x) <= LREAL#1.7976931348623157E308) AND (ABS(p_r) <= LREAL#1.7976931348623157E308) AND (ABS(p_l) <= LREAL#1.7976931348623157E308) THEN
-    t0 := (x > LREAL#0.25);
-    IF (x < LREAL#0.0) THEN
-        x_in := LREAL#0.0;
-    ELSIF t0 THEN
-        x_in := LREAL#0.25;
-    ELSE
-        x_in := x;
-    END_IF;
-    t1 := (p_r > LREAL#25000000.0);
-    IF (p_r < LREAL#0.0) THEN
-        p_r_in := LREAL#0.0;
-    ELSIF t1 THEN
-        p_r_in := LREAL#25000000.0;
-    ELSE
-        p_r_in := p_r;
-    END_IF;
-    t2 := (p_l > LREAL#25000000.0);
-    IF (p_l < LREAL#0.0) THEN
-        p_l_in := LREAL#0.0;
-    ELSIF t2 THEN
-        p_l_in := LREAL#25000000.0;
-    ELSE
-        p_l_in := p_l;
-    END_IF;
-    e := x_in - z1_hat;
-    IF (e > LREAL#0.0) THEN
-        sg := LREAL#1.0;
-    ELSIF (e < LREAL#0.0) THEN
-        sg := (-LREAL#1.0);
-    ELSE
-        sg := LREAL#0.0;
-    END_IF;
-    t3 := SQRT(ABS(e));
-    t4 := SQRT(t3);
-    t5 := sg*t3;
-    inj1 := LREAL#23.283174418356154*t4*t5;
-    inj2 := LREAL#203.16889525712344*t5;
-    inj3 := LREAL#787.4871214100756*sg*t4;
-    inj4 := LREAL#1144.0*sg;
-    u := -LREAL#0.0007604999999999999*p_l_in + LREAL#0.0013*p_r_in;
-    IF (z2_hat <> LREAL#0.0) THEN
-        IF (z2_hat > LREAL#0.0) THEN
-            fr_d_new := LREAL#1.0;
-        ELSIF (z2_hat < LREAL#0.0) THEN
-            fr_d_new := (-LREAL#1.0);
-        ELSE
-            fr_d_new := LREAL#0.0;
-        END_IF;
-    ELSE
-        fr_d_new := fr_d;
-    END_IF;
-    t6 := (fr_d <> fr_d_new);
-    IF t6 THEN
-        fr_z_r_new := fr_z_prev;
-    ELSE
-        fr_z_r_new := fr_z_r;
-    END_IF;
-    IF t6 THEN
-        b0 := LREAL#0.0;
-    ELSE
-        b0 := fr_p;
-    END_IF;
-    fr_p_new := b0 + LREAL#0.075*z2_hat;
-    t7 := ABS(fr_p_new);
-    IF (t7 <= LREAL#0.0) THEN
-        b1 := LREAL#0.0;
-    ELSIF (t7 >= LREAL#1.0) THEN
-        b1 := LREAL#1.0;
-    ELSE
-        b1 := t7*(LREAL#1.0 - LN(t7));
-    END_IF;
-    fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
-    fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
-    t8 := ABS(z2_hat);
-    IF (t8 > LREAL#0.09599999999999999) THEN
-        b2 := LREAL#0.029744512098872956;
-    ELSE
-        b2 := t8*SQRT(t8);
-    END_IF;
-    fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
-    force_bar_in := -fr_f + u - LREAL#1.7*z3_hat;
-    force_bar := LREAL#0.0035006462243116765*force_bar_in - LREAL#0.0028086193474270438*force_bar_w1 + LREAL#0.001430309809760777*force_bar_w2 + LREAL#1.9338326770314493*force_bar_y1 - LREAL#0.9359550137180949*force_bar_y2;
-    force := force_bar;
-    velocity := z2_hat;
-    acceleration := z3_hat;
-    friction := fr_f;
-    status := 16#0;
-    IF (t0 OR t1 OR t2 OR (p_l < LREAL#0.0) OR (p_r < LREAL#0.0) OR (x < LREAL#0.0)) THEN
-        status := status OR STATUS_INPUT_CLAMPED;
-    END_IF;
-    z1_hat := LREAL#0.0005*inj1 + z1_hat + LREAL#0.0005*z2_hat;
-    fr_f := LREAL#0.1*fr_S*fr_z + LREAL#0.9*fr_f + LREAL#0.30000000000000004*fr_zdot + LREAL#35.0*z2_hat;
-    fr_z_prev := fr_z;
-    fr_z_r := fr_z_r_new;
-    fr_d := fr_d_new;
-    fr_p := fr_p_new;
-    force_bar_w2 := force_bar_w1;
-    force_bar_y2 := force_bar_y1;
-    z2_hat := LREAL#0.0005*inj2 + z2_hat + LREAL#0.0005*z3_hat;
-    force_bar_w1 := force_bar_in;
-    force_bar_y1 := force_bar;
-    z3_hat := LREAL#0.0005*inj3 + z3_hat + LREAL#0.0005*z4_hat;
-    z4_hat := LREAL#0.0005*inj4 + z4_hat;
+IF NOT Enable THEN
+    initialised := FALSE; (* the next call with Enable TRUE initialises *)
+    Valid := FALSE;
+    Error := FALSE;
+    ErrorID := 16#0;
 ELSE
-    status := STATUS_NON_FINITE_INPUT;
+    IF reset OR NOT initialised THEN
+        IF ((x - x) = LREAL#0.0) THEN
+            init_x := x;
+        ELSE
+            init_x := LREAL#0.0;
+        END_IF;
+        IF ((p_r - p_r) = LREAL#0.0) THEN
+            init_p_r := p_r;
+        ELSE
+            init_p_r := LREAL#0.0;
+        END_IF;
+        IF ((p_l - p_l) = LREAL#0.0) THEN
+            init_p_l := p_l;
+        ELSE
+            init_p_l := LREAL#0.0;
+        END_IF;
+        IF (init_x < LREAL#0.0) THEN
+            z1_hat := LREAL#0.0;
+        ELSIF (init_x > LREAL#0.25) THEN
+            z1_hat := LREAL#0.25;
+        ELSE
+            z1_hat := init_x;
+        END_IF;
+        z2_hat := LREAL#0.0;
+        z3_hat := LREAL#0.0;
+        z4_hat := LREAL#0.0;
+        fr_f := LREAL#0.0;
+        fr_z_prev := LREAL#0.0;
+        fr_z_r := LREAL#0.0;
+        fr_d := LREAL#0.0;
+        fr_p := LREAL#0.0;
+        force_bar_w1 := LREAL#0.0;
+        force_bar_w2 := LREAL#0.0;
+        force_bar_y1 := LREAL#0.0;
+        force_bar_y2 := LREAL#0.0;
+        force := LREAL#0.0;
+        velocity := LREAL#0.0;
+        acceleration := LREAL#0.0;
+        friction := LREAL#0.0;
+        initialised := TRUE;
+    END_IF;
+    IF ((x - x) = LREAL#0.0) AND ((p_r - p_r) = LREAL#0.0) AND ((p_l - p_l) = LREAL#0.0) THEN
+        t0 := (x > LREAL#0.25);
+        IF (x < LREAL#0.0) THEN
+            x_in := LREAL#0.0;
+        ELSIF t0 THEN
+            x_in := LREAL#0.25;
+        ELSE
+            x_in := x;
+        END_IF;
+        t1 := (p_r > LREAL#25000000.0);
+        IF (p_r < LREAL#0.0) THEN
+            p_r_in := LREAL#0.0;
+        ELSIF t1 THEN
+            p_r_in := LREAL#25000000.0;
+        ELSE
+            p_r_in := p_r;
+        END_IF;
+        t2 := (p_l > LREAL#25000000.0);
+        IF (p_l < LREAL#0.0) THEN
+            p_l_in := LREAL#0.0;
+        ELSIF t2 THEN
+            p_l_in := LREAL#25000000.0;
+        ELSE
+            p_l_in := p_l;
+        END_IF;
+        e := x_in - z1_hat;
+        IF (e > LREAL#0.0) THEN
+            sg := LREAL#1.0;
+        ELSIF (e < LREAL#0.0) THEN
+            sg := (-LREAL#1.0);
+        ELSE
+            sg := LREAL#0.0;
+        END_IF;
+        t3 := SQRT(ABS(e));
+        t4 := SQRT(t3);
+        t5 := sg*t3;
+        inj1 := LREAL#23.283174418356154*t4*t5;
+        inj2 := LREAL#203.16889525712344*t5;
+        inj3 := LREAL#787.4871214100756*sg*t4;
+        inj4 := LREAL#1144.0*sg;
+        u := -LREAL#0.0007604999999999999*p_l_in + LREAL#0.0013*p_r_in;
+        IF (z2_hat <> LREAL#0.0) THEN
+            IF (z2_hat > LREAL#0.0) THEN
+                fr_d_new := LREAL#1.0;
+            ELSIF (z2_hat < LREAL#0.0) THEN
+                fr_d_new := (-LREAL#1.0);
+            ELSE
+                fr_d_new := LREAL#0.0;
+            END_IF;
+        ELSE
+            fr_d_new := fr_d;
+        END_IF;
+        t6 := (fr_d <> fr_d_new);
+        IF t6 THEN
+            fr_z_r_new := fr_z_prev;
+        ELSE
+            fr_z_r_new := fr_z_r;
+        END_IF;
+        IF t6 THEN
+            b0 := LREAL#0.0;
+        ELSE
+            b0 := fr_p;
+        END_IF;
+        fr_p_new := b0 + LREAL#0.075*z2_hat;
+        t7 := ABS(fr_p_new);
+        IF (t7 <= LREAL#0.0) THEN
+            b1 := LREAL#0.0;
+        ELSIF (t7 >= LREAL#1.0) THEN
+            b1 := LREAL#1.0;
+        ELSE
+            b1 := t7*(LREAL#1.0 - LN(t7));
+        END_IF;
+        fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
+        fr_zdot := LREAL#2000.0*fr_z - LREAL#2000.0*fr_z_prev;
+        t8 := ABS(z2_hat);
+        IF (t8 > LREAL#0.09599999999999999) THEN
+            b2 := LREAL#0.029744512098872956;
+        ELSE
+            b2 := t8*SQRT(t8);
+        END_IF;
+        fr_S := LREAL#135.0 + LREAL#225.0*EXP(-LREAL#2151.657414559676*b2);
+        force_bar_in := -fr_f + u - LREAL#1.7*z3_hat;
+        force_bar := LREAL#0.0035006462243116765*force_bar_in - LREAL#0.0028086193474270438*force_bar_w1 + LREAL#0.001430309809760777*force_bar_w2 + LREAL#1.9338326770314493*force_bar_y1 - LREAL#0.9359550137180949*force_bar_y2;
+        force := force_bar;
+        velocity := z2_hat;
+        acceleration := z3_hat;
+        friction := fr_f;
+        status := 16#0;
+        IF (t0 OR t1 OR t2 OR (p_l < LREAL#0.0) OR (p_r < LREAL#0.0) OR (x < LREAL#0.0)) THEN
+            status := status OR STATUS_INPUT_CLAMPED;
+        END_IF;
+        z1_hat := LREAL#0.0005*inj1 + z1_hat + LREAL#0.0005*z2_hat;
+        fr_f := LREAL#0.1*fr_S*fr_z + LREAL#0.9*fr_f + LREAL#0.30000000000000004*fr_zdot + LREAL#35.0*z2_hat;
+        fr_z_prev := fr_z;
+        fr_z_r := fr_z_r_new;
+        fr_d := fr_d_new;
+        fr_p := fr_p_new;
+        force_bar_w2 := force_bar_w1;
+        force_bar_y2 := force_bar_y1;
+        z2_hat := LREAL#0.0005*inj2 + z2_hat + LREAL#0.0005*z3_hat;
+        force_bar_w1 := force_bar_in;
+        force_bar_y1 := force_bar;
+        z3_hat := LREAL#0.0005*inj3 + z3_hat + LREAL#0.0005*z4_hat;
+        z4_hat := LREAL#0.0005*inj4 + z4_hat;
+        Error := FALSE;
+        ErrorID := 16#0;
+    ELSE
+        status := STATUS_NON_FINITE_INPUT;
+        Error := TRUE;
+        ErrorID := ERROR_NON_FINITE_INPUT;
+    END_IF;
+    Valid := NOT Error AND ((status AND STATUS_INVALID) = 16#0);
 END_IF;
 END_FUNCTION_BLOCK

@@ -21,7 +21,7 @@ END_VAR
 VAR
     observer : sta_observer; (* the block under test *)
     k : DINT := 1; (* the next sample *)
-    ok : BOOL; (* this sample within tolerance *)
+    ok : BOOL := FALSE; (* this sample within tolerance *)
 END_VAR
 VAR CONSTANT
     N_SAMPLES : DINT := 2000; (* samples replayed, one per call *)
@@ -2051,7 +2051,7 @@ VAR CONSTANT
     ];
 END_VAR
 IF NOT done THEN
-    observer(x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
+    observer(Enable := TRUE, x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
     ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= ABS_TOL_FORCE + REL_TOL_FORCE * ABS(EXPECTED_FORCE[k])) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= ABS_TOL_VELOCITY + REL_TOL_VELOCITY * ABS(EXPECTED_VELOCITY[k])) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= ABS_TOL_ACCELERATION + REL_TOL_ACCELERATION * ABS(EXPECTED_ACCELERATION[k])) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= ABS_TOL_FRICTION + REL_TOL_FRICTION * ABS(EXPECTED_FRICTION[k])) AND (observer.status = EXPECTED_STATUS[k]);
     IF NOT ok THEN
         failures := failures + 1;

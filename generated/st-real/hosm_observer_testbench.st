@@ -27,7 +27,7 @@ END_VAR
 VAR
     observer : hosm_observer; (* the block under test *)
     k : DINT := 1; (* the next sample *)
-    ok : BOOL; (* this sample within tolerance *)
+    ok : BOOL := FALSE; (* this sample within tolerance *)
 END_VAR
 VAR CONSTANT
     N_SAMPLES : DINT := 2000; (* samples replayed, one per call *)
@@ -2058,7 +2058,7 @@ VAR CONSTANT
     ];
 END_VAR
 IF NOT done THEN
-    observer(x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
+    observer(Enable := TRUE, x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
     IF k <= TIGHT_LAST THEN
         ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
     ELSE

@@ -4,203 +4,221 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest a7fd6e6ab52eed4d.
  * Regenerate with: generate --target st-real
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Standard functions used: only SQRT, EXP, LN and ABS; non-finite inputs are detected as ABS(v) > the largest REAL (IEEE 754 comparison).
+ * Standard functions used: only SQRT, EXP, LN and ABS; a non-finite input v is detected as v - v <> 0 (IEEE 754: NaN for NaN and both infinities).
  *)
 FUNCTION_BLOCK sta_observer
 VAR_INPUT
-    x : REAL; (* piston stroke, m; declared range [0, 0.25] *)
-    p_r : REAL; (* full-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
-    p_l : REAL; (* rod-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
-    reset : BOOL; (* TRUE: initialise again from this call's inputs *)
+    Enable : BOOL := FALSE; (* TRUE: estimate on every call (a rising edge initialises from that call's inputs); FALSE: hold the outputs, Valid FALSE *)
+    x : REAL := REAL#0.0; (* piston stroke, m; declared range [0, 0.25] *)
+    p_r : REAL := REAL#0.0; (* full-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
+    p_l : REAL := REAL#0.0; (* rod-side chamber pressure, Pa; declared range [0, 2.5e+07] *)
+    reset : BOOL := FALSE; (* TRUE: initialise again from this call's inputs *)
 END_VAR
 VAR_OUTPUT
-    force : REAL; (* estimated external load force F, N *)
-    velocity : REAL; (* estimated piston velocity, m/s *)
-    acceleration : REAL; (* acceleration used for the load estimate, m/s^2 *)
-    friction : REAL; (* friction force of this step (model driven by the velocity estimate), N *)
-    status : DWORD; (* STATUS_* bits, 0 for a clean step *)
+    Valid : BOOL := FALSE; (* TRUE: Enable, the step ran and no status bit makes the estimate invalid *)
+    Error : BOOL := FALSE; (* TRUE: Enable and this call's step was skipped (ErrorID says why); never with Valid *)
+    ErrorID : WORD := 16#0; (* ERROR_* code of Error, 0 without *)
+    force : REAL := REAL#0.0; (* estimated external load force F, N *)
+    velocity : REAL := REAL#0.0; (* estimated piston velocity, m/s *)
+    acceleration : REAL := REAL#0.0; (* acceleration used for the load estimate, m/s^2 *)
+    friction : REAL := REAL#0.0; (* friction force of this step (model driven by the velocity estimate), N *)
+    status : DWORD := 16#0; (* STATUS_* bits, 0 for a clean step *)
 END_VAR
 VAR
-    x1_hat : REAL; (* position estimate, m *)
-    x2_hat : REAL; (* velocity estimate, m/s *)
-    fr_f : REAL; (* friction force (lagged), N *)
-    fr_z_prev : REAL; (* presliding state z of the last step *)
-    fr_z_r : REAL; (* z at the last motion reversal *)
-    fr_d : REAL; (* direction of motion, -1, 0 or +1 *)
-    fr_p : REAL; (* presliding coordinate s*(displacement since reversal) *)
-    chi_bar_w1 : REAL; (* chi_bar filter input, 1 step(s) back *)
-    chi_bar_w2 : REAL; (* chi_bar filter input, 2 step(s) back *)
-    chi_bar_y1 : REAL; (* chi_bar filter output, 1 step(s) back *)
-    chi_bar_y2 : REAL; (* chi_bar filter output, 2 step(s) back *)
+    x1_hat : REAL := REAL#0.0; (* position estimate, m *)
+    x2_hat : REAL := REAL#0.0; (* velocity estimate, m/s *)
+    fr_f : REAL := REAL#0.0; (* friction force (lagged), N *)
+    fr_z_prev : REAL := REAL#0.0; (* presliding state z of the last step *)
+    fr_z_r : REAL := REAL#0.0; (* z at the last motion reversal *)
+    fr_d : REAL := REAL#0.0; (* direction of motion, -1, 0 or +1 *)
+    fr_p : REAL := REAL#0.0; (* presliding coordinate s*(displacement since reversal) *)
+    chi_bar_w1 : REAL := REAL#0.0; (* chi_bar filter input, 1 step(s) back *)
+    chi_bar_w2 : REAL := REAL#0.0; (* chi_bar filter input, 2 step(s) back *)
+    chi_bar_y1 : REAL := REAL#0.0; (* chi_bar filter output, 1 step(s) back *)
+    chi_bar_y2 : REAL := REAL#0.0; (* chi_bar filter output, 2 step(s) back *)
     initialised : BOOL := FALSE; (* FALSE until the first call has initialised *)
 END_VAR
 VAR_TEMP
-    init_x : REAL;
-    init_p_r : REAL;
-    init_p_l : REAL;
-    t0 : BOOL;
-    x_in : REAL;
-    t1 : BOOL;
-    p_r_in : REAL;
-    t2 : BOOL;
-    p_l_in : REAL;
-    e : REAL;
-    sg : REAL;
-    u : REAL;
-    fr_d_new : REAL;
-    t3 : BOOL;
-    fr_z_r_new : REAL;
-    fr_p_new : REAL;
-    t4 : REAL;
-    fr_z : REAL;
-    fr_zdot : REAL;
-    t5 : REAL;
-    fr_S : REAL;
-    chi_bar_in : REAL;
-    chi_bar : REAL;
-    b0 : REAL;
-    b1 : REAL;
-    b2 : REAL;
+    init_x : REAL := REAL#0.0;
+    init_p_r : REAL := REAL#0.0;
+    init_p_l : REAL := REAL#0.0;
+    t0 : BOOL := FALSE;
+    x_in : REAL := REAL#0.0;
+    t1 : BOOL := FALSE;
+    p_r_in : REAL := REAL#0.0;
+    t2 : BOOL := FALSE;
+    p_l_in : REAL := REAL#0.0;
+    e : REAL := REAL#0.0;
+    sg : REAL := REAL#0.0;
+    u : REAL := REAL#0.0;
+    fr_d_new : REAL := REAL#0.0;
+    t3 : BOOL := FALSE;
+    fr_z_r_new : REAL := REAL#0.0;
+    fr_p_new : REAL := REAL#0.0;
+    t4 : REAL := REAL#0.0;
+    fr_z : REAL := REAL#0.0;
+    fr_zdot : REAL := REAL#0.0;
+    t5 : REAL := REAL#0.0;
+    fr_S : REAL := REAL#0.0;
+    chi_bar_in : REAL := REAL#0.0;
+    chi_bar : REAL := REAL#0.0;
+    b0 : REAL := REAL#0.0;
+    b1 : REAL := REAL#0.0;
+    b2 : REAL := REAL#0.0;
 END_VAR
 VAR CONSTANT
     STATUS_INPUT_CLAMPED : DWORD := 16#1; (* an input was outside its declared range and was clamped to it *)
     STATUS_NON_FINITE_INPUT : DWORD := 16#4; (* an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
+    STATUS_INVALID : DWORD := 16#5; (* the status bits that clear Valid *)
+    ERROR_NON_FINITE_INPUT : WORD := 16#4; (* ErrorID: an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated *)
 END_VAR
-IF reset OR NOT initialised THEN
-    IF (ABS(x) <= REAL#3.4028234E38) THEN
-        init_x := x;
-    ELSE
-        init_x := REAL#0.0;
-    END_IF;
-    IF (ABS(p_r) <= REAL#3.4028234E38) THEN
-        init_p_r := p_r;
-    ELSE
-        init_p_r := REAL#0.0;
-    END_IF;
-    IF (ABS(p_l) <= REAL#3.4028234E38) THEN
-        init_p_l := p_l;
-    ELSE
-        init_p_l := REAL#0.0;
-    END_IF;
-    IF (init_x < REAL#0.0) THEN
-        x1_hat := REAL#0.0;
-    ELSIF (init_x > REAL#0.25) THEN
-        x1_hat := REAL#0.25;
-    ELSE
-        x1_hat := init_x;
-    END_IF;
-    x2_hat := REAL#0.0;
-    fr_f := REAL#0.0;
-    fr_z_prev := REAL#0.0;
-    fr_z_r := REAL#0.0;
-    fr_d := REAL#0.0;
-    fr_p := REAL#0.0;
-    chi_bar_w1 := REAL#0.0;
-    chi_bar_w2 := REAL#0.0;
-    chi_bar_y1 := REAL#0.0;
-    chi_bar_y2 := REAL#0.0;
-    force := REAL#0.0;
-    velocity := REAL#0.0;
-    acceleration := REAL#0.0;
-    friction := REAL#0.0;
-    initialised := TRUE;
-END_IF;
-IF (ABS(x) <= REAL#3.4028234E38) AND (ABS(p_r) <= REAL#3.4028234E38) AND (ABS(p_l) <= REAL#3.4028234E38) THEN
-    t0 := (x > REAL#0.25);
-    IF (x < REAL#0.0) THEN
-        x_in := REAL#0.0;
-    ELSIF t0 THEN
-        x_in := REAL#0.25;
-    ELSE
-        x_in := x;
-    END_IF;
-    t1 := (p_r > REAL#25000000.0);
-    IF (p_r < REAL#0.0) THEN
-        p_r_in := REAL#0.0;
-    ELSIF t1 THEN
-        p_r_in := REAL#25000000.0;
-    ELSE
-        p_r_in := p_r;
-    END_IF;
-    t2 := (p_l > REAL#25000000.0);
-    IF (p_l < REAL#0.0) THEN
-        p_l_in := REAL#0.0;
-    ELSIF t2 THEN
-        p_l_in := REAL#25000000.0;
-    ELSE
-        p_l_in := p_l;
-    END_IF;
-    e := -x1_hat + x_in;
-    IF (e > REAL#0.0) THEN
-        sg := REAL#1.0;
-    ELSIF (e < REAL#0.0) THEN
-        sg := (-REAL#1.0);
-    ELSE
-        sg := REAL#0.0;
-    END_IF;
-    u := -REAL#0.0007605*p_l_in + REAL#0.0013*p_r_in;
-    IF (x2_hat <> REAL#0.0) THEN
-        IF (x2_hat > REAL#0.0) THEN
-            fr_d_new := REAL#1.0;
-        ELSIF (x2_hat < REAL#0.0) THEN
-            fr_d_new := (-REAL#1.0);
-        ELSE
-            fr_d_new := REAL#0.0;
-        END_IF;
-    ELSE
-        fr_d_new := fr_d;
-    END_IF;
-    t3 := (fr_d <> fr_d_new);
-    IF t3 THEN
-        fr_z_r_new := fr_z_prev;
-    ELSE
-        fr_z_r_new := fr_z_r;
-    END_IF;
-    IF t3 THEN
-        b0 := REAL#0.0;
-    ELSE
-        b0 := fr_p;
-    END_IF;
-    fr_p_new := b0 + REAL#0.075*x2_hat;
-    t4 := ABS(fr_p_new);
-    IF (t4 <= REAL#0.0) THEN
-        b1 := REAL#0.0;
-    ELSIF (t4 >= REAL#1.0) THEN
-        b1 := REAL#1.0;
-    ELSE
-        b1 := t4*(REAL#1.0 - LN(t4));
-    END_IF;
-    fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
-    fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t5 := ABS(x2_hat);
-    IF (t5 > REAL#0.096) THEN
-        b2 := REAL#0.029744511;
-    ELSE
-        b2 := t5*SQRT(t5);
-    END_IF;
-    fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
-    chi_bar_in := REAL#3.41*sg;
-    chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
-    force := -REAL#1.7*chi_bar - fr_f + u;
-    velocity := x2_hat;
-    acceleration := chi_bar;
-    friction := fr_f;
-    status := 16#0;
-    IF (t0 OR t1 OR t2 OR (p_l < REAL#0.0) OR (p_r < REAL#0.0) OR (x < REAL#0.0)) THEN
-        status := status OR STATUS_INPUT_CLAMPED;
-    END_IF;
-    x1_hat := REAL#0.0018724712*sg*SQRT(ABS(e)) + x1_hat + REAL#0.0005*x2_hat;
-    fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
-    fr_z_prev := fr_z;
-    fr_z_r := fr_z_r_new;
-    fr_d := fr_d_new;
-    fr_p := fr_p_new;
-    chi_bar_w2 := chi_bar_w1;
-    chi_bar_y2 := chi_bar_y1;
-    x2_hat := REAL#0.001705*sg + x2_hat;
-    chi_bar_w1 := chi_bar_in;
-    chi_bar_y1 := chi_bar;
+IF NOT Enable THEN
+    initialised := FALSE; (* the next call with Enable TRUE initialises *)
+    Valid := FALSE;
+    Error := FALSE;
+    ErrorID := 16#0;
 ELSE
-    status := STATUS_NON_FINITE_INPUT;
+    IF reset OR NOT initialised THEN
+        IF ((x - x) = REAL#0.0) THEN
+            init_x := x;
+        ELSE
+            init_x := REAL#0.0;
+        END_IF;
+        IF ((p_r - p_r) = REAL#0.0) THEN
+            init_p_r := p_r;
+        ELSE
+            init_p_r := REAL#0.0;
+        END_IF;
+        IF ((p_l - p_l) = REAL#0.0) THEN
+            init_p_l := p_l;
+        ELSE
+            init_p_l := REAL#0.0;
+        END_IF;
+        IF (init_x < REAL#0.0) THEN
+            x1_hat := REAL#0.0;
+        ELSIF (init_x > REAL#0.25) THEN
+            x1_hat := REAL#0.25;
+        ELSE
+            x1_hat := init_x;
+        END_IF;
+        x2_hat := REAL#0.0;
+        fr_f := REAL#0.0;
+        fr_z_prev := REAL#0.0;
+        fr_z_r := REAL#0.0;
+        fr_d := REAL#0.0;
+        fr_p := REAL#0.0;
+        chi_bar_w1 := REAL#0.0;
+        chi_bar_w2 := REAL#0.0;
+        chi_bar_y1 := REAL#0.0;
+        chi_bar_y2 := REAL#0.0;
+        force := REAL#0.0;
+        velocity := REAL#0.0;
+        acceleration := REAL#0.0;
+        friction := REAL#0.0;
+        initialised := TRUE;
+    END_IF;
+    IF ((x - x) = REAL#0.0) AND ((p_r - p_r) = REAL#0.0) AND ((p_l - p_l) = REAL#0.0) THEN
+        t0 := (x > REAL#0.25);
+        IF (x < REAL#0.0) THEN
+            x_in := REAL#0.0;
+        ELSIF t0 THEN
+            x_in := REAL#0.25;
+        ELSE
+            x_in := x;
+        END_IF;
+        t1 := (p_r > REAL#25000000.0);
+        IF (p_r < REAL#0.0) THEN
+            p_r_in := REAL#0.0;
+        ELSIF t1 THEN
+            p_r_in := REAL#25000000.0;
+        ELSE
+            p_r_in := p_r;
+        END_IF;
+        t2 := (p_l > REAL#25000000.0);
+        IF (p_l < REAL#0.0) THEN
+            p_l_in := REAL#0.0;
+        ELSIF t2 THEN
+            p_l_in := REAL#25000000.0;
+        ELSE
+            p_l_in := p_l;
+        END_IF;
+        e := -x1_hat + x_in;
+        IF (e > REAL#0.0) THEN
+            sg := REAL#1.0;
+        ELSIF (e < REAL#0.0) THEN
+            sg := (-REAL#1.0);
+        ELSE
+            sg := REAL#0.0;
+        END_IF;
+        u := -REAL#0.0007605*p_l_in + REAL#0.0013*p_r_in;
+        IF (x2_hat <> REAL#0.0) THEN
+            IF (x2_hat > REAL#0.0) THEN
+                fr_d_new := REAL#1.0;
+            ELSIF (x2_hat < REAL#0.0) THEN
+                fr_d_new := (-REAL#1.0);
+            ELSE
+                fr_d_new := REAL#0.0;
+            END_IF;
+        ELSE
+            fr_d_new := fr_d;
+        END_IF;
+        t3 := (fr_d <> fr_d_new);
+        IF t3 THEN
+            fr_z_r_new := fr_z_prev;
+        ELSE
+            fr_z_r_new := fr_z_r;
+        END_IF;
+        IF t3 THEN
+            b0 := REAL#0.0;
+        ELSE
+            b0 := fr_p;
+        END_IF;
+        fr_p_new := b0 + REAL#0.075*x2_hat;
+        t4 := ABS(fr_p_new);
+        IF (t4 <= REAL#0.0) THEN
+            b1 := REAL#0.0;
+        ELSIF (t4 >= REAL#1.0) THEN
+            b1 := REAL#1.0;
+        ELSE
+            b1 := t4*(REAL#1.0 - LN(t4));
+        END_IF;
+        fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
+        fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
+        t5 := ABS(x2_hat);
+        IF (t5 > REAL#0.096) THEN
+            b2 := REAL#0.029744511;
+        ELSE
+            b2 := t5*SQRT(t5);
+        END_IF;
+        fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
+        chi_bar_in := REAL#3.41*sg;
+        chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
+        force := -REAL#1.7*chi_bar - fr_f + u;
+        velocity := x2_hat;
+        acceleration := chi_bar;
+        friction := fr_f;
+        status := 16#0;
+        IF (t0 OR t1 OR t2 OR (p_l < REAL#0.0) OR (p_r < REAL#0.0) OR (x < REAL#0.0)) THEN
+            status := status OR STATUS_INPUT_CLAMPED;
+        END_IF;
+        x1_hat := REAL#0.0018724712*sg*SQRT(ABS(e)) + x1_hat + REAL#0.0005*x2_hat;
+        fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
+        fr_z_prev := fr_z;
+        fr_z_r := fr_z_r_new;
+        fr_d := fr_d_new;
+        fr_p := fr_p_new;
+        chi_bar_w2 := chi_bar_w1;
+        chi_bar_y2 := chi_bar_y1;
+        x2_hat := REAL#0.001705*sg + x2_hat;
+        chi_bar_w1 := chi_bar_in;
+        chi_bar_y1 := chi_bar;
+        Error := FALSE;
+        ErrorID := 16#0;
+    ELSE
+        status := STATUS_NON_FINITE_INPUT;
+        Error := TRUE;
+        ErrorID := ERROR_NON_FINITE_INPUT;
+    END_IF;
+    Valid := NOT Error AND ((status AND STATUS_INVALID) = 16#0);
 END_IF;
 END_FUNCTION_BLOCK

@@ -20,88 +20,128 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
       <pou name="sta_observer" pouType="functionBlock">
         <interface>
           <inputVars>
+            <variable name="Enable">
+              <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
+              <documentation><xhtml:p>TRUE: estimate on every call (a rising edge initialises from that call&#39;s inputs); FALSE: hold the outputs, Valid FALSE</xhtml:p></documentation>
+            </variable>
             <variable name="x">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>piston stroke, m; declared range [0, 0.25]</xhtml:p></documentation>
             </variable>
             <variable name="p_r">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>full-side chamber pressure, Pa; declared range [0, 2.5e+07]</xhtml:p></documentation>
             </variable>
             <variable name="p_l">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>rod-side chamber pressure, Pa; declared range [0, 2.5e+07]</xhtml:p></documentation>
             </variable>
             <variable name="reset">
               <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
               <documentation><xhtml:p>TRUE: initialise again from this call&#39;s inputs</xhtml:p></documentation>
             </variable>
           </inputVars>
           <outputVars>
+            <variable name="Valid">
+              <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
+              <documentation><xhtml:p>TRUE: Enable, the step ran and no status bit makes the estimate invalid</xhtml:p></documentation>
+            </variable>
+            <variable name="Error">
+              <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
+              <documentation><xhtml:p>TRUE: Enable and this call&#39;s step was skipped (ErrorID says why); never with Valid</xhtml:p></documentation>
+            </variable>
+            <variable name="ErrorID">
+              <type><WORD/></type>
+              <initialValue><simpleValue value="16#0"/></initialValue>
+              <documentation><xhtml:p>ERROR_* code of Error, 0 without</xhtml:p></documentation>
+            </variable>
             <variable name="force">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>estimated external load force F, N</xhtml:p></documentation>
             </variable>
             <variable name="velocity">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>estimated piston velocity, m/s</xhtml:p></documentation>
             </variable>
             <variable name="acceleration">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>acceleration used for the load estimate, m/s^2</xhtml:p></documentation>
             </variable>
             <variable name="friction">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>friction force of this step (model driven by the velocity estimate), N</xhtml:p></documentation>
             </variable>
             <variable name="status">
               <type><DWORD/></type>
+              <initialValue><simpleValue value="16#0"/></initialValue>
               <documentation><xhtml:p>STATUS_* bits, 0 for a clean step</xhtml:p></documentation>
             </variable>
           </outputVars>
           <localVars>
             <variable name="x1_hat">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>position estimate, m</xhtml:p></documentation>
             </variable>
             <variable name="x2_hat">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>velocity estimate, m/s</xhtml:p></documentation>
             </variable>
             <variable name="fr_f">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>friction force (lagged), N</xhtml:p></documentation>
             </variable>
             <variable name="fr_z_prev">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>presliding state z of the last step</xhtml:p></documentation>
             </variable>
             <variable name="fr_z_r">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>z at the last motion reversal</xhtml:p></documentation>
             </variable>
             <variable name="fr_d">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>direction of motion, -1, 0 or +1</xhtml:p></documentation>
             </variable>
             <variable name="fr_p">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>presliding coordinate s*(displacement since reversal)</xhtml:p></documentation>
             </variable>
             <variable name="chi_bar_w1">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>chi_bar filter input, 1 step(s) back</xhtml:p></documentation>
             </variable>
             <variable name="chi_bar_w2">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>chi_bar filter input, 2 step(s) back</xhtml:p></documentation>
             </variable>
             <variable name="chi_bar_y1">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>chi_bar filter output, 1 step(s) back</xhtml:p></documentation>
             </variable>
             <variable name="chi_bar_y2">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
               <documentation><xhtml:p>chi_bar filter output, 2 step(s) back</xhtml:p></documentation>
             </variable>
             <variable name="initialised">
@@ -113,81 +153,107 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
           <tempVars>
             <variable name="init_x">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="init_p_r">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="init_p_l">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="t0">
               <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="x_in">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="t1">
               <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="p_r_in">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="t2">
               <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="p_l_in">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="e">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="sg">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="u">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_d_new">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="t3">
               <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="fr_z_r_new">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_p_new">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="t4">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_z">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_zdot">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="t5">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_S">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="chi_bar_in">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="chi_bar">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="b0">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="b1">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
             <variable name="b2">
               <type><REAL/></type>
+              <initialValue><simpleValue value="REAL#0.0"/></initialValue>
             </variable>
           </tempVars>
           <localVars constant="true">
@@ -201,145 +267,167 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
               <initialValue><simpleValue value="16#4"/></initialValue>
               <documentation><xhtml:p>an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated</xhtml:p></documentation>
             </variable>
+            <variable name="STATUS_INVALID">
+              <type><DWORD/></type>
+              <initialValue><simpleValue value="16#5"/></initialValue>
+              <documentation><xhtml:p>the status bits that clear Valid</xhtml:p></documentation>
+            </variable>
+            <variable name="ERROR_NON_FINITE_INPUT">
+              <type><WORD/></type>
+              <initialValue><simpleValue value="16#4"/></initialValue>
+              <documentation><xhtml:p>ErrorID: an input was NaN or infinite: the step was skipped, the state kept and the last valid outputs repeated</xhtml:p></documentation>
+            </variable>
           </localVars>
         </interface>
         <body>
-          <ST><xhtml:p>IF reset OR NOT initialised THEN
-    IF (ABS(x) &lt;= REAL#3.4028234E38) THEN
-        init_x := x;
-    ELSE
-        init_x := REAL#0.0;
-    END_IF;
-    IF (ABS(p_r) &lt;= REAL#3.4028234E38) THEN
-        init_p_r := p_r;
-    ELSE
-        init_p_r := REAL#0.0;
-    END_IF;
-    IF (ABS(p_l) &lt;= REAL#3.4028234E38) THEN
-        init_p_l := p_l;
-    ELSE
-        init_p_l := REAL#0.0;
-    END_IF;
-    IF (init_x &lt; REAL#0.0) THEN
-        x1_hat := REAL#0.0;
-    ELSIF (init_x &gt; REAL#0.25) THEN
-        x1_hat := REAL#0.25;
-    ELSE
-        x1_hat := init_x;
-    END_IF;
-    x2_hat := REAL#0.0;
-    fr_f := REAL#0.0;
-    fr_z_prev := REAL#0.0;
-    fr_z_r := REAL#0.0;
-    fr_d := REAL#0.0;
-    fr_p := REAL#0.0;
-    chi_bar_w1 := REAL#0.0;
-    chi_bar_w2 := REAL#0.0;
-    chi_bar_y1 := REAL#0.0;
-    chi_bar_y2 := REAL#0.0;
-    force := REAL#0.0;
-    velocity := REAL#0.0;
-    acceleration := REAL#0.0;
-    friction := REAL#0.0;
-    initialised := TRUE;
-END_IF;
-IF (ABS(x) &lt;= REAL#3.4028234E38) AND (ABS(p_r) &lt;= REAL#3.4028234E38) AND (ABS(p_l) &lt;= REAL#3.4028234E38) THEN
-    t0 := (x &gt; REAL#0.25);
-    IF (x &lt; REAL#0.0) THEN
-        x_in := REAL#0.0;
-    ELSIF t0 THEN
-        x_in := REAL#0.25;
-    ELSE
-        x_in := x;
-    END_IF;
-    t1 := (p_r &gt; REAL#25000000.0);
-    IF (p_r &lt; REAL#0.0) THEN
-        p_r_in := REAL#0.0;
-    ELSIF t1 THEN
-        p_r_in := REAL#25000000.0;
-    ELSE
-        p_r_in := p_r;
-    END_IF;
-    t2 := (p_l &gt; REAL#25000000.0);
-    IF (p_l &lt; REAL#0.0) THEN
-        p_l_in := REAL#0.0;
-    ELSIF t2 THEN
-        p_l_in := REAL#25000000.0;
-    ELSE
-        p_l_in := p_l;
-    END_IF;
-    e := -x1_hat + x_in;
-    IF (e &gt; REAL#0.0) THEN
-        sg := REAL#1.0;
-    ELSIF (e &lt; REAL#0.0) THEN
-        sg := (-REAL#1.0);
-    ELSE
-        sg := REAL#0.0;
-    END_IF;
-    u := -REAL#0.0007605*p_l_in + REAL#0.0013*p_r_in;
-    IF (x2_hat &lt;&gt; REAL#0.0) THEN
-        IF (x2_hat &gt; REAL#0.0) THEN
-            fr_d_new := REAL#1.0;
-        ELSIF (x2_hat &lt; REAL#0.0) THEN
-            fr_d_new := (-REAL#1.0);
-        ELSE
-            fr_d_new := REAL#0.0;
-        END_IF;
-    ELSE
-        fr_d_new := fr_d;
-    END_IF;
-    t3 := (fr_d &lt;&gt; fr_d_new);
-    IF t3 THEN
-        fr_z_r_new := fr_z_prev;
-    ELSE
-        fr_z_r_new := fr_z_r;
-    END_IF;
-    IF t3 THEN
-        b0 := REAL#0.0;
-    ELSE
-        b0 := fr_p;
-    END_IF;
-    fr_p_new := b0 + REAL#0.075*x2_hat;
-    t4 := ABS(fr_p_new);
-    IF (t4 &lt;= REAL#0.0) THEN
-        b1 := REAL#0.0;
-    ELSIF (t4 &gt;= REAL#1.0) THEN
-        b1 := REAL#1.0;
-    ELSE
-        b1 := t4*(REAL#1.0 - LN(t4));
-    END_IF;
-    fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
-    fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
-    t5 := ABS(x2_hat);
-    IF (t5 &gt; REAL#0.096) THEN
-        b2 := REAL#0.029744511;
-    ELSE
-        b2 := t5*SQRT(t5);
-    END_IF;
-    fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
-    chi_bar_in := REAL#3.41*sg;
-    chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
-    force := -REAL#1.7*chi_bar - fr_f + u;
-    velocity := x2_hat;
-    acceleration := chi_bar;
-    friction := fr_f;
-    status := 16#0;
-    IF (t0 OR t1 OR t2 OR (p_l &lt; REAL#0.0) OR (p_r &lt; REAL#0.0) OR (x &lt; REAL#0.0)) THEN
-        status := status OR STATUS_INPUT_CLAMPED;
-    END_IF;
-    x1_hat := REAL#0.0018724712*sg*SQRT(ABS(e)) + x1_hat + REAL#0.0005*x2_hat;
-    fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
-    fr_z_prev := fr_z;
-    fr_z_r := fr_z_r_new;
-    fr_d := fr_d_new;
-    fr_p := fr_p_new;
-    chi_bar_w2 := chi_bar_w1;
-    chi_bar_y2 := chi_bar_y1;
-    x2_hat := REAL#0.001705*sg + x2_hat;
-    chi_bar_w1 := chi_bar_in;
-    chi_bar_y1 := chi_bar;
+          <ST><xhtml:p>IF NOT Enable THEN
+    initialised := FALSE; (* the next call with Enable TRUE initialises *)
+    Valid := FALSE;
+    Error := FALSE;
+    ErrorID := 16#0;
 ELSE
-    status := STATUS_NON_FINITE_INPUT;
+    IF reset OR NOT initialised THEN
+        IF ((x - x) = REAL#0.0) THEN
+            init_x := x;
+        ELSE
+            init_x := REAL#0.0;
+        END_IF;
+        IF ((p_r - p_r) = REAL#0.0) THEN
+            init_p_r := p_r;
+        ELSE
+            init_p_r := REAL#0.0;
+        END_IF;
+        IF ((p_l - p_l) = REAL#0.0) THEN
+            init_p_l := p_l;
+        ELSE
+            init_p_l := REAL#0.0;
+        END_IF;
+        IF (init_x &lt; REAL#0.0) THEN
+            x1_hat := REAL#0.0;
+        ELSIF (init_x &gt; REAL#0.25) THEN
+            x1_hat := REAL#0.25;
+        ELSE
+            x1_hat := init_x;
+        END_IF;
+        x2_hat := REAL#0.0;
+        fr_f := REAL#0.0;
+        fr_z_prev := REAL#0.0;
+        fr_z_r := REAL#0.0;
+        fr_d := REAL#0.0;
+        fr_p := REAL#0.0;
+        chi_bar_w1 := REAL#0.0;
+        chi_bar_w2 := REAL#0.0;
+        chi_bar_y1 := REAL#0.0;
+        chi_bar_y2 := REAL#0.0;
+        force := REAL#0.0;
+        velocity := REAL#0.0;
+        acceleration := REAL#0.0;
+        friction := REAL#0.0;
+        initialised := TRUE;
+    END_IF;
+    IF ((x - x) = REAL#0.0) AND ((p_r - p_r) = REAL#0.0) AND ((p_l - p_l) = REAL#0.0) THEN
+        t0 := (x &gt; REAL#0.25);
+        IF (x &lt; REAL#0.0) THEN
+            x_in := REAL#0.0;
+        ELSIF t0 THEN
+            x_in := REAL#0.25;
+        ELSE
+            x_in := x;
+        END_IF;
+        t1 := (p_r &gt; REAL#25000000.0);
+        IF (p_r &lt; REAL#0.0) THEN
+            p_r_in := REAL#0.0;
+        ELSIF t1 THEN
+            p_r_in := REAL#25000000.0;
+        ELSE
+            p_r_in := p_r;
+        END_IF;
+        t2 := (p_l &gt; REAL#25000000.0);
+        IF (p_l &lt; REAL#0.0) THEN
+            p_l_in := REAL#0.0;
+        ELSIF t2 THEN
+            p_l_in := REAL#25000000.0;
+        ELSE
+            p_l_in := p_l;
+        END_IF;
+        e := -x1_hat + x_in;
+        IF (e &gt; REAL#0.0) THEN
+            sg := REAL#1.0;
+        ELSIF (e &lt; REAL#0.0) THEN
+            sg := (-REAL#1.0);
+        ELSE
+            sg := REAL#0.0;
+        END_IF;
+        u := -REAL#0.0007605*p_l_in + REAL#0.0013*p_r_in;
+        IF (x2_hat &lt;&gt; REAL#0.0) THEN
+            IF (x2_hat &gt; REAL#0.0) THEN
+                fr_d_new := REAL#1.0;
+            ELSIF (x2_hat &lt; REAL#0.0) THEN
+                fr_d_new := (-REAL#1.0);
+            ELSE
+                fr_d_new := REAL#0.0;
+            END_IF;
+        ELSE
+            fr_d_new := fr_d;
+        END_IF;
+        t3 := (fr_d &lt;&gt; fr_d_new);
+        IF t3 THEN
+            fr_z_r_new := fr_z_prev;
+        ELSE
+            fr_z_r_new := fr_z_r;
+        END_IF;
+        IF t3 THEN
+            b0 := REAL#0.0;
+        ELSE
+            b0 := fr_p;
+        END_IF;
+        fr_p_new := b0 + REAL#0.075*x2_hat;
+        t4 := ABS(fr_p_new);
+        IF (t4 &lt;= REAL#0.0) THEN
+            b1 := REAL#0.0;
+        ELSIF (t4 &gt;= REAL#1.0) THEN
+            b1 := REAL#1.0;
+        ELSE
+            b1 := t4*(REAL#1.0 - LN(t4));
+        END_IF;
+        fr_z := b1*(fr_d_new - fr_z_r_new) + fr_z_r_new;
+        fr_zdot := REAL#2000.0*fr_z - REAL#2000.0*fr_z_prev;
+        t5 := ABS(x2_hat);
+        IF (t5 &gt; REAL#0.096) THEN
+            b2 := REAL#0.029744511;
+        ELSE
+            b2 := t5*SQRT(t5);
+        END_IF;
+        fr_S := REAL#135.0 + REAL#225.0*EXP(-REAL#2151.6575*b2);
+        chi_bar_in := REAL#3.41*sg;
+        chi_bar := REAL#0.0035006462*chi_bar_in - REAL#0.0028086193*chi_bar_w1 + REAL#0.0014303098*chi_bar_w2 + REAL#1.9338326*chi_bar_y1 - REAL#0.935955*chi_bar_y2;
+        force := -REAL#1.7*chi_bar - fr_f + u;
+        velocity := x2_hat;
+        acceleration := chi_bar;
+        friction := fr_f;
+        status := 16#0;
+        IF (t0 OR t1 OR t2 OR (p_l &lt; REAL#0.0) OR (p_r &lt; REAL#0.0) OR (x &lt; REAL#0.0)) THEN
+            status := status OR STATUS_INPUT_CLAMPED;
+        END_IF;
+        x1_hat := REAL#0.0018724712*sg*SQRT(ABS(e)) + x1_hat + REAL#0.0005*x2_hat;
+        fr_f := REAL#0.1*fr_S*fr_z + REAL#0.9*fr_f + REAL#0.3*fr_zdot + REAL#35.0*x2_hat;
+        fr_z_prev := fr_z;
+        fr_z_r := fr_z_r_new;
+        fr_d := fr_d_new;
+        fr_p := fr_p_new;
+        chi_bar_w2 := chi_bar_w1;
+        chi_bar_y2 := chi_bar_y1;
+        x2_hat := REAL#0.001705*sg + x2_hat;
+        chi_bar_w1 := chi_bar_in;
+        chi_bar_y1 := chi_bar;
+        Error := FALSE;
+        ErrorID := 16#0;
+    ELSE
+        status := STATUS_NON_FINITE_INPUT;
+        Error := TRUE;
+        ErrorID := ERROR_NON_FINITE_INPUT;
+    END_IF;
+    Valid := NOT Error AND ((status AND STATUS_INVALID) = 16#0);
 END_IF;</xhtml:p></ST>
         </body>
         <documentation><xhtml:p>STA load-force estimator with equivalent output injection (Ruderman, Fridman, Pasolli 2019, eqs. 8-10, 15-17, 23)</xhtml:p></documentation>
@@ -380,6 +468,7 @@ END_IF;</xhtml:p></ST>
             </variable>
             <variable name="ok">
               <type><BOOL/></type>
+              <initialValue><simpleValue value="FALSE"/></initialValue>
               <documentation><xhtml:p>this sample within tolerance</xhtml:p></documentation>
             </variable>
           </localVars>
@@ -2486,7 +2575,7 @@ END_IF;</xhtml:p></ST>
         </interface>
         <body>
           <ST><xhtml:p>IF NOT done THEN
-    observer(x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
+    observer(Enable := TRUE, x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
     IF k &lt;= TIGHT_LAST THEN
         ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
     ELSE
