@@ -169,8 +169,8 @@ class _Compiler:
         code = "\n".join(["def run(v):", *loads, *temps, *body, *stores, "    return None"])
         namespace = dict(self.constants, **_RUNTIME)
         exec(compile(code, f"<st {self.item.name}>", "exec"), namespace)
-        return Unit(str(self.item.name).lower(), self.kind, self.variables,
-                    _quiet(namespace["run"]), code)
+        return Unit(str(self.item.name).lower(), self.kind, self.variables, namespace["run"],
+                    code)
 
     def _const(self, value: object) -> str:
         name = f"_k{len(self.constants)}"
@@ -419,15 +419,6 @@ def _check_assignable(target: str, value: str, node: object) -> None:
     raise StError(f"assignment of {value} to {target}: {node}")
 
 
-def _quiet(run: Callable[[dict], None]) -> Callable[[dict], None]:
-    """IEEE 754's quiet invalid operations (inf - inf is NaN), as on a PLC: numpy would warn
-    on a float32 one."""
-    def quiet(v: dict) -> None:
-        with np.errstate(invalid="ignore"):
-            run(v)
-    return quiet
-
-
 def _index(k: int, low: int, high: int) -> int:
     if not low <= k <= high:
         raise StError(f"index {k} outside [{low}..{high}]")
@@ -479,6 +470,9 @@ _RUNTIME = {"_index": _index, "_divide": _divide, "_sqrt64": _sqrt64, "_ln64": _
 
 # --- running an estimator block as the C harness runs the C -------------------------------
 OUTPUTS = ("force", "velocity", "acceleration", "friction", "status")
+#: IEEE 754's quiet invalid operations (inf - inf is NaN, as the finiteness test takes on a
+#: PLC), where numpy would warn on a float32 one; a decorator, once per run, not per step.
+QUIET = np.errstate(invalid="ignore")
 
 
 class EstimatorBlock:
@@ -498,6 +492,7 @@ class EstimatorBlock:
         for name, values in inputs.items():
             instance[name] = self.cast(values[k])
 
+    @QUIET
     def run(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Every sample in order from a fresh instance (it initialises on the first call)."""
         count = len(next(iter(inputs.values())))
@@ -511,6 +506,7 @@ class EstimatorBlock:
                 out[name][k] = instance[name]
         return out
 
+    @QUIET
     def one_step(self, states: dict[str, np.ndarray], inputs: dict[str, np.ndarray]
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """For each k, one call from states[k] (initialised) with inputs[k]."""
@@ -540,6 +536,7 @@ def load_block(path: str, real_type: str) -> EstimatorBlock:
     return EstimatorBlock(unit, real_type)
 
 
+@QUIET
 def run_testbench(block_source: str, testbench_source: str) -> dict:
     """Call the test bench PROGRAM until it is done; its final variables."""
     library = Library()
