@@ -55,6 +55,12 @@ def xml_text(text: str) -> str:
     return str(escape(printable(text)))
 
 
+def xml_cdata(text: str) -> str:
+    """The content of a CDATA section: a `]]>` inside it closes the section and opens
+    another (the only thing CDATA cannot hold)."""
+    return text.replace("]]>", "]]]]><![CDATA[>")
+
+
 def shell_word(text: str) -> str:
     """`text` as one word for a POSIX shell (and bash, zsh), in printable ASCII without a
     comment's closer: plain when it is plain, else in single quotes, each printable run

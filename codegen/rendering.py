@@ -35,7 +35,7 @@ def environment() -> jinja2.Environment:
         autoescape=False,
     )
     env.filters.update(c_comment=quoting.c_comment, cmake_comment=quoting.cmake_comment,
-                       xml_text=quoting.xml_text)
+                       xml_text=quoting.xml_text, cdata=quoting.xml_cdata)
     return env
 
 

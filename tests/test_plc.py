@@ -30,7 +30,7 @@ from tests.test_custom_friction import LAW
 
 TARGETS = {"st-lreal": "LREAL", "st-real": "REAL"}
 SCENARIOS = ["trapezoid", "saw"]
-TC6 = "{http://www.plcopen.org/xml/tc6_0200}"
+TC6 = "{http://www.plcopen.org/xml/tc6_0201}"
 
 
 @cache
@@ -47,7 +47,8 @@ def test_the_targets_are_committed():
     for target in TARGETS:
         names = sorted(p.name for p in (GENERATED / target).iterdir())
         assert names == sorted(f"{n}{suffix}" for n in ESTIMATOR_NAMES.values()
-                               for suffix in (".st", ".xml", "_testbench.st"))
+                               for suffix in (".st", ".xml", "_testbench.st", ".TcPOU",
+                                             "_testbench.TcPOU"))
 
 
 @pytest.mark.parametrize("target", TARGETS)

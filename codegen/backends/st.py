@@ -19,6 +19,7 @@ bit that makes the estimate invalid, so Valid and Error are never both TRUE.
 
 from __future__ import annotations
 
+import uuid
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -46,6 +47,13 @@ from codegen.rendering import render
 #: at 2 kHz, which starts a move under a rising load.
 TESTBENCH_SAMPLES = 2000
 TESTBENCH_SCENARIO = "trapezoid"
+#: The PLCopen TC6 XML version written: 2.01, the version whose schema PLCopen publishes
+#: and Beremiz reads (docs/plc.md, "Which TC6").
+TC6_VERSION = "2.01"
+TC6_NAMESPACE = "http://www.plcopen.org/xml/tc6_0201"
+#: The namespace of the TwinCAT objects' GUIDs: the same name gives the same Id, so a
+#: regenerated file replaces the object in a TwinCAT project instead of adding one.
+TCPOU_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "smo-codegen:TcPOU")
 RESET = "reset"
 INITIALISED = "initialised"
 ENABLE = "Enable"
@@ -508,6 +516,29 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
             {"name": tb_name, "type": "program", "blocks": tb_blocks,
              "body": "\n".join(tb_body), "documentation": notes[0]}]
     xml = render("plcopen.xml.jinja", preamble=head, project=program.name, pous=pous,
-                 version=__version__, xml_type=_xml_type)
+                 version=__version__, xml_type=_xml_type, namespace=TC6_NAMESPACE,
+                 description=f"PLCopen TC6 XML {TC6_VERSION} ({TC6_NAMESPACE})")
     return {f"{program.name}.st": fb_text, f"{tb_name}.st": tb_text,
-            f"{program.name}.xml": xml}
+            f"{program.name}.xml": xml, f"{program.name}.TcPOU": tcpou(fb_text),
+            f"{tb_name}.TcPOU": tcpou(tb_text)}
+
+
+def split_pou(text: str) -> tuple[str, str, str, str]:
+    """A printed POU's header comment, its first line (`FUNCTION_BLOCK NAME`), its
+    declarations (through the last END_VAR) and its body (before END_...)."""
+    comment, rest = text.split("*)\n", 1)
+    first, rest = rest.split("\n", 1)
+    declarations, body = rest.rsplit("END_VAR\n", 1)
+    body, _end = body.rsplit("END_", 1)
+    return comment + "*)", first, declarations + "END_VAR", body.rstrip("\n")
+
+
+def tcpou(text: str) -> str:
+    """The POU of one printed .st file as a TwinCAT 3 object file: the Declaration is the
+    first line, the header comment and the VAR sections; the Implementation the body (TwinCAT
+    writes no END_FUNCTION_BLOCK). The ST is the .st file's, character for character."""
+    comment, first, declarations, body = split_pou(text)
+    name = first.split()[1]
+    guid = "{" + str(uuid.uuid5(TCPOU_NAMESPACE, f"{first.split()[0]} {name}")) + "}"
+    return render("estimator.TcPOU.jinja", name=name, guid=guid,
+                  declaration=f"{first}\n{comment}\n{declarations}\n", implementation=body)
