@@ -7,7 +7,7 @@ from pathlib import Path
 
 from codegen.backends.c_float import FLOAT_TYPES, render_float_target
 from codegen.backends.c_q31 import render_q31_target
-from codegen.backends.st import render_st_target
+from codegen.backends.st import BenchData, render_st_target
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.analysis import input_intervals, output_ranges, state_ranges
@@ -37,11 +37,12 @@ def fixed_programs(config: Config, programs: list[StepProgram]) -> list[FixedPro
 
 def render_all(config: Config, targets: list[str], estimator: str = "all",
                friction: FrictionLaw | None = None,
-               lowered: list[tuple[StepModel, StepProgram, FixedProgram]] | None = None
-               ) -> dict[Path, str]:
+               lowered: list[tuple[StepModel, StepProgram, FixedProgram]] | None = None,
+               st_bench: BenchData | None = None) -> dict[Path, str]:
     """{relative path: text} of every file of the selection (`<target>/<name>.h`, `.c`,
     `.st`, ...), nothing written. With q31 among the targets, `lowered` (if given) receives
-    each estimator's model, program and q31 lowering, so that `--explain` lowers once."""
+    each estimator's model, program and q31 lowering, so that `--explain` lowers once.
+    `st_bench`: the samples of the ST test benches (`generate --testbench`)."""
     config = selecting(config, estimator)
     models = build_models(config, estimator, friction)
     programs = [build_program(m) for m in models]
@@ -54,7 +55,7 @@ def render_all(config: Config, targets: list[str], estimator: str = "all",
             rendered = [render_q31_target(p, f, config) for p, f in zip(programs, fixed,
                                                                          strict=True)]
         elif target in ST_TYPES:
-            rendered = [render_st_target(p, m, config, target)
+            rendered = [render_st_target(p, m, config, target, st_bench)
                         for p, m in zip(programs, models, strict=True)]
         else:
             rendered = [render_float_target(p, config, target) for p in programs]

@@ -68,6 +68,18 @@ ERROR_FLAGS = (NON_FINITE[0],)
 
 
 @dataclass(frozen=True)
+class BenchData:
+    """The test bench's samples when `generate --testbench` chose them: the data (a
+    recording, a duty cycle's response or a scenario), how many samples, how they were
+    chosen (for the header) and the command that regenerates the bench."""
+
+    data: Scenario
+    samples: int
+    source: str
+    regenerate: str
+
+
+@dataclass(frozen=True)
 class StVariable:
     name: str
     type: str
@@ -262,12 +274,15 @@ def _testbench_scenario(config: Config) -> Scenario:
     return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=duration)
 
 
-def testbench_vectors(model: StepModel, config: Config, st_type: StType
+def testbench_vectors(model: StepModel, config: Config, st_type: StType,
+                      bench: BenchData | None = None
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
-    """Inputs as the PLC's type holds them, and the float64 reference's outputs and status
-    on exactly those inputs."""
-    inputs = {n: v[:TESTBENCH_SAMPLES].astype(st_type.numpy).astype(np.float64)
-              for n, v in _testbench_scenario(config).inputs().items()}
+    """Inputs as the PLC's type holds them (the bench's data, else the built-in scenario),
+    and the float64 reference's outputs and status on exactly those inputs."""
+    data, samples = ((bench.data, bench.samples) if bench is not None
+                     else (_testbench_scenario(config), TESTBENCH_SAMPLES))
+    inputs = {n: v[:samples].astype(st_type.numpy).astype(np.float64)
+              for n, v in data.inputs().items()}
     ref = run_reference(model, inputs, portable_math=True)
     return inputs, {n: v[:, 0] for n, v in ref.outputs.items()}, ref.status[:, 0]
 
@@ -378,10 +393,10 @@ def _window_check(window: Window) -> str:
     return " AND ".join(checks)
 
 
-def testbench(program: StepProgram, model: StepModel, config: Config, st_type: StType
-              ) -> tuple[list[VarBlock], list[str], list[Window]]:
+def testbench(program: StepProgram, model: StepModel, config: Config, st_type: StType,
+              bench: BenchData | None = None) -> tuple[list[VarBlock], list[str], list[Window]]:
     """A PROGRAM that feeds one stored sample per call to the block and compares."""
-    inputs, expected, status = testbench_vectors(model, config, st_type)
+    inputs, expected, status = testbench_vectors(model, config, st_type, bench)
     bench_windows = windows(model, st_type, inputs, expected)
     count = len(status)
     array = f"ARRAY[1..{count}] OF {st_type.name}"
@@ -486,36 +501,43 @@ def _check_pou_names(config: Config, name: str, blocks: list[VarBlock]) -> None:
                 "ST ignores case); choose another name")
 
 
-def render_st_target(program: StepProgram, model: StepModel, config: Config, target: str
-                     ) -> dict[str, str]:
-    """{file name: text} for one estimator in one PLC target."""
+def render_st_target(program: StepProgram, model: StepModel, config: Config, target: str,
+                     bench: BenchData | None = None) -> dict[str, str]:
+    """{file name: text} for one estimator in one PLC target; the test bench replays
+    `bench` when given, else the built-in scenario."""
     st_type = ST_TYPES[target]
     number_type = np.dtype(st_type.numpy).name  # "float32" for REAL, "float64" for LREAL
     check_dc_gain(config.filter, config.Ts, number_type)  # the same limits as the C targets
     check_stroke_resolution(config, number_type)
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
-    tb_blocks, tb_body, bench_windows = testbench(program, model, config, st_type)
+    tb_blocks, tb_body, bench_windows = testbench(program, model, config, st_type, bench)
     tb_name = f"{program.name}_testbench"
     _check_pou_names(config, program.name, fb_blocks + tb_blocks)
-    notes = [f"Test bench of {program.name}: {TESTBENCH_SAMPLES} samples of the "
-             f"{TESTBENCH_SCENARIO} scenario, one per call; expected values from the float64 "
-             "reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each "
-             "output, and the status word equal; absolute tolerances are fractions of each "
-             "output's peak over the bench.", *window_notes(bench_windows)]
+    source = (f"{TESTBENCH_SAMPLES} samples of the {TESTBENCH_SCENARIO} scenario"
+              if bench is None else f"the first {bench.samples} samples of {bench.source}")
+    notes = [f"Test bench of {program.name}: {source}, one per call; expected values from "
+             "the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * "
+             "|expected| for each output, and the status word equal; absolute tolerances "
+             "are fractions of each output's peak over the bench.",
+             *window_notes(bench_windows)]
     head = [st_comment(line) for line in head]
+    tb_head = head
+    if bench is not None:  # the bench (and the XML that holds it) regenerate with its data
+        tb_head = [st_comment(f"Regenerate with: {bench.regenerate}")
+                   if line.startswith("Regenerate with:") else line for line in head]
     fb_text = render("estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
                      notes=["Standard functions used: only SQRT, EXP, LN and ABS; "
                             "a non-finite input v is detected as v - v <> 0 (IEEE 754: "
                             "NaN for NaN and both infinities)."])
-    tb_text = render("estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
+    tb_text = render("estimator.st.jinja", preamble=tb_head, kind="PROGRAM", name=tb_name,
                      blocks=tb_blocks, body=tb_body, notes=[st_comment(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,
              "body": "\n".join(fb_body), "documentation": program.description},
             {"name": tb_name, "type": "program", "blocks": tb_blocks,
              "body": "\n".join(tb_body), "documentation": notes[0]}]
-    xml = render("plcopen.xml.jinja", preamble=head, project=program.name, pous=pous,
+    xml = render("plcopen.xml.jinja", preamble=tb_head, project=program.name, pous=pous,
                  version=__version__, xml_type=_xml_type, namespace=TC6_NAMESPACE,
                  description=f"PLCopen TC6 XML {TC6_VERSION} ({TC6_NAMESPACE})")
     return {f"{program.name}.st": fb_text, f"{tb_name}.st": tb_text,

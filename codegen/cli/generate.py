@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from codegen.backends.c_common import regenerate_command
+from codegen.backends.st import BenchData
 from codegen.cli.common import LazyChoices, Parser, report_errors
 from codegen.config import Config, load_config
 from codegen.errors import UserError
@@ -17,7 +18,7 @@ from codegen.model.estimators import build_models
 from codegen.output import check_not_inputs, write_files
 from codegen.program import build_program
 from codegen.quoting import shell_word
-from codegen.verify.testbench import C_TARGETS, DEFAULT_SAMPLES, sample_count, testbench_files
+from codegen.verify.testbench import DEFAULT_SAMPLES, sample_count, testbench_files
 
 DESCRIPTION = ("Generate C99 code for the sliding-mode load-force estimators of Ruderman, "
                "Fridman and Pasolli (2019) into OUT/<target>/. The same configuration always "
@@ -39,11 +40,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--explain", action="store_true",
                    help="with a q31 target: print each signal's range, format (s32.f: value = "
                    "integer / 2^f), LSB and the source of its range, and the step's operations")
-    bench = p.add_argument_group("test bench (C targets)")
+    bench = p.add_argument_group("test bench")
     bench.add_argument("--testbench", action="store_true",
-                       help="also write NAME_testbench.c, NAME_vectors.h/.c and a CMakeLists.txt "
-                       "with CTest into OUT/<target>/: a C99 main that checks the estimator "
-                       "against the integer model (q31) or the float64 reference (floats)")
+                       help="C targets: also write NAME_testbench.c, NAME_vectors.h/.c and a "
+                       "CMakeLists.txt with CTest into OUT/<target>/: a C99 main that checks the "
+                       "estimator against the integer model (q31) or the float64 reference "
+                       "(floats); PLC targets: NAME_testbench.st (and its .TcPOU and XML) "
+                       "replays the samples chosen below instead of the built-in trapezoid")
     source = bench.add_mutually_exclusive_group()
     source.add_argument("--recording", metavar="CSV",
                         help="the test bench's samples come from this recording")
@@ -119,20 +122,20 @@ def _generate_with_testbench(args: argparse.Namespace, config: Config,
     written and the number of files of the run."""
     from codegen.verify.recordings import recording  # the simulated world, on demand
 
-    c_targets = [t for t in targets if t in C_TARGETS]
-    if not c_targets:
-        raise UserError(f"--testbench writes C test benches; allowed with --target "
-                        f"{', '.join(C_TARGETS)} or all")
     data = recording(config, args.recording, args.scenario or "trapezoid", args.duty_cycle)
     source = (f"--recording {shell_word(args.recording)}" if args.recording
               else f"--duty-cycle {shell_word(args.duty_cycle)}" if args.duty_cycle
               else f"--scenario {args.scenario or 'trapezoid'}")
-    samples = sample_count(data, c_targets, args.samples, source)
+    samples = sample_count(data, targets, args.samples, source)
     regenerate = regenerate_command(selecting(config, args.estimator), args.target,
                                     "--testbench", source, f"--samples {samples}")
     models = build_models(config, args.estimator)
     programs = [build_program(m) for m in models]
-    rendered = render_all(config, targets, args.estimator)
+    described = (f"the recording {args.recording}" if args.recording
+                 else f"the response to the duty cycle {args.duty_cycle}" if args.duty_cycle
+                 else f"the {args.scenario or 'trapezoid'} scenario")
+    rendered = render_all(config, targets, args.estimator,
+                          st_bench=BenchData(data, samples, described, regenerate))
     benches = testbench_files(config, rendered, targets, models, programs, data, samples,
                               regenerate)
     out = Path(args.out)
