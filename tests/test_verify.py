@@ -272,6 +272,12 @@ def test_verify_fails_on_a_mutated_copy_and_says_where(target, tmp_path, capsys)
         assert re.search(r"\| force - true load \(closed loop\) \|.*\| FAIL \|", out), out
     failures = ET.parse(report).getroot().findall(".//failure")
     assert failures and all("differs first at sample" in f.get("message") for f in failures)
+    samples = re.search(r"\((\d+) samples\)", out.splitlines()[0]).group(1)
+    assert all(f" over {samples} samples of " in f.text for f in failures), samples
+    cases = ET.parse(report).getroot().findall(".//testcase")
+    states = [c.find("failure") for c in cases
+              if c.get("name").startswith("state ") and c.find("failure") is not None]
+    assert all("the next state its step computed" in f.get("message") for f in states)
 
 
 @pytest.mark.parametrize(("target", "core"), [("q31", "m4"), ("float32", "m0")])
@@ -293,6 +299,11 @@ def test_the_testbench_fails_on_a_mutated_copy_and_says_where(target, tmp_path):
     assert done.returncode != 0, where
     assert re.search(r"sta_observer " + target + r": FAIL: .+ differs first at sample \d+ "
                      r"\(t = [\d.]+ s\)", done.stdout), done.stdout
+    line = re.search(r"sta_observer " + target + r": FAIL: .+ differs first.*", done.stdout)[0]
+    # the words and, beside them, the unit's values; a status word in hexadecimal
+    assert re.search(r"allowed \S+ \(\S+ (N|m/s|m/s\^2)?, expected \S+ \1\)$", line) or \
+        re.search(r"got 0x[0-9a-f]+, expected 0x[0-9a-f]+ \(STA_OBSERVER_STATUS_\* bits\)$",
+                  line), line
     assert re.search(r"hosm_observer_" + target + r" \.+\s+Passed", done.stdout), done.stdout
 
 

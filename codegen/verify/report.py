@@ -20,9 +20,13 @@ ACCURACY_CASE = "accuracy against [accuracy]"
 
 
 def _where(row: Row) -> str:
+    """The first failing sample, counted from 0 as the C test bench counts it. A state row
+    names the sample whose step computed the wrong next state; the outputs that state feeds,
+    which a test bench sees, are the next sample's."""
     if row.passed:
         return "-"
-    return f"sample {row.first} (t = {row.first_time:.6g} s)"
+    what = "; the next state its step computed" if row.field.startswith("state ") else ""
+    return f"sample {row.first} (t = {row.first_time:.6g} s{what})"
 
 
 def text(result: Verification, seconds: float) -> str:
@@ -93,9 +97,11 @@ def junit(result: Verification, seconds: float) -> str:
                 failure = ET.SubElement(case, "failure", message=f"{r.field} differs first at "
                                         f"{_where(r)}: max abs diff {r.max_diff:.6g} {r.unit}",
                                         type="mismatch")
+                counted = (f" ({r.samples} values of it compared)"
+                           if r.samples != result.samples else "")
                 failure.text = (f"max abs diff {r.max_diff:.6g}, RMS {r.rms_diff:.6g} {r.unit}"
-                                f", allowed: {r.limit}, over {r.samples} samples of "
-                                f"{printable(result.recording)}")
+                                f", allowed: {r.limit}, over {result.samples} samples of "
+                                f"{printable(result.recording)}{counted}")
         for a in mine:
             case = ET.SubElement(suite, "testcase", classname=f"{estimator}.{result.target}",
                                  name=ACCURACY_CASE)

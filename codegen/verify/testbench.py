@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.backends.c_common import preamble
+from codegen.backends.c_common import OUTPUT_UNITS, preamble
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.fixed.integer_model import IntegerModel
@@ -103,6 +103,7 @@ def _context(program: StepProgram, config: Config, target: str, data: Scenario,
     lines = preamble(program, config, target)
     lines[-1] = f"Regenerate with: {regenerate}"
     return {"preamble": lines, "name": program.name, "upper": program.name.upper(),
+            "units": {f: OUTPUT_UNITS[f][0] for f in OUTPUTS},
             "target": target, "count": count, "recording": data.name, "outputs": list(OUTPUTS),
             "t0": f"{data.t[0]:g}", "fs": f"{data.fs:g}", "t0_literal": _double(data.t[0]),
             "fs_literal": _double(data.fs)}
@@ -117,8 +118,10 @@ def q31_vectors(program: StepProgram, fixed: FixedProgram, config: Config, heade
     model = IntegerModel(fixed)
     expected = model.run(words)
     count = len(words["x"])
+    bits = frac_bits(header, program.name)
     context = {**_context(program, config, "q31", data, count, regenerate),
                "closed_loop": True,
+               "scales": {f: _double(2.0 ** -bits[f]) for f in OUTPUTS},
                "inputs": [_row(words, list(words), k, "q31") for k in range(count)],
                "expected": [_row(expected, list(OUTPUTS), k, "q31")[:-1]
                             + f", {int(expected['status'][k])}u}}" for k in range(count)]}
