@@ -12,9 +12,9 @@ import pytest
 
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
-from firmware_sim.recording import load_csv, save_csv
-from firmware_sim.scenarios import PAPER_SCENARIOS
-from firmware_sim.st_executor import run_testbench
+from codegen.records.recording import load_csv, save_csv
+from firmware_sim.runners.st_executor import run_testbench
+from firmware_sim.world.scenarios import PAPER_SCENARIOS
 from tests.conftest import ROOT
 from tests.test_plc import TARGETS, _mutated
 

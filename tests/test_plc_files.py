@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
-from codegen.backends.st import TC6_NAMESPACE, split_pou
+from codegen.targets.st.backend import TC6_NAMESPACE, split_pou
 from tests.conftest import ESTIMATOR_NAMES, GENERATED
 from tests.test_plc import TARGETS
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from firmware_sim.st_executor import OUTPUTS
+from firmware_sim.runners.st_executor import OUTPUTS
 from tests.conftest import paper_scenario
 from tests.test_plc import TARGETS, block
 
