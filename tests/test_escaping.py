@@ -90,7 +90,8 @@ def test_hostile_paths_through_generate_testbench(tmp_path):
             head = text[:text.index("*)")]  # the preamble comment ends only here
             assert "(*" not in head[2:] and "Regenerate with" in head, st
     lines = {line.split("Regenerate with: ", 1)[1] for path in sorted(out.rglob("*"))
-             if path.is_file() for line in path.read_text().splitlines()
+             if path.is_file() and path.suffix != ".xml"  # XML's is escaped (checked above)
+             for line in path.read_text().splitlines()
              if "Regenerate with: " in line}
     testbench = [line for line in lines if "--testbench" in line]
     assert len(testbench) == 1 and all(_printable_ascii(line) for line in lines)

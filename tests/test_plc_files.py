@@ -88,6 +88,9 @@ def test_every_variable_has_its_initial_value_in_both_files(target, estimator):
             if variable.find(f"{TC6}type/{TC6}derived") is not None:
                 assert name == "observer"  # a block instance: it has no initial value
                 continue
+            if variable.getparent().tag == f"{TC6}tempVars":  # IEC: no initialisation
+                assert variable.find(f"{TC6}initialValue") is None and name not in st_values
+                continue
             initial = variable.find(f"{TC6}initialValue")
             assert initial is not None, (pou.get("name"), name)
             simple = initial.find(f"{TC6}simpleValue")

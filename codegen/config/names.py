@@ -70,12 +70,12 @@ FIELDS = ("X", "P_R", "P_L", "FORCE", "VELOCITY", "ACCELERATION", "FRICTION", "X
           "FR_P", *(f"{f}_{s}{k}" for f in ("CHI_BAR", "FORCE_BAR") for s in "WY" for k in (1, 2)))
 MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
                   "STATUS_NON_FINITE_INPUT", *(f"{f}_FRAC_BITS" for f in FIELDS))
-FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
+FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st", ".TcPOU", "_testbench.TcPOU")
 #: The support files of a target beside the estimators' files.
 SUPPORT_FILES = ("smo_fixed.h", "smo_fixed_tables.h", "smo_float32.h")
 #: The ST block's own interface and the test bench's instance of it.
-ST_INTERFACE = ("x", "p_r", "p_l", "reset", "force", "velocity", "acceleration", "friction",
-                "status", "initialised", "observer")
+ST_INTERFACE = ("enable", "x", "p_r", "p_l", "reset", "valid", "error", "errorid", "force",
+                "velocity", "acceleration", "friction", "status", "initialised", "observer")
 
 #: C99 7.1.3 and the future library directions of 7.26, which reserve identifiers by their
 #: beginning: (pattern, what reserves it).

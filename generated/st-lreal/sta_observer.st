@@ -39,32 +39,32 @@ VAR
     initialised : BOOL := FALSE; (* FALSE until the first call has initialised *)
 END_VAR
 VAR_TEMP
-    init_x : LREAL := LREAL#0.0;
-    init_p_r : LREAL := LREAL#0.0;
-    init_p_l : LREAL := LREAL#0.0;
-    t0 : BOOL := FALSE;
-    x_in : LREAL := LREAL#0.0;
-    t1 : BOOL := FALSE;
-    p_r_in : LREAL := LREAL#0.0;
-    t2 : BOOL := FALSE;
-    p_l_in : LREAL := LREAL#0.0;
-    e : LREAL := LREAL#0.0;
-    sg : LREAL := LREAL#0.0;
-    u : LREAL := LREAL#0.0;
-    fr_d_new : LREAL := LREAL#0.0;
-    t3 : BOOL := FALSE;
-    fr_z_r_new : LREAL := LREAL#0.0;
-    fr_p_new : LREAL := LREAL#0.0;
-    t4 : LREAL := LREAL#0.0;
-    fr_z : LREAL := LREAL#0.0;
-    fr_zdot : LREAL := LREAL#0.0;
-    t5 : LREAL := LREAL#0.0;
-    fr_S : LREAL := LREAL#0.0;
-    chi_bar_in : LREAL := LREAL#0.0;
-    chi_bar : LREAL := LREAL#0.0;
-    b0 : LREAL := LREAL#0.0;
-    b1 : LREAL := LREAL#0.0;
-    b2 : LREAL := LREAL#0.0;
+    init_x : LREAL;
+    init_p_r : LREAL;
+    init_p_l : LREAL;
+    t0 : BOOL;
+    x_in : LREAL;
+    t1 : BOOL;
+    p_r_in : LREAL;
+    t2 : BOOL;
+    p_l_in : LREAL;
+    e : LREAL;
+    sg : LREAL;
+    u : LREAL;
+    fr_d_new : LREAL;
+    t3 : BOOL;
+    fr_z_r_new : LREAL;
+    fr_p_new : LREAL;
+    t4 : LREAL;
+    fr_z : LREAL;
+    fr_zdot : LREAL;
+    t5 : LREAL;
+    fr_S : LREAL;
+    chi_bar_in : LREAL;
+    chi_bar : LREAL;
+    b0 : LREAL;
+    b1 : LREAL;
+    b2 : LREAL;
 END_VAR
 VAR CONSTANT
     STATUS_INPUT_CLAMPED : DWORD := 16#1; (* an input was outside its declared range and was clamped to it *)

@@ -153,107 +153,81 @@ creationDateTime is fixed, so that the same configuration gives the same bytes.<
           <tempVars>
             <variable name="init_x">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="init_p_r">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="init_p_l">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="t0">
               <type><BOOL/></type>
-              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="x_in">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="t1">
               <type><BOOL/></type>
-              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="p_r_in">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="t2">
               <type><BOOL/></type>
-              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="p_l_in">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="e">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="sg">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="u">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_d_new">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="t3">
               <type><BOOL/></type>
-              <initialValue><simpleValue value="FALSE"/></initialValue>
             </variable>
             <variable name="fr_z_r_new">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_p_new">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="t4">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_z">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_zdot">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="t5">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="fr_S">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="chi_bar_in">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="chi_bar">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="b0">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="b1">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
             <variable name="b2">
               <type><LREAL/></type>
-              <initialValue><simpleValue value="LREAL#0.0"/></initialValue>
             </variable>
           </tempVars>
           <localVars constant="true">

@@ -41,39 +41,39 @@ VAR
     initialised : BOOL := FALSE; (* FALSE until the first call has initialised *)
 END_VAR
 VAR_TEMP
-    init_x : REAL := REAL#0.0;
-    init_p_r : REAL := REAL#0.0;
-    init_p_l : REAL := REAL#0.0;
-    t0 : BOOL := FALSE;
-    x_in : REAL := REAL#0.0;
-    t1 : BOOL := FALSE;
-    p_r_in : REAL := REAL#0.0;
-    t2 : BOOL := FALSE;
-    p_l_in : REAL := REAL#0.0;
-    e : REAL := REAL#0.0;
-    sg : REAL := REAL#0.0;
-    t3 : REAL := REAL#0.0;
-    t4 : REAL := REAL#0.0;
-    t5 : REAL := REAL#0.0;
-    inj1 : REAL := REAL#0.0;
-    inj2 : REAL := REAL#0.0;
-    inj3 : REAL := REAL#0.0;
-    inj4 : REAL := REAL#0.0;
-    u : REAL := REAL#0.0;
-    fr_d_new : REAL := REAL#0.0;
-    t6 : BOOL := FALSE;
-    fr_z_r_new : REAL := REAL#0.0;
-    fr_p_new : REAL := REAL#0.0;
-    t7 : REAL := REAL#0.0;
-    fr_z : REAL := REAL#0.0;
-    fr_zdot : REAL := REAL#0.0;
-    t8 : REAL := REAL#0.0;
-    fr_S : REAL := REAL#0.0;
-    force_bar_in : REAL := REAL#0.0;
-    force_bar : REAL := REAL#0.0;
-    b0 : REAL := REAL#0.0;
-    b1 : REAL := REAL#0.0;
-    b2 : REAL := REAL#0.0;
+    init_x : REAL;
+    init_p_r : REAL;
+    init_p_l : REAL;
+    t0 : BOOL;
+    x_in : REAL;
+    t1 : BOOL;
+    p_r_in : REAL;
+    t2 : BOOL;
+    p_l_in : REAL;
+    e : REAL;
+    sg : REAL;
+    t3 : REAL;
+    t4 : REAL;
+    t5 : REAL;
+    inj1 : REAL;
+    inj2 : REAL;
+    inj3 : REAL;
+    inj4 : REAL;
+    u : REAL;
+    fr_d_new : REAL;
+    t6 : BOOL;
+    fr_z_r_new : REAL;
+    fr_p_new : REAL;
+    t7 : REAL;
+    fr_z : REAL;
+    fr_zdot : REAL;
+    t8 : REAL;
+    fr_S : REAL;
+    force_bar_in : REAL;
+    force_bar : REAL;
+    b0 : REAL;
+    b1 : REAL;
+    b2 : REAL;
 END_VAR
 VAR CONSTANT
     STATUS_INPUT_CLAMPED : DWORD := 16#1; (* an input was outside its declared range and was clamped to it *)

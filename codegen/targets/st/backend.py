@@ -256,10 +256,12 @@ def function_block(program: StepProgram, config: Config, st_type: StType
 
 def with_initial_values(blocks: list[VarBlock], st_type: StType) -> list[VarBlock]:
     """Every variable of an elementary type with its initial value written out (0, FALSE),
-    so that no IDE's own default decides it; a function block instance has none."""
+    so that no IDE's own default decides it. A function block instance has none, and
+    neither has a VAR_TEMP: IEC 61131-3's temporaries take no initialisation (matiec refuses
+    one), and the body assigns each before reading it."""
     zero = {st_type.name: st_type.literal(0.0), "BOOL": "FALSE", "DWORD": "16#0",
             "WORD": "16#0", "DINT": "0"}
-    return [replace(block, variables=tuple(
+    return [block if block.keyword == "VAR_TEMP" else replace(block, variables=tuple(
         replace(v, initial=zero[v.type]) if v.initial is None and v.elements is None
         and v.type in zero else v for v in block.variables)) for block in blocks]
 
