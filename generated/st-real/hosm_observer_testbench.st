@@ -4,7 +4,7 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest a7fd6e6ab52eed4d.
  * Regenerate with: generate --target st-real
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench.
+ * Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.
  * Samples 1..38 (tight window, constants TIGHT_ABS_TOL_<output>):
  *   force: relative 0, absolute 0.0943109
  *   velocity: relative 0, absolute 1.8029e-05

@@ -520,7 +520,9 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
     notes = [f"Test bench of {program.name}: {source}, one per call; expected values from "
              "the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * "
              "|expected| for each output, and the status word equal; absolute tolerances "
-             "are fractions of each output's peak over the bench.",
+             "are fractions of each output's peak over the bench. Samples count from 1 "
+             "here (k, first_failure: ST arrays are [1..N]); verify and the C test bench "
+             "count from 0, so sample k here is their sample k - 1.",
              *window_notes(bench_windows)]
     head = [st_comment(line) for line in head]
     tb_head = head
