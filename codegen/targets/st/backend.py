@@ -30,9 +30,11 @@ from codegen import __version__
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
+from codegen.model.counts import count_ranges, output_scale
 from codegen.model.lowpass_filter import check_dc_gain
 from codegen.program import StepProgram, is_boolean
 from codegen.quoting import st_comment
+from codegen.records.counts import in_step_units
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference
 from codegen.rendering import render
@@ -171,7 +173,7 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     names |= set(init_inputs.values())
     init = StStatements(st_type, names)
     for name, temp in init_inputs.items():
-        low = st_type.literal(getattr(config.ranges, name)[0])
+        low = st_type.literal(count_ranges(config)[name][0])
         init.line(f"IF {_finite(st_type, name)} THEN")
         init.line(f"{temp} := {name};", 1)
         init.line("ELSE")
@@ -211,15 +213,21 @@ def function_block(program: StepProgram, config: Config, st_type: StType
             f"    {VALID} := FALSE;", f"    {ERROR} := FALSE;", f"    {ERROR_ID} := 16#0;",
             "ELSE", *(f"    {line}" for line in enabled), "END_IF;"]
 
-    ranges = {name: getattr(config.ranges, name) for name in INPUT_UNITS}
-    inputs = [StVariable(n, t, f"{INPUT_UNITS[n][1]}, {INPUT_UNITS[n][0]}; declared range "
-                               f"[{ranges[n][0]:g}, {ranges[n][1]:g}]") for n in program.inputs]
+    ranges = count_ranges(config)
+    unit = {n: "counts" if config.sensors.counts else INPUT_UNITS[n][0] for n in INPUT_UNITS}
+    fmt = ".10g" if config.sensors.counts else "g"
+    inputs = [StVariable(n, t, f"{INPUT_UNITS[n][1]}, {unit[n]}; declared range "
+                               f"[{ranges[n][0]:{fmt}}, {ranges[n][1]:{fmt}}]")
+              for n in program.inputs]
     inputs.insert(0, StVariable(ENABLE, "BOOL", "TRUE: estimate on every call (a rising edge "
                                 "initialises from that call's inputs); FALSE: hold the "
                                 "outputs, Valid FALSE", "FALSE"))
     inputs.append(StVariable(RESET, "BOOL", "TRUE: initialise again from this call's inputs",
                              "FALSE"))
-    outputs = [StVariable(n, t, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}")
+    outputs = [StVariable(n, t, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}"
+                          if output_scale(config, n) == 1.0 else
+                          f"{OUTPUT_UNITS[n][1]}, in counts of the stroke sensor "
+                          f"({output_scale(config, n):.10g} {OUTPUT_UNITS[n][0]} each)")
                for n in program.outputs]
     outputs.append(StVariable("status", "DWORD", "STATUS_* bits, 0 for a clean step", "16#0"))
     outputs[:0] = [StVariable(VALID, "BOOL", "TRUE: Enable, the step ran and no status bit "
@@ -512,7 +520,11 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
     check_stroke_resolution(config, number_type)
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
-    tb_blocks, tb_body, bench_windows = testbench(program, model, scenario, st_type, bench)
+    if bench is not None:  # the chosen data in the step's units too
+        bench = replace(bench, data=in_step_units(config, bench.data))
+    tb_blocks, tb_body, bench_windows = testbench(program, model,
+                                                  in_step_units(config, scenario), st_type,
+                                                  bench)
     tb_name = f"{program.name}_testbench"
     _check_pou_names(config, program.name, fb_blocks + tb_blocks)
     source = (f"{TESTBENCH_SAMPLES} samples of the {TESTBENCH_SCENARIO} scenario"
