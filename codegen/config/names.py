@@ -73,11 +73,13 @@ FIELDS = ("X", "P_R", "P_L", "FORCE", "VELOCITY", "ACCELERATION", "FRICTION", "X
 MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
                   "STATUS_NON_FINITE_INPUT", "STATUS_NOT_CONVERGED",
                   *(f"{f}_FRAC_BITS" for f in FIELDS))
-FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st")
+FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st", ".TcPOU", "_testbench.TcPOU")
 #: The support files of a target beside the estimators' files.
 SUPPORT_FILES = ("smo_fixed.h", "smo_fixed_tables.h", "smo_float32.h")
-#: The ST block's own interface and the test bench's instance of it.
-ST_INTERFACE = (*INPUT_NAMES, "reset", *OUTPUT_NAMES, "status", "initialised", "observer")
+#: The ST block's own interface (PLCopen's Enable, Valid, Error, ErrorID around the I/O
+#: contract) and the test bench's instance of it.
+ST_INTERFACE = ("enable", *INPUT_NAMES, "reset", "valid", "error", "errorid", *OUTPUT_NAMES,
+                "status", "initialised", "observer")
 
 #: C99 7.1.3 and the future library directions of 7.26, which reserve identifiers by their
 #: beginning: (pattern, what reserves it).

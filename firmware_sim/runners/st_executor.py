@@ -41,7 +41,7 @@ from codegen.io_contract import OUTPUT_NAMES
 from firmware_sim.runners.harness import cache_dir
 
 REAL_TYPES = {"REAL": np.float32, "LREAL": float}
-INTEGER_TYPES = ("DINT", "DWORD")
+INTEGER_TYPES = ("DINT", "DWORD", "WORD")
 F32 = np.float32
 
 
@@ -495,6 +495,8 @@ def _common(left: str, right: str, node: object) -> str:
         return "DINT"
     if {left, right} <= {"ANY_INT", "DWORD"}:
         return "DWORD"
+    if {left, right} <= {"ANY_INT", "WORD"}:
+        return "WORD"
     raise StError(f"mixed types {left} and {right}: {node}")
 
 
@@ -555,6 +557,9 @@ _RUNTIME = {"_index": _index, "_divide": _divide, "_sqrt64": _sqrt64, "_ln64": _
 
 # --- running an estimator block as the C harness runs the C -------------------------------
 OUTPUTS = (*OUTPUT_NAMES, "status")
+#: IEEE 754's quiet invalid operations (inf - inf is NaN, as the finiteness test takes on a
+#: PLC), where numpy would warn on a float32 one; a decorator, once per run, not per step.
+QUIET = np.errstate(invalid="ignore")
 
 
 class EstimatorBlock:
@@ -566,14 +571,19 @@ class EstimatorBlock:
         self.states = [n for n, v in unit.variables.items()
                        if v.section == "var" and v.type == real_type]
 
+    def instance(self) -> dict:
+        """A fresh instance with Enable TRUE, as a task that runs the estimator calls it."""
+        return {**self.unit.instance(), "enable": True}
+
     def _feed(self, instance: dict, inputs: dict[str, np.ndarray], k: int) -> None:
         for name, values in inputs.items():
             instance[name] = self.cast(values[k])
 
+    @QUIET
     def run(self, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Every sample in order from a fresh instance (it initialises on the first call)."""
         count = len(next(iter(inputs.values())))
-        instance = self.unit.instance()
+        instance = self.instance()
         out = {n: np.empty(count, dtype=np.uint32 if n == "status" else np.float64)
                for n in OUTPUTS}
         for k in range(count):
@@ -583,11 +593,12 @@ class EstimatorBlock:
                 out[name][k] = instance[name]
         return out
 
+    @QUIET
     def one_step(self, states: dict[str, np.ndarray], inputs: dict[str, np.ndarray]
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """For each k, one call from states[k] (initialised) with inputs[k]."""
         count = len(next(iter(inputs.values())))
-        instance = self.unit.instance()
+        instance = self.instance()
         out = {n: np.empty(count, dtype=np.uint32 if n == "status" else np.float64)
                for n in OUTPUTS}
         after = {n: np.empty(count) for n in self.states}
@@ -612,6 +623,7 @@ def load_block(path: str, real_type: str) -> EstimatorBlock:
     return EstimatorBlock(unit, real_type)
 
 
+@QUIET
 def run_testbench(block_source: str, testbench_source: str) -> dict:
     """Call the test bench PROGRAM until it is done; its final variables."""
     library = Library()

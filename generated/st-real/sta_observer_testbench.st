@@ -4,7 +4,7 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest 635f2b08cdc3009b.
  * Regenerate with: generate --target st-real
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Test bench of sta_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench.
+ * Test bench of sta_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.
  * Samples 1..21 (tight window, constants TIGHT_ABS_TOL_<output>):
  *   force: relative 0, absolute 0.00148902
  *   velocity: relative 0, absolute 1.00813e-07
@@ -27,7 +27,7 @@ END_VAR
 VAR
     observer : sta_observer; (* the block under test *)
     k : DINT := 1; (* the next sample *)
-    ok : BOOL; (* this sample within tolerance *)
+    ok : BOOL := FALSE; (* this sample within tolerance *)
 END_VAR
 VAR CONSTANT
     N_SAMPLES : DINT := 2000; (* samples replayed, one per call *)
@@ -2058,7 +2058,7 @@ VAR CONSTANT
     ];
 END_VAR
 IF NOT done THEN
-    observer(x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
+    observer(Enable := TRUE, x := IN_X[k], p_r := IN_P_R[k], p_l := IN_P_L[k], reset := FALSE);
     IF k <= TIGHT_LAST THEN
         ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
     ELSE

@@ -4,15 +4,23 @@ as PLCopen TC6 XML.
 
 The block keeps the C targets' semantics: it initialises from its inputs on the first call
 (and whenever `reset` is TRUE), clamps inputs to their declared ranges, and skips a step
-whose input is not finite. ST has no isfinite(); ABS(v) <= the largest finite value is FALSE
-for NaN and for both infinities under IEEE 754, which is what the PLCs' REAL and LREAL are.
-A skipped step leaves the state and the outputs (which a function block keeps between
-calls) as they were and reports NON_FINITE_INPUT alone.
+whose input is not finite. ST has no isfinite(); v - v = 0 is FALSE for NaN and for both
+infinities under IEEE 754 (what the PLCs' REAL and LREAL are) and TRUE for every finite v,
+with no literal at the edge of the type, which a compiler that reads real literals in single
+precision refuses for LREAL. A skipped step leaves the state and the outputs (which a
+function block keeps between calls) as they were and reports NON_FINITE_INPUT alone.
+
+Around that step, PLCopen's convention for a block with an Enable input (docs/plc.md has the
+state diagram): Enable FALSE runs nothing, holds the estimates and the status word, and gives
+Valid = Error = FALSE, ErrorID = 0; the first call with Enable TRUE initialises; Error is
+TRUE on a call whose step was skipped; Valid is TRUE on a call that stepped with no status
+bit that makes the estimate invalid, so Valid and Error are never both TRUE.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import uuid
+from dataclasses import dataclass, replace
 
 import numpy as np
 import sympy as sp
@@ -40,8 +48,36 @@ from codegen.targets.st.printer import ST_TYPES, StStatements, StType
 #: at 2 kHz, which starts a move under a rising load.
 TESTBENCH_SAMPLES = 2000
 TESTBENCH_SCENARIO = "trapezoid"
+#: The PLCopen TC6 XML version written: 2.01, the version whose schema PLCopen publishes
+#: and Beremiz reads (docs/plc.md, "Which TC6").
+TC6_VERSION = "2.01"
+TC6_NAMESPACE = "http://www.plcopen.org/xml/tc6_0201"
+#: The namespace of the TwinCAT objects' GUIDs: the same name gives the same Id, so a
+#: regenerated file replaces the object in a TwinCAT project instead of adding one.
+TCPOU_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "smo-codegen:TcPOU")
 RESET = "reset"
 INITIALISED = "initialised"
+ENABLE = "Enable"
+VALID = "Valid"
+ERROR = "Error"
+ERROR_ID = "ErrorID"
+#: Status bits after which the estimate is still valid (none today): every other bit, and
+#: any a model adds, clears Valid.
+VALID_DESPITE: frozenset[str] = frozenset()
+#: The status bit whose step was skipped: Error, with ErrorID its ERROR_ constant.
+ERROR_FLAGS = (NON_FINITE[0],)
+
+
+@dataclass(frozen=True)
+class BenchData:
+    """The test bench's samples when `generate --testbench` chose them: the data (a
+    recording, a duty cycle's response or a scenario), how many samples, how they were
+    chosen (for the header) and the command that regenerates the bench."""
+
+    data: Scenario
+    samples: int
+    source: str
+    regenerate: str
 
 
 @dataclass(frozen=True)
@@ -117,7 +153,13 @@ def _state_writes(statements: StStatements, program: StepProgram) -> None:
 
 
 def _finite(st_type: StType, name: str) -> str:
-    return f"(ABS({name}) <= {st_type.largest})"
+    """TRUE exactly for a finite value: NaN - NaN and inf - inf are NaN, which equals
+    nothing (IEEE 754); no literal at the edge of the type."""
+    return f"(({name} - {name}) = {st_type.literal(0.0)})"
+
+
+def error_constant(flag: str) -> str:
+    return f"ERROR_{flag}"
 
 
 def function_block(program: StepProgram, config: Config, st_type: StType
@@ -126,7 +168,7 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     t = st_type.name
     names = {s.name for s in program.states} | set(program.inputs) | set(program.outputs)
     names |= {s.name for s, _ in program.step.temporaries + program.init.temporaries}
-    names |= {RESET, INITIALISED, "status"}
+    names |= {RESET, INITIALISED, "status", ENABLE, VALID, ERROR, ERROR_ID}
     init_inputs = {n: f"init_{n}" for n in program.inputs}
     names |= set(init_inputs.values())
     init = StStatements(st_type, names)
@@ -160,9 +202,16 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     _state_writes(step, program)
 
     finite = " AND ".join(_finite(st_type, n) for n in program.inputs)
-    body = [f"IF {RESET} OR NOT {INITIALISED} THEN", *(f"    {line}" for line in init.lines),
-            "END_IF;", f"IF {finite} THEN", *(f"    {line}" for line in step.lines), "ELSE",
-            f"    status := {status_constant(NON_FINITE[0])};", "END_IF;"]
+    enabled = [f"IF {RESET} OR NOT {INITIALISED} THEN", *(f"    {line}" for line in init.lines),
+               "END_IF;", f"IF {finite} THEN", *(f"    {line}" for line in step.lines),
+               f"    {ERROR} := FALSE;", f"    {ERROR_ID} := 16#0;", "ELSE",
+               f"    status := {status_constant(NON_FINITE[0])};", f"    {ERROR} := TRUE;",
+               f"    {ERROR_ID} := {error_constant(NON_FINITE[0])};", "END_IF;",
+               f"{VALID} := NOT {ERROR} AND ((status AND STATUS_INVALID) = 16#0);"]
+    body = [f"IF NOT {ENABLE} THEN",
+            f"    {INITIALISED} := FALSE; (* the next call with {ENABLE} TRUE initialises *)",
+            f"    {VALID} := FALSE;", f"    {ERROR} := FALSE;", f"    {ERROR_ID} := 16#0;",
+            "ELSE", *(f"    {line}" for line in enabled), "END_IF;"]
 
     ranges = count_ranges(config)
     unit = {n: "counts" if config.sensors.counts else INPUT_UNITS[n][0] for n in INPUT_UNITS}
@@ -170,13 +219,22 @@ def function_block(program: StepProgram, config: Config, st_type: StType
     inputs = [StVariable(n, t, f"{INPUT_UNITS[n][1]}, {unit[n]}; declared range "
                                f"[{ranges[n][0]:{fmt}}, {ranges[n][1]:{fmt}}]")
               for n in program.inputs]
-    inputs.append(StVariable(RESET, "BOOL", "TRUE: initialise again from this call's inputs"))
+    inputs.insert(0, StVariable(ENABLE, "BOOL", "TRUE: estimate on every call (a rising edge "
+                                "initialises from that call's inputs); FALSE: hold the "
+                                "outputs, Valid FALSE", "FALSE"))
+    inputs.append(StVariable(RESET, "BOOL", "TRUE: initialise again from this call's inputs",
+                             "FALSE"))
     outputs = [StVariable(n, t, f"{OUTPUT_UNITS[n][1]}, {OUTPUT_UNITS[n][0]}"
                           if output_scale(config, n) == 1.0 else
                           f"{OUTPUT_UNITS[n][1]}, in counts of the stroke sensor "
                           f"({output_scale(config, n):.10g} {OUTPUT_UNITS[n][0]} each)")
                for n in program.outputs]
-    outputs.append(StVariable("status", "DWORD", "STATUS_* bits, 0 for a clean step"))
+    outputs.append(StVariable("status", "DWORD", "STATUS_* bits, 0 for a clean step", "16#0"))
+    outputs[:0] = [StVariable(VALID, "BOOL", "TRUE: Enable, the step ran and no status bit "
+                              "makes the estimate invalid", "FALSE"),
+                   StVariable(ERROR, "BOOL", "TRUE: Enable and this call's step was skipped "
+                              "(ErrorID says why); never with Valid", "FALSE"),
+                   StVariable(ERROR_ID, "WORD", "ERROR_* code of Error, 0 without", "16#0")]
     states = [StVariable(s.name, t, s.meaning) for s in program.states]
     states.append(StVariable(INITIALISED, "BOOL", "FALSE until the first call has initialised",
                              "FALSE"))
@@ -187,25 +245,50 @@ def function_block(program: StepProgram, config: Config, st_type: StType
                     for s, _ in program.init.temporaries + program.step.temporaries]
     temporaries += [StVariable(n, "BOOL" if b else t)
                     for n, b in init.temporaries + step.temporaries]
+    flags = _flags(program)
     constants = [StVariable(status_constant(n), "DWORD", meaning, f"16#{1 << bit:X}")
-                 for n, bit, meaning in _flags(program)]
+                 for n, bit, meaning in flags]
+    invalid = sum(1 << bit for n, bit, _ in flags if n not in VALID_DESPITE)
+    constants.append(StVariable("STATUS_INVALID", "DWORD", "the status bits that clear Valid",
+                                f"16#{invalid:X}"))
+    constants += [StVariable(error_constant(n), "WORD", f"ErrorID: {meaning}",
+                             f"16#{1 << bit:X}") for n, bit, meaning in flags
+                  if n in ERROR_FLAGS]
     blocks = [VarBlock("VAR_INPUT", "inputVars", False, tuple(inputs)),
               VarBlock("VAR_OUTPUT", "outputVars", False, tuple(outputs)),
               VarBlock("VAR", "localVars", False, tuple(states)),
               VarBlock("VAR_TEMP", "tempVars", False, tuple(temporaries)),
               VarBlock("VAR CONSTANT", "localVars", True, tuple(constants))]
-    return blocks, body
+    return with_initial_values(blocks, st_type), body
 
 
-def testbench_vectors(model: StepModel, scenario: Scenario, st_type: StType
+def with_initial_values(blocks: list[VarBlock], st_type: StType) -> list[VarBlock]:
+    """Every variable of an elementary type with its initial value written out (0, FALSE),
+    so that no IDE's own default decides it. A function block instance has none, and
+    neither has a VAR_TEMP: IEC 61131-3's temporaries take no initialisation (matiec refuses
+    one), and the body assigns each before reading it."""
+    zero = {st_type.name: st_type.literal(0.0), "BOOL": "FALSE", "DWORD": "16#0",
+            "WORD": "16#0", "DINT": "0"}
+    return [block if block.keyword == "VAR_TEMP" else replace(block, variables=tuple(
+        replace(v, initial=zero[v.type]) if v.initial is None and v.elements is None
+        and v.type in zero else v for v in block.variables)) for block in blocks]
+
+
+def testbench_vectors(model: StepModel, scenario: Scenario, st_type: StType,
+                      chosen: BenchData | None = None
                       ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray]:
-    """Inputs as the PLC's type holds them (the first TESTBENCH_SAMPLES of `scenario`, which
-    the caller simulates: the targets import nothing of the simulated world), and the float64
-    reference's outputs and status on exactly those inputs."""
-    if len(scenario.t) < TESTBENCH_SAMPLES:
-        raise ValueError(f"the ST test bench needs {TESTBENCH_SAMPLES} samples, "
-                         f"{scenario.name} has {len(scenario.t)}")
-    inputs = {n: v[:TESTBENCH_SAMPLES].astype(st_type.numpy).astype(np.float64)
+    """Inputs as the PLC's type holds them (the chosen data of `generate --testbench`, else
+    the first TESTBENCH_SAMPLES of `scenario`, which the caller simulates: the targets import
+    nothing of the simulated world), and the float64 reference's outputs and status on
+    exactly those inputs."""
+    if chosen is not None:
+        scenario, samples = chosen.data, chosen.samples
+    else:
+        samples = TESTBENCH_SAMPLES
+        if len(scenario.t) < TESTBENCH_SAMPLES:
+            raise ValueError(f"the ST test bench needs {TESTBENCH_SAMPLES} samples, "
+                             f"{scenario.name} has {len(scenario.t)}")
+    inputs = {n: v[:samples].astype(st_type.numpy).astype(np.float64)
               for n, v in scenario.inputs().items()}
     ref = run_reference(model, inputs, portable_math=True)
     return inputs, {n: v[:, 0] for n, v in ref.outputs.items()}, ref.status[:, 0]
@@ -317,10 +400,11 @@ def _window_check(window: Window) -> str:
     return " AND ".join(checks)
 
 
-def testbench(program: StepProgram, model: StepModel, scenario: Scenario, st_type: StType
+def testbench(program: StepProgram, model: StepModel, scenario: Scenario, st_type: StType,
+              chosen: BenchData | None = None
               ) -> tuple[list[VarBlock], list[str], list[Window]]:
     """A PROGRAM that feeds one stored sample per call to the block and compares."""
-    inputs, expected, status = testbench_vectors(model, scenario, st_type)
+    inputs, expected, status = testbench_vectors(model, scenario, st_type, chosen)
     bench_windows = windows(model, st_type, inputs, expected)
     count = len(status)
     array = f"ARRAY[1..{count}] OF {st_type.name}"
@@ -354,7 +438,7 @@ def testbench(program: StepProgram, model: StepModel, scenario: Scenario, st_typ
                    f"        ok := {_window_check(window)};", "    ELSE",
                    *(f"    {line}" for line in compare), "    END_IF;"]
     body = ["IF NOT done THEN",
-            f"    observer({call}, {RESET} := FALSE);",
+            f"    observer({ENABLE} := TRUE, {call}, {RESET} := FALSE);",
             *compare,
             "    IF NOT ok THEN",
             "        failures := failures + 1;",
@@ -371,7 +455,7 @@ def testbench(program: StepProgram, model: StepModel, scenario: Scenario, st_typ
     blocks = [VarBlock("VAR_OUTPUT", "outputVars", False, tuple(outputs)),
               VarBlock("VAR", "localVars", False, tuple(local)),
               VarBlock("VAR CONSTANT", "localVars", True, tuple(constants + vectors))]
-    return blocks, body, bench_windows
+    return with_initial_values(blocks, st_type), body, bench_windows
 
 
 def window_notes(bench_windows: list[Window]) -> list[str]:
@@ -408,7 +492,7 @@ def _xml_type(type_text: str) -> dict:
         bounds, base = type_text[len("ARRAY["):].split("] OF ")
         lower, upper = bounds.split("..")
         return {"array": True, "lower": lower, "upper": upper, "base": base}
-    elementary = type_text in ("BOOL", "DWORD", "DINT", "REAL", "LREAL")
+    elementary = type_text in ("BOOL", "WORD", "DWORD", "DINT", "REAL", "LREAL")
     return {"array": False, "elementary": elementary, "name": type_text}
 
 
@@ -426,37 +510,72 @@ def _check_pou_names(config: Config, name: str, blocks: list[VarBlock]) -> None:
 
 
 def render_st_target(program: StepProgram, model: StepModel, config: Config, target: str,
-                     bench: Scenario) -> dict[str, str]:
-    """{file name: text} for one estimator in one PLC target; `bench` is the test bench's
-    scenario (TESTBENCH_SCENARIO, at least TESTBENCH_SAMPLES long)."""
+                     scenario: Scenario, bench: BenchData | None = None) -> dict[str, str]:
+    """{file name: text} for one estimator in one PLC target; the test bench replays
+    `bench` (`generate --testbench`) when given, else `scenario` (TESTBENCH_SCENARIO, at
+    least TESTBENCH_SAMPLES long)."""
     st_type = ST_TYPES[target]
     number_type = np.dtype(st_type.numpy).name  # "float32" for REAL, "float64" for LREAL
     check_dc_gain(config.filter, config.Ts, number_type)  # the same limits as the C targets
     check_stroke_resolution(config, number_type)
     head = preamble(program, config, target)
     fb_blocks, fb_body = function_block(program, config, st_type)
+    if bench is not None:  # the chosen data in the step's units too
+        bench = replace(bench, data=in_step_units(config, bench.data))
     tb_blocks, tb_body, bench_windows = testbench(program, model,
-                                                  in_step_units(config, bench), st_type)
+                                                  in_step_units(config, scenario), st_type,
+                                                  bench)
     tb_name = f"{program.name}_testbench"
     _check_pou_names(config, program.name, fb_blocks + tb_blocks)
-    notes = [f"Test bench of {program.name}: {TESTBENCH_SAMPLES} samples of the "
-             f"{TESTBENCH_SCENARIO} scenario, one per call; expected values from the float64 "
-             "reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each "
-             "output, and the status word equal; absolute tolerances are fractions of each "
-             "output's peak over the bench.", *window_notes(bench_windows)]
+    source = (f"{TESTBENCH_SAMPLES} samples of the {TESTBENCH_SCENARIO} scenario"
+              if bench is None else f"the first {bench.samples} samples of {bench.source}")
+    notes = [f"Test bench of {program.name}: {source}, one per call; expected values from "
+             "the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * "
+             "|expected| for each output, and the status word equal; absolute tolerances "
+             "are fractions of each output's peak over the bench. Samples count from 1 "
+             "here (k, first_failure: ST arrays are [1..N]); verify and the C test bench "
+             "count from 0, so sample k here is their sample k - 1.",
+             *window_notes(bench_windows)]
     head = [st_comment(line) for line in head]
+    tb_head = head
+    if bench is not None:  # the bench (and the XML that holds it) regenerate with its data
+        tb_head = [st_comment(f"Regenerate with: {bench.regenerate}")
+                   if line.startswith("Regenerate with:") else line for line in head]
     fb_text = render("st/estimator.st.jinja", preamble=head, kind="FUNCTION_BLOCK",
                      name=program.name, blocks=fb_blocks, body=fb_body,
-                     notes=[f"Standard functions used: only SQRT, EXP, LN and ABS; "
-                            "non-finite inputs are detected as ABS(v) > the largest "
-                            f"{st_type.name} (IEEE 754 comparison)."])
-    tb_text = render("st/estimator.st.jinja", preamble=head, kind="PROGRAM", name=tb_name,
+                     notes=["Standard functions used: only SQRT, EXP, LN and ABS; "
+                            "a non-finite input v is detected as v - v <> 0 (IEEE 754: "
+                            "NaN for NaN and both infinities)."])
+    tb_text = render("st/estimator.st.jinja", preamble=tb_head, kind="PROGRAM", name=tb_name,
                      blocks=tb_blocks, body=tb_body, notes=[st_comment(n) for n in notes])
     pous = [{"name": program.name, "type": "functionBlock", "blocks": fb_blocks,
              "body": "\n".join(fb_body), "documentation": program.description},
             {"name": tb_name, "type": "program", "blocks": tb_blocks,
              "body": "\n".join(tb_body), "documentation": notes[0]}]
-    xml = render("st/plcopen.xml.jinja", preamble=head, project=program.name, pous=pous,
-                 version=__version__, xml_type=_xml_type)
+    xml = render("st/plcopen.xml.jinja", preamble=tb_head, project=program.name, pous=pous,
+                 version=__version__, xml_type=_xml_type, namespace=TC6_NAMESPACE,
+                 description=f"PLCopen TC6 XML {TC6_VERSION} ({TC6_NAMESPACE})")
     return {f"{program.name}.st": fb_text, f"{tb_name}.st": tb_text,
-            f"{program.name}.xml": xml}
+            f"{program.name}.xml": xml, f"{program.name}.TcPOU": tcpou(fb_text),
+            f"{tb_name}.TcPOU": tcpou(tb_text)}
+
+
+def split_pou(text: str) -> tuple[str, str, str, str]:
+    """A printed POU's header comment, its first line (`FUNCTION_BLOCK NAME`), its
+    declarations (through the last END_VAR) and its body (before END_...)."""
+    comment, rest = text.split("*)\n", 1)
+    first, rest = rest.split("\n", 1)
+    declarations, body = rest.rsplit("END_VAR\n", 1)
+    body, _end = body.rsplit("END_", 1)
+    return comment + "*)", first, declarations + "END_VAR", body.rstrip("\n")
+
+
+def tcpou(text: str) -> str:
+    """The POU of one printed .st file as a TwinCAT 3 object file: the Declaration is the
+    first line, the header comment and the VAR sections; the Implementation the body (TwinCAT
+    writes no END_FUNCTION_BLOCK). The ST is the .st file's, character for character."""
+    comment, first, declarations, body = split_pou(text)
+    name = first.split()[1]
+    guid = "{" + str(uuid.uuid5(TCPOU_NAMESPACE, f"{first.split()[0]} {name}")) + "}"
+    return render("st/estimator.TcPOU.jinja", name=name, guid=guid,
+                  declaration=f"{first}\n{comment}\n{declarations}\n", implementation=body)
