@@ -4,6 +4,7 @@ smo_fixed.h and smo_fixed_tables.h beside it."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 
 from codegen.config import Config
@@ -85,6 +86,20 @@ def _read_where_first_used(reads: Mapping[str, str], ops: list[Op], statements: 
     return list(pending.values()) + lines
 
 
+_LOWERED = re.compile(r"\bq(\d+)\b")
+
+
+def _consecutive(lines: list[str]) -> list[str]:
+    """The lowering's temporaries (q<n>, numbered as the lowering made and dropped them)
+    renamed q1, q2, ... in the order the function defines them, so that a reviewer finds each
+    one's definition above its uses by its number. Only names change."""
+    names: dict[str, str] = {}
+    for line in lines:
+        for match in _LOWERED.finditer(line):
+            names.setdefault(match.group(0), f"q{len(names) + 1}")
+    return [_LOWERED.sub(lambda m: names[m.group(0)], line) for line in lines]
+
+
 def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                       ) -> dict[str, str]:
     """{file name: text} of one estimator in q31, and the kernel header it needs."""
@@ -134,6 +149,6 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     step += [f"s->{n} = {literals.get(fixed.step_states[n], fixed.step_states[n])};"
              for n in state_names]
     source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
-                    init_statements=init, step_statements=step)
+                    init_statements=_consecutive(init), step_statements=_consecutive(step))
     header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
     return {f"{program.name}.h": header, f"{program.name}.c": source, **kernel_headers()}
