@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from codegen import __version__
@@ -104,3 +105,45 @@ def header_context(program: StepProgram, config: Config, target: str, c_type: st
         "parameters": [f"{name} = {value:.10g}" for name, value in program.parameters]
         + list(program.filters),
     }
+
+
+#: The longest line of generated code.
+LINE_WIDTH = 100
+#: What `wrapped` keeps on one line: a comment with the punctuation after it, or a word.
+_TOKEN = re.compile(r"/\*.*?\*/\S*|\S+")
+
+
+def wrapped(statement: str, indent: int, width: int = LINE_WIDTH) -> list[str]:
+    """A C statement in lines of at most `width` characters once indented by `indent`: a
+    trailing comment goes on its own line above, and the rest breaks at spaces between tokens
+    (never inside a number, name, operator or comment, so the code means the same), the
+    continuation lines indented four more. A token longer than the width stays whole."""
+    head: list[str] = []
+    code = statement
+    if indent + len(statement) > width and statement.endswith("*/"):
+        start = statement.rfind("/*")
+        before = statement[:start].rstrip()
+        if before.endswith(";"):
+            head, code = [statement[start:]], before
+    body: list[str] = []
+    current = ""
+    for word in _TOKEN.findall(code):
+        limit = width - indent - (4 if body else 0)
+        candidate = f"{current} {word}" if current else word
+        if current and len(candidate) > limit:
+            body.append(current)
+            current = word
+        else:
+            current = candidate
+    body.append(current)
+    return head + body[:1] + [f"    {line}" for line in body[1:]]
+
+
+def wrapped_all(lines: list[str], indent: int = 4) -> list[str]:
+    """`wrapped` of each line of a function body (printed `indent` in), its own leading
+    spaces kept."""
+    out = []
+    for line in lines:
+        inner = len(line) - len(line.lstrip(" "))
+        out += [" " * inner + part for part in wrapped(line.lstrip(" "), indent + inner)]
+    return out

@@ -40,7 +40,8 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     s->last_friction = 0.0f;
 }
 
-void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out)
+void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out)
 {
     if (isfinite(in->x) && isfinite(in->p_r) && isfinite(in->p_l)) {
         const float x = in->x;
@@ -80,17 +81,21 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
         const float fr_z_r_new = (t6 ? fr_z_prev : fr_z_r);
         const float fr_p_new = 0.075f*z2_hat + (t6 ? 0.0f : fr_p);
         const float t7 = fabsf(fr_p_new);
-        const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t7 <= 0.0f) ? 0.0f : ((t7 >= 1.0f) ? 1.0f : t7*(1.0f - smo_logf(t7))));
+        const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t7 <= 0.0f) ? 0.0f : ((t7 >= 1.0f)
+            ? 1.0f : t7*(1.0f - smo_logf(t7))));
         const float fr_zdot = 2000.0f*fr_z - 2000.0f*fr_z_prev;
         const float t8 = fabsf(z2_hat);
-        const float fr_S = 135.0f + 225.0f*smo_expf(-2151.6575f*((t8 > 0.096f) ? 0.029744511f : t8*sqrtf(t8)));
+        const float fr_S = 135.0f + 225.0f*smo_expf(-2151.6575f*((t8 > 0.096f) ? 0.029744511f :
+            t8*sqrtf(t8)));
         const float force_bar_in = -fr_f + u - 1.7f*z3_hat;
-        const float force_bar = 0.0035006462f*force_bar_in - 0.0028086193f*force_bar_w1 + 0.0014303098f*force_bar_w2 + 1.9338326f*force_bar_y1 - 0.935955f*force_bar_y2;
+        const float force_bar = 0.0035006462f*force_bar_in - 0.0028086193f*force_bar_w1 +
+            0.0014303098f*force_bar_w2 + 1.9338326f*force_bar_y1 - 0.935955f*force_bar_y2;
         out->force = force_bar;
         out->velocity = z2_hat;
         out->acceleration = z3_hat;
         out->friction = fr_f;
-        out->status = ((t0 || t1 || t2 || (p_l < 0.0f) || (p_r < 0.0f) || (x < 0.0f)) ? HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
+        out->status = ((t0 || t1 || t2 || (p_l < 0.0f) || (p_r < 0.0f) || (x < 0.0f)) ?
+            HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
         s->z1_hat = 0.0005f*inj1 + z1_hat + 0.0005f*z2_hat;
         s->z2_hat = 0.0005f*inj2 + z2_hat + 0.0005f*z3_hat;
         s->z3_hat = 0.0005f*inj3 + z3_hat + 0.0005f*z4_hat;
@@ -117,8 +122,8 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     }
 }
 
-void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out,
-    size_t count)
+void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

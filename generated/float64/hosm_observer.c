@@ -39,7 +39,8 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     s->last_friction = 0.0;
 }
 
-void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out)
+void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out)
 {
     if (isfinite(in->x) && isfinite(in->p_r) && isfinite(in->p_l)) {
         const double x = in->x;
@@ -79,17 +80,22 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
         const double fr_z_r_new = (t6 ? fr_z_prev : fr_z_r);
         const double fr_p_new = 0.075*z2_hat + (t6 ? 0.0 : fr_p);
         const double t7 = fabs(fr_p_new);
-        const double fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t7 <= 0.0) ? 0.0 : ((t7 >= 1.0) ? 1.0 : t7*(1.0 - log(t7))));
+        const double fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t7 <= 0.0) ? 0.0 : ((t7 >= 1.0) ?
+            1.0 : t7*(1.0 - log(t7))));
         const double fr_zdot = 2000.0*fr_z - 2000.0*fr_z_prev;
         const double t8 = fabs(z2_hat);
-        const double fr_S = 135.0 + 225.0*exp(-2151.657414559676*((t8 > 0.09599999999999999) ? 0.029744512098872956 : t8*sqrt(t8)));
+        const double fr_S = 135.0 + 225.0*exp(-2151.657414559676*((t8 > 0.09599999999999999) ?
+            0.029744512098872956 : t8*sqrt(t8)));
         const double force_bar_in = -fr_f + u - 1.7*z3_hat;
-        const double force_bar = 0.0035006462243116765*force_bar_in - 0.0028086193474270438*force_bar_w1 + 0.001430309809760777*force_bar_w2 + 1.9338326770314493*force_bar_y1 - 0.9359550137180949*force_bar_y2;
+        const double force_bar = 0.0035006462243116765*force_bar_in -
+            0.0028086193474270438*force_bar_w1 + 0.001430309809760777*force_bar_w2 +
+            1.9338326770314493*force_bar_y1 - 0.9359550137180949*force_bar_y2;
         out->force = force_bar;
         out->velocity = z2_hat;
         out->acceleration = z3_hat;
         out->friction = fr_f;
-        out->status = ((t0 || t1 || t2 || (p_l < 0.0) || (p_r < 0.0) || (x < 0.0)) ? HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
+        out->status = ((t0 || t1 || t2 || (p_l < 0.0) || (p_r < 0.0) || (x < 0.0)) ?
+            HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
         s->z1_hat = 0.0005*inj1 + z1_hat + 0.0005*z2_hat;
         s->z2_hat = 0.0005*inj2 + z2_hat + 0.0005*z3_hat;
         s->z3_hat = 0.0005*inj3 + z3_hat + 0.0005*z4_hat;
@@ -116,8 +122,8 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     }
 }
 
-void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out,
-    size_t count)
+void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

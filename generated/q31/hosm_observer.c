@@ -10,6 +10,9 @@
 #include <stdbool.h>
 #include "smo_fixed.h"
 
+/* How every right shift below rounds: the configuration's [q31] rounding = "nearest". */
+#define ROUNDING SMO_ROUND_NEAREST
+
 void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *first)
 {
     const int32_t x = first->x;
@@ -32,7 +35,8 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     s->force_bar_y2 = 0 /* 0, s32.15 */;
 }
 
-void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out)
+void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out)
 {
     uint32_t status = 0u;
     const int32_t x = in->x;
@@ -55,17 +59,21 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t e = x_in + q7;
     const int32_t sg = smo_sign(e) * 1073741824;
     const int32_t q8 = smo_abs(e);
-    const int32_t t3 = smo_sqrt(q8, 30u, SMO_ROUND_NEAREST);
-    const int32_t t4 = smo_sqrt(t3, 31u, SMO_ROUND_NEAREST);
-    const int32_t t5 = smo_mul(sg, t3, 32u, SMO_ROUND_NEAREST);
-    const int32_t q9 = smo_mul(1562507386 /* k1*L^(1/4) = 23.2831744 m^(1/4)/s, s32.26 */, t4, 32u, SMO_ROUND_NEAREST);
-    const int32_t inj1 = smo_mul(q9, t5, 27u, SMO_ROUND_NEAREST);
-    const int32_t inj2 = smo_mul(1704304220 /* k2*sqrt(L) = 203.168895 m^(1/2)/s^2, s32.23 */, t5, 28u, SMO_ROUND_NEAREST);
-    const int32_t q10 = smo_mul(1651480192 /* k3*L^(3/4) = 787.487121 m^(3/4)/s^3, s32.21 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t inj3 = smo_mul(q10, t4, 29u, SMO_ROUND_NEAREST);
-    const int32_t inj4 = smo_mul(1199570944 /* L*k4 = 1144 m/s^4, s32.20 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q11 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, SMO_ROUND_NEAREST);
-    const int32_t q12 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t t3 = smo_sqrt(q8, 30u, ROUNDING);
+    const int32_t t4 = smo_sqrt(t3, 31u, ROUNDING);
+    const int32_t t5 = smo_mul(sg, t3, 32u, ROUNDING);
+    const int32_t q9 = smo_mul(1562507386 /* k1*L^(1/4) = 23.2831744 m^(1/4)/s, s32.26 */, t4, 32u,
+        ROUNDING);
+    const int32_t inj1 = smo_mul(q9, t5, 27u, ROUNDING);
+    const int32_t inj2 = smo_mul(1704304220 /* k2*sqrt(L) = 203.168895 m^(1/2)/s^2, s32.23 */, t5,
+        28u, ROUNDING);
+    const int32_t q10 = smo_mul(1651480192 /* k3*L^(3/4) = 787.487121 m^(3/4)/s^3, s32.21 */, sg,
+        32u, ROUNDING);
+    const int32_t inj3 = smo_mul(q10, t4, 29u, ROUNDING);
+    const int32_t inj4 = smo_mul(1199570944 /* L*k4 = 1144 m/s^4, s32.20 */, sg, 32u, ROUNDING);
+    const int32_t q11 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, ROUNDING);
+    const int32_t q12 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u,
+        ROUNDING);
     const int32_t u = q11 + q12;
     const int32_t z2_hat = s->z2_hat;
     const int32_t q13 = smo_sign(z2_hat) * 1073741824;
@@ -78,94 +86,120 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t fr_z_r_new = t6 ? fr_z_prev : fr_z_r;
     const int32_t fr_p = s->fr_p;
     const int32_t q15 = t6 ? 0 /* 0, s32.24 */ : fr_p;
-    const int32_t q16 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, z2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q16 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, z2_hat, 32u, ROUNDING);
     const int32_t fr_p_new = q16 + q15;
     const int32_t t7 = smo_abs(fr_p_new);
     const int32_t q17 = -fr_z_r_new;
-    const int32_t q18 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
-    const int32_t q19 = smo_requant(q17, 1, SMO_ROUND_NEAREST);
+    const int32_t q18 = smo_requant(fr_d_new, 1, ROUNDING);
+    const int32_t q19 = smo_requant(q17, 1, ROUNDING);
     const int32_t q20 = q18 + q19;
     const bool q21 = t7 <= 0; /* t7 <= 0 in s32.24 */
     const bool q22 = t7 >= 16777216; /* t7 >= 1 in s32.24 */
-    const int32_t q23 = smo_clamp(t7, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    const int32_t q23 = smo_clamp(t7, 1, 16777215);
     const int32_t q24 = smo_ln(q23, 24u);
     const int32_t q25 = -q24;
     const int32_t q26 = 67108864 /* 1, s32.26 */ + q25;
-    const int32_t q27 = smo_mul(q23, q26, 24u, SMO_ROUND_NEAREST);
-    const int32_t q28 = smo_requant(q27, -4, SMO_ROUND_NEAREST);
+    const int32_t q27 = smo_mul(q23, q26, 24u, ROUNDING);
+    const int32_t q28 = smo_requant(q27, -4, ROUNDING);
     const int32_t q29 = q22 ? 1073741824 /* 1, s32.30 */ : q28;
     const int32_t q30 = q21 ? 0 /* 0, s32.30 */ : q29;
-    const int32_t q31 = smo_mul(q20, q30, 32u, SMO_ROUND_NEAREST);
-    const int32_t q32 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
+    const int32_t q31 = smo_mul(q20, q30, 32u, ROUNDING);
+    const int32_t q32 = smo_requant(fr_z_r_new, 3, ROUNDING);
     const int32_t fr_z = q32 + q31;
-    const int32_t q33 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q34 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
+    const int32_t q33 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, ROUNDING);
+    const int32_t q34 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u,
+        ROUNDING);
     const int32_t fr_zdot = q33 + q34;
     const int32_t t8 = smo_abs(z2_hat);
     const bool q35 = t8 > 103079215; /* t8 > 0.0959999999 in s32.30 */
     const int32_t q36 = smo_clamp(t8, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q37 = smo_sqrt(q36, 32u, SMO_ROUND_NEAREST);
-    const int32_t q38 = smo_mul(q36, q37, 25u, SMO_ROUND_NEAREST);
+    const int32_t q37 = smo_sqrt(q36, 32u, ROUNDING);
+    const int32_t q38 = smo_mul(q36, q37, 25u, ROUNDING);
     const int32_t q39 = q35 ? 2044027307 /* 0.0297445121, s32.36 */ : q38;
-    const int32_t q40 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q39, 32u, SMO_ROUND_NEAREST);
-    const int32_t q41 = smo_exp(q40, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q42 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q41, 32u, SMO_ROUND_NEAREST);
+    const int32_t q40 = smo_mul(-1128088163
+        /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q39, 32u, ROUNDING);
+    const int32_t q41 = smo_exp(q40, 23u, 30u, ROUNDING);
+    const int32_t q42 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q41, 32u, ROUNDING);
     const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q42;
     const int32_t fr_f = s->fr_f;
     const int32_t q43 = -fr_f;
-    const int32_t q44 = smo_requant(q43, 4, SMO_ROUND_NEAREST);
+    const int32_t q44 = smo_requant(q43, 4, ROUNDING);
     const int32_t z3_hat = s->z3_hat;
-    const int32_t q45 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, z3_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q45 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, z3_hat, 32u, ROUNDING);
     const int32_t q46 = u + q44;
     const int32_t force_bar_in = q46 + q45;
     const int32_t force_bar_y1 = s->force_bar_y1;
-    const int32_t q47 = smo_mul(2076437026 /* -force_bar_a1 = 1.93383268, s32.30 */, force_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q47 = smo_mul(2076437026 /* -force_bar_a1 = 1.93383268, s32.30 */, force_bar_y1,
+        32u, ROUNDING);
     const int32_t force_bar_w2 = s->force_bar_w2;
-    const int32_t q48 = smo_mul(1535783 /* force_bar_b2 = 0.00143030981, s32.30 */, force_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q49 = smo_mul(7517581 /* force_bar_b0 = 0.00350064622, s32.31 */, force_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q48 = smo_mul(1535783 /* force_bar_b2 = 0.00143030981, s32.30 */, force_bar_w2,
+        32u, ROUNDING);
+    const int32_t q49 = smo_mul(7517581 /* force_bar_b0 = 0.00350064622, s32.31 */, force_bar_in,
+        32u, ROUNDING);
     const int32_t force_bar_w1 = s->force_bar_w1;
-    const int32_t q50 = smo_mul(-3015732 /* force_bar_b1 = -0.00280861935, s32.30 */, force_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q50 = smo_mul(-3015732 /* force_bar_b1 = -0.00280861935, s32.30 */, force_bar_w1,
+        32u, ROUNDING);
     const int32_t force_bar_y2 = s->force_bar_y2;
-    const int32_t q51 = smo_mul(-1004974044 /* -force_bar_a2 = -0.935955014, s32.30 */, force_bar_y2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q51 = smo_mul(-1004974044 /* -force_bar_a2 = -0.935955014, s32.30 */,
+        force_bar_y2, 32u, ROUNDING);
     const int32_t q52 = q48 + q49;
     const int32_t q53 = q52 + q47;
     const int32_t q54 = q53 + q50;
     const int32_t force_bar = q54 + q51;
-    const int32_t q55 = smo_requant(force_bar, -1, SMO_ROUND_NEAREST);
+    const int32_t q55 = smo_requant(force_bar, -1, ROUNDING);
     const bool q56 = t0 || t1 || t2 || q5 || q3 || q1;
-    const int32_t q57 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj1, 32u, SMO_ROUND_NEAREST);
-    const int32_t q58 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, z2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q57 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj1, 32u, ROUNDING);
+    const int32_t q58 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, z2_hat, 32u, ROUNDING);
     const int32_t q59 = z1_hat + q57;
     const int32_t q60 = q59 + q58;
-    const int32_t q61 = smo_store(q60, 0, -538443777, 1612185601, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125366211, 0.375366211] in s32.32 */
-    const int32_t q62 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, inj2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q63 = smo_mul(17179869 /* Ts = 0.0005 s, s32.35 */, z3_hat, 32u, SMO_ROUND_NEAREST);
+    /* held in [-0.125366211, 0.375366211] in s32.32 */
+    const int32_t q61 = smo_store(q60, 0, -538443777, 1612185601, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q62 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, inj2, 32u, ROUNDING);
+    const int32_t q63 = smo_mul(17179869 /* Ts = 0.0005 s, s32.35 */, z3_hat, 32u, ROUNDING);
     const int32_t q64 = z2_hat + q62;
     const int32_t q65 = q64 + q63;
-    const int32_t q66 = smo_store(q65, 0, -1612186480, 1612186480, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50146566, 1.50146566] in s32.30 */
-    const int32_t q67 = smo_requant(z3_hat, 1, SMO_ROUND_NEAREST);
-    const int32_t q68 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj3, 32u, SMO_ROUND_NEAREST);
+    /* held in [-1.50146566, 1.50146566] in s32.30 */
+    const int32_t q66 = smo_store(q65, 0, -1612186480, 1612186480, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q67 = smo_requant(z3_hat, 1, ROUNDING);
+    const int32_t q68 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj3, 32u, ROUNDING);
     const int32_t z4_hat = s->z4_hat;
-    const int32_t q69 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, z4_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q69 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, z4_hat, 32u, ROUNDING);
     const int32_t q70 = q67 + q68;
     const int32_t q71 = q70 + q69;
-    const int32_t q72 = smo_store(q71, -1, -2015382201, 2015382201, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-15.0157675, 15.0157675] in s32.27 */
-    const int32_t q73 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, inj4, 32u, SMO_ROUND_NEAREST);
+    /* held in [-15.0157675, 15.0157675] in s32.27 */
+    const int32_t q72 = smo_store(q71, -1, -2015382201, 2015382201, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q73 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, inj4, 32u, ROUNDING);
     const int32_t q74 = z4_hat + q73;
-    const int32_t q75 = smo_store(q74, 0, -1583817011, 1583817011, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1510.44561, 1510.44561] in s32.20 */
-    const int32_t q76 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q77 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q78 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, z2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q79 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q80 = smo_mul(q77, fr_z, 33u, SMO_ROUND_NEAREST);
+    /* held in [-1510.44561, 1510.44561] in s32.20 */
+    const int32_t q75 = smo_store(q74, 0, -1583817011, 1583817011, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q76 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, ROUNDING);
+    const int32_t q77 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, ROUNDING);
+    const int32_t q78 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, z2_hat, 32u,
+        ROUNDING);
+    const int32_t q79 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u,
+        ROUNDING);
+    const int32_t q80 = smo_mul(q77, fr_z, 33u, ROUNDING);
     const int32_t q81 = q78 + q79;
     const int32_t q82 = q81 + q76;
     const int32_t q83 = q82 + q80;
-    const int32_t q84 = smo_store(q83, -1, -1360408778, 1360408778, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5189.54765, 5189.54765] in s32.18 */
-    const int32_t q85 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q86 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0732422, 75.0732422] in s32.24 */
-    const int32_t q87 = smo_requant(force_bar_in, -1, SMO_ROUND_NEAREST);
-    const int32_t q88 = smo_store(force_bar, -2, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-27074.7056, 40562.2056] in s32.15 */
+    /* held in [-5189.54765, 5189.54765] in s32.18 */
+    const int32_t q84 = smo_store(q83, -1, -1360408778, 1360408778, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q85 = smo_store(fr_z, -3, -1074790400, 1074790400, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-75.0732422, 75.0732422] in s32.24 */
+    const int32_t q86 = smo_store(fr_p_new, 0, -1259520001, 1259520001, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q87 = smo_requant(force_bar_in, -1, ROUNDING);
+    /* held in [-27074.7056, 40562.2056] in s32.15 */
+    const int32_t q88 = smo_store(force_bar, -2, -887183952, 1329142352, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
     out->force = q55;
     out->velocity = z2_hat;
     out->acceleration = z3_hat;
@@ -187,8 +221,8 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     s->force_bar_y2 = force_bar_y1;
 }
 
-void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out,
-    size_t count)
+void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

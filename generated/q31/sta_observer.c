@@ -10,6 +10,9 @@
 #include <stdbool.h>
 #include "smo_fixed.h"
 
+/* How every right shift below rounds: the configuration's [q31] rounding = "nearest". */
+#define ROUNDING SMO_ROUND_NEAREST
+
 void sta_observer_init(sta_observer_state_t *s, const sta_observer_input_t *first)
 {
     const int32_t x = first->x;
@@ -30,7 +33,8 @@ void sta_observer_init(sta_observer_state_t *s, const sta_observer_input_t *firs
     s->chi_bar_y2 = 0 /* 0, s32.29 */;
 }
 
-void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, sta_observer_output_t *out)
+void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in,
+    sta_observer_output_t *out)
 {
     uint32_t status = 0u;
     const int32_t x = in->x;
@@ -52,8 +56,9 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t q7 = -x1_hat;
     const int32_t e = x_in + q7;
     const int32_t sg = smo_sign(e) * 1073741824;
-    const int32_t q8 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, SMO_ROUND_NEAREST);
-    const int32_t q9 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q8 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, ROUNDING);
+    const int32_t q9 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u,
+        ROUNDING);
     const int32_t u = q8 + q9;
     const int32_t x2_hat = s->x2_hat;
     const int32_t q10 = smo_sign(x2_hat) * 1073741824;
@@ -66,85 +71,108 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     const int32_t fr_z_r_new = t3 ? fr_z_prev : fr_z_r;
     const int32_t fr_p = s->fr_p;
     const int32_t q12 = t3 ? 0 /* 0, s32.24 */ : fr_p;
-    const int32_t q13 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, x2_hat, 32u, SMO_ROUND_NEAREST);
+    const int32_t q13 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, x2_hat, 32u, ROUNDING);
     const int32_t fr_p_new = q13 + q12;
     const int32_t t4 = smo_abs(fr_p_new);
     const int32_t q14 = -fr_z_r_new;
-    const int32_t q15 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
-    const int32_t q16 = smo_requant(q14, 1, SMO_ROUND_NEAREST);
+    const int32_t q15 = smo_requant(fr_d_new, 1, ROUNDING);
+    const int32_t q16 = smo_requant(q14, 1, ROUNDING);
     const int32_t q17 = q15 + q16;
     const bool q18 = t4 <= 0; /* t4 <= 0 in s32.24 */
     const bool q19 = t4 >= 16777216; /* t4 >= 1 in s32.24 */
-    const int32_t q20 = smo_clamp(t4, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    const int32_t q20 = smo_clamp(t4, 1, 16777215);
     const int32_t q21 = smo_ln(q20, 24u);
     const int32_t q22 = -q21;
     const int32_t q23 = 67108864 /* 1, s32.26 */ + q22;
-    const int32_t q24 = smo_mul(q20, q23, 24u, SMO_ROUND_NEAREST);
-    const int32_t q25 = smo_requant(q24, -4, SMO_ROUND_NEAREST);
+    const int32_t q24 = smo_mul(q20, q23, 24u, ROUNDING);
+    const int32_t q25 = smo_requant(q24, -4, ROUNDING);
     const int32_t q26 = q19 ? 1073741824 /* 1, s32.30 */ : q25;
     const int32_t q27 = q18 ? 0 /* 0, s32.30 */ : q26;
-    const int32_t q28 = smo_mul(q17, q27, 32u, SMO_ROUND_NEAREST);
-    const int32_t q29 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
+    const int32_t q28 = smo_mul(q17, q27, 32u, ROUNDING);
+    const int32_t q29 = smo_requant(fr_z_r_new, 3, ROUNDING);
     const int32_t fr_z = q29 + q28;
-    const int32_t q30 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q31 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
+    const int32_t q30 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, ROUNDING);
+    const int32_t q31 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u,
+        ROUNDING);
     const int32_t fr_zdot = q30 + q31;
     const int32_t t5 = smo_abs(x2_hat);
     const bool q32 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
     const int32_t q33 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q34 = smo_sqrt(q33, 32u, SMO_ROUND_NEAREST);
-    const int32_t q35 = smo_mul(q33, q34, 25u, SMO_ROUND_NEAREST);
+    const int32_t q34 = smo_sqrt(q33, 32u, ROUNDING);
+    const int32_t q35 = smo_mul(q33, q34, 25u, ROUNDING);
     const int32_t q36 = q32 ? 2044027307 /* 0.0297445121, s32.36 */ : q35;
-    const int32_t q37 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q36, 32u, SMO_ROUND_NEAREST);
-    const int32_t q38 = smo_exp(q37, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q39 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q38, 32u, SMO_ROUND_NEAREST);
+    const int32_t q37 = smo_mul(-1128088163
+        /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q36, 32u, ROUNDING);
+    const int32_t q38 = smo_exp(q37, 23u, 30u, ROUNDING);
+    const int32_t q39 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q38, 32u, ROUNDING);
     const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q39;
-    const int32_t chi_bar_in = smo_mul(1830729810 /* k2 = 3.41 m/s^2, s32.29 */, sg, 32u, SMO_ROUND_NEAREST);
+    const int32_t chi_bar_in = smo_mul(1830729810 /* k2 = 3.41 m/s^2, s32.29 */, sg, 32u, ROUNDING);
     const int32_t chi_bar_y1 = s->chi_bar_y1;
-    const int32_t q40 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q40 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u,
+        ROUNDING);
     const int32_t chi_bar_w2 = s->chi_bar_w2;
-    const int32_t q41 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q42 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q41 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u,
+        ROUNDING);
+    const int32_t q42 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u,
+        ROUNDING);
     const int32_t chi_bar_w1 = s->chi_bar_w1;
-    const int32_t q43 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q43 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u,
+        ROUNDING);
     const int32_t chi_bar_y2 = s->chi_bar_y2;
-    const int32_t q44 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2, 32u, SMO_ROUND_NEAREST);
+    const int32_t q44 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2,
+        32u, ROUNDING);
     const int32_t q45 = q41 + q42;
     const int32_t q46 = q45 + q40;
     const int32_t q47 = q46 + q43;
     const int32_t chi_bar = q47 + q44;
     const int32_t fr_f = s->fr_f;
     const int32_t q48 = -fr_f;
-    const int32_t q49 = smo_requant(q48, 4, SMO_ROUND_NEAREST);
-    const int32_t q50 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, SMO_ROUND_NEAREST);
+    const int32_t q49 = smo_requant(q48, 4, ROUNDING);
+    const int32_t q50 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, ROUNDING);
     const int32_t q51 = u + q49;
     const int32_t q52 = q51 + q50;
-    const int32_t q53 = smo_requant(q52, -1, SMO_ROUND_NEAREST);
+    const int32_t q53 = smo_requant(q52, -1, ROUNDING);
     const bool q54 = t0 || t1 || t2 || q5 || q3 || q1;
     const int32_t q55 = smo_abs(e);
-    const int32_t q56 = smo_sqrt(q55, 30u, SMO_ROUND_NEAREST);
-    const int32_t q57 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q58 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q59 = smo_mul(q57, q56, 37u, SMO_ROUND_NEAREST);
+    const int32_t q56 = smo_sqrt(q55, 30u, ROUNDING);
+    const int32_t q57 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u,
+        ROUNDING);
+    const int32_t q58 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, ROUNDING);
+    const int32_t q59 = smo_mul(q57, q56, 37u, ROUNDING);
     const int32_t q60 = x1_hat + q58;
     const int32_t q61 = q60 + q59;
-    const int32_t q62 = smo_store(q61, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
-    const int32_t q63 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
+    /* held in [-0.125367941, 0.375367941] in s32.32 */
+    const int32_t q62 = smo_store(q61, 0, -538451208, 1612193032, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q63 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, ROUNDING);
     const int32_t q64 = x2_hat + q63;
-    const int32_t q65 = smo_store(q64, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
-    const int32_t q66 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q67 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q68 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q69 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q70 = smo_mul(q67, fr_z, 33u, SMO_ROUND_NEAREST);
+    /* held in [-1.50317151, 1.50317151] in s32.30 */
+    const int32_t q65 = smo_store(q64, 0, -1614018117, 1614018117, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q66 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, ROUNDING);
+    const int32_t q67 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, ROUNDING);
+    const int32_t q68 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u,
+        ROUNDING);
+    const int32_t q69 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u,
+        ROUNDING);
+    const int32_t q70 = smo_mul(q67, fr_z, 33u, ROUNDING);
     const int32_t q71 = q68 + q69;
     const int32_t q72 = q71 + q66;
     const int32_t q73 = q72 + q70;
-    const int32_t q74 = smo_store(q73, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
-    const int32_t q75 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q76 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
-    const int32_t q77 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
-    const int32_t q78 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
+    /* held in [-5193.49806, 5193.49806] in s32.18 */
+    const int32_t q74 = smo_store(q73, -1, -1361444355, 1361444355, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q75 = smo_store(fr_z, -3, -1074790400, 1074790400, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-75.0737613, 75.0737613] in s32.24 */
+    const int32_t q76 = smo_store(fr_p_new, 0, -1259528710, 1259528710, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q77 = smo_requant(chi_bar_in, -2, ROUNDING);
+    /* held in [-3.7227493, 3.7227493] in s32.29 */
+    const int32_t q78 = smo_store(chi_bar, -2, -1998635810, 1998635810, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
     out->force = q53;
     out->velocity = x2_hat;
     out->acceleration = chi_bar;
@@ -164,8 +192,8 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, 
     s->chi_bar_y2 = chi_bar_y1;
 }
 
-void sta_observer_run(sta_observer_state_t *s, const sta_observer_input_t *in, sta_observer_output_t *out,
-    size_t count)
+void sta_observer_run(sta_observer_state_t *s, const sta_observer_input_t *in,
+    sta_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

@@ -17,7 +17,7 @@ from codegen.model.blocks import non_finite_bit
 from codegen.model.lowpass import check_dc_gain
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
-from codegen.targets.c_common import Field, header_context
+from codegen.targets.c_common import Field, header_context, wrapped_all
 from codegen.targets.c_float import float32_math
 from codegen.targets.c_float.printer import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.targets.float_limits import check_stroke_resolution
@@ -107,8 +107,8 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
                       "Non-finite inputs are caught with isfinite(): do not build this file "
                       "with -ffinite-math-only or -ffast-math."],
         helpers=printer.helper_definitions(),
-        init_statements=init,
-        step_statements=step,
+        init_statements=wrapped_all(init),
+        step_statements=wrapped_all(step),
     )
     header = render("c_common/estimator.h.jinja", **context, format_macros=[])
     files = {f"{program.name}.h": header, f"{program.name}.c": source}

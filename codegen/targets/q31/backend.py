@@ -14,7 +14,7 @@ from codegen.fixed.program import Constant, FixedProgram
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
-from codegen.targets.c_common import header_context
+from codegen.targets.c_common import header_context, wrapped_all
 from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
 from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
 
@@ -86,6 +86,8 @@ def _read_where_first_used(reads: Mapping[str, str], ops: list[Op], statements: 
     return list(pending.values()) + lines
 
 
+#: The macro, defined once at the top of each q31 .c, that every rounding kernel is passed.
+ROUNDING = "ROUNDING"
 _LOWERED = re.compile(r"\bq(\d+)\b")
 
 
@@ -104,7 +106,7 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                       ) -> dict[str, str]:
     """{file name: text} of one estimator in q31, and the kernel header it needs."""
     upper = program.name.upper()
-    form = CForm(fixed.rounding.c_name, f"{upper}_STATUS_STATE_SATURATED")
+    form = CForm(ROUNDING, f"{upper}_STATUS_STATE_SATURATED")
     context = header_context(program, config, "q31", "int32_t", fixed.flags)
     budget = {"output": "out.", "state": "state."}
     format_macros = [
@@ -149,6 +151,8 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     step += [f"s->{n} = {literals.get(fixed.step_states[n], fixed.step_states[n])};"
              for n in state_names]
     source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
-                    init_statements=_consecutive(init), step_statements=_consecutive(step))
+                    rounding=(ROUNDING, fixed.rounding.c_name, fixed.rounding.value),
+                    init_statements=wrapped_all(_consecutive(init)),
+                    step_statements=wrapped_all(_consecutive(step)))
     header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
     return {f"{program.name}.h": header, f"{program.name}.c": source, **kernel_headers()}
