@@ -10,7 +10,7 @@ import pytest
 
 from codegen.targets.c_float import float32_math
 from codegen.targets.c_float.printer import FLOAT32
-from firmware_sim.harness import compile_cached
+from firmware_sim.runners.harness import compile_cached
 
 
 @cache

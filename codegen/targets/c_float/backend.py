@@ -14,7 +14,7 @@ import sympy as sp
 
 from codegen.config import Config
 from codegen.model.blocks import non_finite_bit
-from codegen.model.lowpass import check_dc_gain
+from codegen.model.lowpass_filter import check_dc_gain
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
 from codegen.targets.c_common import Field, header_context, wrapped_all

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from codegen.config import Config, SensorConfig
 from codegen.errors import UserError
 from codegen.model.friction import FrictionLaw, PaperFriction
 from codegen.records.scenario import Scenario
-from firmware_sim.truth import true_friction
+from firmware_sim.world.truth import true_friction
 
 
 @dataclass(frozen=True)
@@ -162,3 +163,12 @@ PAPER_SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "trapezoid": trapezoid_scenario,
     "saw": saw_scenario,
 }
+
+
+@lru_cache(maxsize=4)
+def st_bench_scenario(config: Config) -> Scenario:
+    """The ST targets' test bench scenario (their TESTBENCH_SCENARIO, TESTBENCH_SAMPLES long),
+    simulated once a configuration for both estimators and both types."""
+    from codegen.targets.st.backend import TESTBENCH_SAMPLES, TESTBENCH_SCENARIO
+
+    return PAPER_SCENARIOS[TESTBENCH_SCENARIO](config, duration=TESTBENCH_SAMPLES / config.fs)

@@ -4,7 +4,7 @@ the paper").
 
 - Standstill: every rule of `codegen.model.friction.STANDSTILL_RULES` ("hold" with and
   without its rest detector) against the paper's friction machine, RMS of F_hat - F over the
-  holding, moving and reversing samples (`firmware_sim.standstill_scenarios.segments`) of
+  holding, moving and reversing samples (`firmware_sim.world.standstill_scenarios.segments`) of
   each scenario; and on runs no rule was tuned on (`standstill_unseen`).
 - HOSM filter: eq. (29)'s G on the whole estimate against G on m z3 alone ("inertia"), beside
   STA, on scenarios of varied motion and load, with the project's sensors and with noisier
@@ -29,7 +29,6 @@ from codegen.config import Config, SensorConfig, load_config
 from codegen.design.placement import PRESSURE_CUTOFFS
 from codegen.design.score import ForceScore, force_score
 from codegen.fixed.integer_model import IntegerModel
-from codegen.generate import fixed_programs
 from codegen.model.estimators import (
     hosm_estimator,
     rest_detector,
@@ -41,14 +40,17 @@ from codegen.model.friction import (
     PaperFriction,
     Standstill,
 )
-from codegen.model.lowpass import discretise
+from codegen.model.lowpass_filter import discretise
+from codegen.pipeline import fixed_programs
 from codegen.program import build_program
 from codegen.records.duty_cycle import DutyCycle, load_duty_cycle
 from codegen.records.scenario import Scenario
 from codegen.reference import run_reference, run_variants
-from firmware_sim.harness import quantize
-from firmware_sim.scenarios import saw_scenario, trapezoid_scenario
-from firmware_sim.standstill_scenarios import (
+from firmware_sim.runners.harness import quantize
+from firmware_sim.world.plant import simulate_duty_cycle
+from firmware_sim.world.scenarios import saw_scenario, trapezoid_scenario
+from firmware_sim.world.sensors import GRADES, with_grade
+from firmware_sim.world.standstill_scenarios import (
     HEAVY_PRESS,
     HOLD_START,
     Workload,
@@ -59,8 +61,6 @@ from firmware_sim.standstill_scenarios import (
     segments,
     short_long_scenario,
 )
-from firmware_sim.world.plant import simulate_duty_cycle
-from firmware_sim.world.sensors import GRADES, with_grade
 
 BUILDERS = {"sta": sta_estimator, "hosm": hosm_estimator}
 
@@ -210,7 +210,7 @@ def standstill_unseen(config: Config) -> dict[str, Any]:
     return table
 
 
-#: How much noisier than the project's (firmware_sim.scenarios.SensorConfig) the pressure
+#: How much noisier than the project's (firmware_sim.world.scenarios.SensorConfig) the pressure
 #: sensors of the noisy runs are: the saw ten times, the press (slow loads) a hundred.
 NOISIER = {"saw": 10.0, "press": 100.0}
 
@@ -293,13 +293,6 @@ def variants_q31(config: Config) -> dict[str, Any]:
     return table
 
 
-def paper_semantics(config: Config) -> Config:
-    """`config` with every variant of issue 14 switched off: what `simulate --paper`
-    overlays."""
-    return varied(config, "paper", filter="estimate", pressure_filter_order=0,
-                  pressure_cutoff=None)
-
-
 #: How long each run of the sensor check lasts, s: the creep's 2 s legs and its load's
 #: 0.3 Hz swing meet again every 20 s, so that the scored runs (after the first second) cover
 #: whole periods of both; over a shorter run the swing correlates with the direction, and
@@ -309,7 +302,7 @@ SENSOR_RUN_SECONDS = 21.0
 #: The semantics the sensor check compares.
 SENSOR_SEMANTICS = ("paper", "hold")
 #: The machine the sensor check runs on by default: README's worked example, an 80 kg press.
-PRESS_EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "press"
+PRESS_EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "press"
 
 
 def press_example() -> tuple[Config, DutyCycle]:
