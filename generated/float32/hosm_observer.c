@@ -71,36 +71,38 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
         const float t3 = sqrtf(fabsf(e));
         const float t4 = sqrtf(t3);
         const float t5 = sg*t3;
-        const float inj1 = 23.283175f*t4*t5;
-        const float inj2 = 203.1689f*t5;
-        const float inj3 = 787.4871f*sg*t4;
-        const float inj4 = 1144.0f*sg;
-        const float u = -0.0007605f*p_l_in + 0.0013f*p_r_in;
+        const float inj1 = 23.283175f /* k1*L^(1/4) */*t4*t5;
+        const float inj2 = 203.1689f /* k2*sqrt(L) */*t5;
+        const float inj3 = 787.4871f /* k3*L^(3/4) */*sg*t4;
+        const float inj4 = 1144.0f /* L*k4 */*sg;
+        const float u = -0.0007605f /* A*n */*p_l_in + 0.0013f /* A */*p_r_in;
         const float fr_d_new = ((z2_hat != 0.0f) ? hosm_observer_sign(z2_hat) : fr_d);
         const bool t6 = (fr_d != fr_d_new);
         const float fr_z_r_new = (t6 ? fr_z_prev : fr_z_r);
-        const float fr_p_new = 0.075f*z2_hat + (t6 ? 0.0f : fr_p);
+        const float fr_p_new = 0.075f /* fr_dt*s */*z2_hat + (t6 ? 0.0f : fr_p);
         const float t7 = fabsf(fr_p_new);
         const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t7 <= 0.0f) ? 0.0f : ((t7 >= 1.0f)
             ? 1.0f : t7*(1.0f - smo_logf(t7))));
-        const float fr_zdot = 2000.0f*fr_z - 2000.0f*fr_z_prev;
+        const float fr_zdot = 2000.0f /* 1/fr_dt */*fr_z - 2000.0f /* 1/fr_dt */*fr_z_prev;
         const float t8 = fabsf(z2_hat);
-        const float fr_S = 135.0f + 225.0f*smo_expf(-2151.6575f*((t8 > 0.096f) ? 0.029744511f :
-            t8*sqrtf(t8)));
-        const float force_bar_in = -fr_f + u - 1.7f*z3_hat;
-        const float force_bar = 0.0035006462f*force_bar_in - 0.0028086193f*force_bar_w1 +
-            0.0014303098f*force_bar_w2 + 1.9338326f*force_bar_y1 - 0.935955f*force_bar_y2;
+        const float fr_S = 135.0f /* Fc */ + 225.0f /* Fs - Fc */*smo_expf(-2151.6575f
+            /* (1/V)^delta */*((t8 > 0.096f) ? 0.029744511f : t8*sqrtf(t8)));
+        const float force_bar_in = -fr_f + u - 1.7f /* m */*z3_hat;
+        const float force_bar = 0.0035006462f /* force_bar_b0 */*force_bar_in - 0.0028086193f
+            /* -force_bar_b1 */*force_bar_w1 + 0.0014303098f /* force_bar_b2 */*force_bar_w2 +
+            1.9338326f /* -force_bar_a1 */*force_bar_y1 - 0.935955f /* force_bar_a2 */*force_bar_y2;
         out->force = force_bar;
         out->velocity = z2_hat;
         out->acceleration = z3_hat;
         out->friction = fr_f;
         out->status = ((t0 || t1 || t2 || (p_l < 0.0f) || (p_r < 0.0f) || (x < 0.0f)) ?
             HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
-        s->z1_hat = 0.0005f*inj1 + z1_hat + 0.0005f*z2_hat;
-        s->z2_hat = 0.0005f*inj2 + z2_hat + 0.0005f*z3_hat;
-        s->z3_hat = 0.0005f*inj3 + z3_hat + 0.0005f*z4_hat;
-        s->z4_hat = 0.0005f*inj4 + z4_hat;
-        s->fr_f = 0.1f*fr_S*fr_z + 0.9f*fr_f + 0.3f*fr_zdot + 35.0f*z2_hat;
+        s->z1_hat = 0.0005f /* Ts */*inj1 + z1_hat + 0.0005f /* Ts */*z2_hat;
+        s->z2_hat = 0.0005f /* Ts */*inj2 + z2_hat + 0.0005f /* Ts */*z3_hat;
+        s->z3_hat = 0.0005f /* Ts */*inj3 + z3_hat + 0.0005f /* Ts */*z4_hat;
+        s->z4_hat = 0.0005f /* Ts */*inj4 + z4_hat;
+        s->fr_f = 0.1f /* fr_dt/tau */*fr_S*fr_z + 0.9f /* 1 - fr_dt/tau */*fr_f + 0.3f
+            /* alpha*fr_dt/tau */*fr_zdot + 35.0f /* fr_dt*sigma/tau */*z2_hat;
         s->fr_z_prev = fr_z;
         s->fr_z_r = fr_z_r_new;
         s->fr_d = fr_d_new;

@@ -64,30 +64,32 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in,
         const float p_l_in = ((p_l < 0.0f) ? 0.0f : (t2 ? 25000000.0f : p_l));
         const float e = -x1_hat + x_in;
         const float sg = sta_observer_sign(e);
-        const float u = -0.0007605f*p_l_in + 0.0013f*p_r_in;
+        const float u = -0.0007605f /* A*n */*p_l_in + 0.0013f /* A */*p_r_in;
         const float fr_d_new = ((x2_hat != 0.0f) ? sta_observer_sign(x2_hat) : fr_d);
         const bool t3 = (fr_d != fr_d_new);
         const float fr_z_r_new = (t3 ? fr_z_prev : fr_z_r);
-        const float fr_p_new = 0.075f*x2_hat + (t3 ? 0.0f : fr_p);
+        const float fr_p_new = 0.075f /* fr_dt*s */*x2_hat + (t3 ? 0.0f : fr_p);
         const float t4 = fabsf(fr_p_new);
         const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t4 <= 0.0f) ? 0.0f : ((t4 >= 1.0f)
             ? 1.0f : t4*(1.0f - smo_logf(t4))));
-        const float fr_zdot = 2000.0f*fr_z - 2000.0f*fr_z_prev;
+        const float fr_zdot = 2000.0f /* 1/fr_dt */*fr_z - 2000.0f /* 1/fr_dt */*fr_z_prev;
         const float t5 = fabsf(x2_hat);
-        const float fr_S = 135.0f + 225.0f*smo_expf(-2151.6575f*((t5 > 0.096f) ? 0.029744511f :
-            t5*sqrtf(t5)));
-        const float chi_bar_in = 3.41f*sg;
-        const float chi_bar = 0.0035006462f*chi_bar_in - 0.0028086193f*chi_bar_w1 +
-            0.0014303098f*chi_bar_w2 + 1.9338326f*chi_bar_y1 - 0.935955f*chi_bar_y2;
-        out->force = -1.7f*chi_bar - fr_f + u;
+        const float fr_S = 135.0f /* Fc */ + 225.0f /* Fs - Fc */*smo_expf(-2151.6575f
+            /* (1/V)^delta */*((t5 > 0.096f) ? 0.029744511f : t5*sqrtf(t5)));
+        const float chi_bar_in = 3.41f /* k2 */*sg;
+        const float chi_bar = 0.0035006462f /* chi_bar_b0 */*chi_bar_in - 0.0028086193f
+            /* -chi_bar_b1 */*chi_bar_w1 + 0.0014303098f /* chi_bar_b2 */*chi_bar_w2 + 1.9338326f
+            /* -chi_bar_a1 */*chi_bar_y1 - 0.935955f /* chi_bar_a2 */*chi_bar_y2;
+        out->force = -1.7f /* m */*chi_bar - fr_f + u;
         out->velocity = x2_hat;
         out->acceleration = chi_bar;
         out->friction = fr_f;
         out->status = ((t0 || t1 || t2 || (p_l < 0.0f) || (p_r < 0.0f) || (x < 0.0f)) ?
             STA_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
-        s->x1_hat = 0.0018724712f*sg*sqrtf(fabsf(e)) + x1_hat + 0.0005f*x2_hat;
-        s->x2_hat = 0.001705f*sg + x2_hat;
-        s->fr_f = 0.1f*fr_S*fr_z + 0.9f*fr_f + 0.3f*fr_zdot + 35.0f*x2_hat;
+        s->x1_hat = 0.0018724712f /* Ts*k1 */*sg*sqrtf(fabsf(e)) + x1_hat + 0.0005f /* Ts */*x2_hat;
+        s->x2_hat = 0.001705f /* Ts*k2 */*sg + x2_hat;
+        s->fr_f = 0.1f /* fr_dt/tau */*fr_S*fr_z + 0.9f /* 1 - fr_dt/tau */*fr_f + 0.3f
+            /* alpha*fr_dt/tau */*fr_zdot + 35.0f /* fr_dt*sigma/tau */*x2_hat;
         s->fr_z_prev = fr_z;
         s->fr_z_r = fr_z_r_new;
         s->fr_d = fr_d_new;

@@ -70,37 +70,39 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
         const double t3 = sqrt(fabs(e));
         const double t4 = sqrt(t3);
         const double t5 = sg*t3;
-        const double inj1 = 23.283174418356154*t4*t5;
-        const double inj2 = 203.16889525712344*t5;
-        const double inj3 = 787.4871214100756*sg*t4;
-        const double inj4 = 1144.0*sg;
-        const double u = -0.0007604999999999999*p_l_in + 0.0013*p_r_in;
+        const double inj1 = 23.283174418356154 /* k1*L^(1/4) */*t4*t5;
+        const double inj2 = 203.16889525712344 /* k2*sqrt(L) */*t5;
+        const double inj3 = 787.4871214100756 /* k3*L^(3/4) */*sg*t4;
+        const double inj4 = 1144.0 /* L*k4 */*sg;
+        const double u = -0.0007604999999999999 /* A*n */*p_l_in + 0.0013 /* A */*p_r_in;
         const double fr_d_new = ((z2_hat != 0.0) ? hosm_observer_sign(z2_hat) : fr_d);
         const bool t6 = (fr_d != fr_d_new);
         const double fr_z_r_new = (t6 ? fr_z_prev : fr_z_r);
-        const double fr_p_new = 0.075*z2_hat + (t6 ? 0.0 : fr_p);
+        const double fr_p_new = 0.075 /* fr_dt*s */*z2_hat + (t6 ? 0.0 : fr_p);
         const double t7 = fabs(fr_p_new);
         const double fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t7 <= 0.0) ? 0.0 : ((t7 >= 1.0) ?
             1.0 : t7*(1.0 - log(t7))));
-        const double fr_zdot = 2000.0*fr_z - 2000.0*fr_z_prev;
+        const double fr_zdot = 2000.0 /* 1/fr_dt */*fr_z - 2000.0 /* 1/fr_dt */*fr_z_prev;
         const double t8 = fabs(z2_hat);
-        const double fr_S = 135.0 + 225.0*exp(-2151.657414559676*((t8 > 0.09599999999999999) ?
-            0.029744512098872956 : t8*sqrt(t8)));
-        const double force_bar_in = -fr_f + u - 1.7*z3_hat;
-        const double force_bar = 0.0035006462243116765*force_bar_in -
-            0.0028086193474270438*force_bar_w1 + 0.001430309809760777*force_bar_w2 +
-            1.9338326770314493*force_bar_y1 - 0.9359550137180949*force_bar_y2;
+        const double fr_S = 135.0 /* Fc */ + 225.0 /* Fs - Fc */*exp(-2151.657414559676
+            /* (1/V)^delta */*((t8 > 0.09599999999999999) ? 0.029744512098872956 : t8*sqrt(t8)));
+        const double force_bar_in = -fr_f + u - 1.7 /* m */*z3_hat;
+        const double force_bar = 0.0035006462243116765 /* force_bar_b0 */*force_bar_in -
+            0.0028086193474270438 /* -force_bar_b1 */*force_bar_w1 + 0.001430309809760777
+            /* force_bar_b2 */*force_bar_w2 + 1.9338326770314493 /* -force_bar_a1 */*force_bar_y1 -
+            0.9359550137180949 /* force_bar_a2 */*force_bar_y2;
         out->force = force_bar;
         out->velocity = z2_hat;
         out->acceleration = z3_hat;
         out->friction = fr_f;
         out->status = ((t0 || t1 || t2 || (p_l < 0.0) || (p_r < 0.0) || (x < 0.0)) ?
             HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
-        s->z1_hat = 0.0005*inj1 + z1_hat + 0.0005*z2_hat;
-        s->z2_hat = 0.0005*inj2 + z2_hat + 0.0005*z3_hat;
-        s->z3_hat = 0.0005*inj3 + z3_hat + 0.0005*z4_hat;
-        s->z4_hat = 0.0005*inj4 + z4_hat;
-        s->fr_f = 0.1*fr_S*fr_z + 0.9*fr_f + 0.30000000000000004*fr_zdot + 35.0*z2_hat;
+        s->z1_hat = 0.0005 /* Ts */*inj1 + z1_hat + 0.0005 /* Ts */*z2_hat;
+        s->z2_hat = 0.0005 /* Ts */*inj2 + z2_hat + 0.0005 /* Ts */*z3_hat;
+        s->z3_hat = 0.0005 /* Ts */*inj3 + z3_hat + 0.0005 /* Ts */*z4_hat;
+        s->z4_hat = 0.0005 /* Ts */*inj4 + z4_hat;
+        s->fr_f = 0.1 /* fr_dt/tau */*fr_S*fr_z + 0.9 /* 1 - fr_dt/tau */*fr_f + 0.30000000000000004
+            /* alpha*fr_dt/tau */*fr_zdot + 35.0 /* fr_dt*sigma/tau */*z2_hat;
         s->fr_z_prev = fr_z;
         s->fr_z_r = fr_z_r_new;
         s->fr_d = fr_d_new;

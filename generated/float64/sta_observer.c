@@ -63,31 +63,34 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in,
         const double p_l_in = ((p_l < 0.0) ? 0.0 : (t2 ? 25000000.0 : p_l));
         const double e = -x1_hat + x_in;
         const double sg = sta_observer_sign(e);
-        const double u = -0.0007604999999999999*p_l_in + 0.0013*p_r_in;
+        const double u = -0.0007604999999999999 /* A*n */*p_l_in + 0.0013 /* A */*p_r_in;
         const double fr_d_new = ((x2_hat != 0.0) ? sta_observer_sign(x2_hat) : fr_d);
         const bool t3 = (fr_d != fr_d_new);
         const double fr_z_r_new = (t3 ? fr_z_prev : fr_z_r);
-        const double fr_p_new = 0.075*x2_hat + (t3 ? 0.0 : fr_p);
+        const double fr_p_new = 0.075 /* fr_dt*s */*x2_hat + (t3 ? 0.0 : fr_p);
         const double t4 = fabs(fr_p_new);
         const double fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t4 <= 0.0) ? 0.0 : ((t4 >= 1.0) ?
             1.0 : t4*(1.0 - log(t4))));
-        const double fr_zdot = 2000.0*fr_z - 2000.0*fr_z_prev;
+        const double fr_zdot = 2000.0 /* 1/fr_dt */*fr_z - 2000.0 /* 1/fr_dt */*fr_z_prev;
         const double t5 = fabs(x2_hat);
-        const double fr_S = 135.0 + 225.0*exp(-2151.657414559676*((t5 > 0.09599999999999999) ?
-            0.029744512098872956 : t5*sqrt(t5)));
-        const double chi_bar_in = 3.4100000000000006*sg;
-        const double chi_bar = 0.0035006462243116765*chi_bar_in - 0.0028086193474270438*chi_bar_w1 +
-            0.001430309809760777*chi_bar_w2 + 1.9338326770314493*chi_bar_y1 -
-            0.9359550137180949*chi_bar_y2;
-        out->force = -1.7*chi_bar - fr_f + u;
+        const double fr_S = 135.0 /* Fc */ + 225.0 /* Fs - Fc */*exp(-2151.657414559676
+            /* (1/V)^delta */*((t5 > 0.09599999999999999) ? 0.029744512098872956 : t5*sqrt(t5)));
+        const double chi_bar_in = 3.4100000000000006 /* k2 */*sg;
+        const double chi_bar = 0.0035006462243116765 /* chi_bar_b0 */*chi_bar_in -
+            0.0028086193474270438 /* -chi_bar_b1 */*chi_bar_w1 + 0.001430309809760777
+            /* chi_bar_b2 */*chi_bar_w2 + 1.9338326770314493 /* -chi_bar_a1 */*chi_bar_y1 -
+            0.9359550137180949 /* chi_bar_a2 */*chi_bar_y2;
+        out->force = -1.7 /* m */*chi_bar - fr_f + u;
         out->velocity = x2_hat;
         out->acceleration = chi_bar;
         out->friction = fr_f;
         out->status = ((t0 || t1 || t2 || (p_l < 0.0) || (p_r < 0.0) || (x < 0.0)) ?
             STA_OBSERVER_STATUS_INPUT_CLAMPED : 0u);
-        s->x1_hat = 0.0018724711906996062*sg*sqrt(fabs(e)) + x1_hat + 0.0005*x2_hat;
-        s->x2_hat = 0.0017050000000000004*sg + x2_hat;
-        s->fr_f = 0.1*fr_S*fr_z + 0.9*fr_f + 0.30000000000000004*fr_zdot + 35.0*x2_hat;
+        s->x1_hat = 0.0018724711906996062 /* Ts*k1 */*sg*sqrt(fabs(e)) + x1_hat + 0.0005
+            /* Ts */*x2_hat;
+        s->x2_hat = 0.0017050000000000004 /* Ts*k2 */*sg + x2_hat;
+        s->fr_f = 0.1 /* fr_dt/tau */*fr_S*fr_z + 0.9 /* 1 - fr_dt/tau */*fr_f + 0.30000000000000004
+            /* alpha*fr_dt/tau */*fr_zdot + 35.0 /* fr_dt*sigma/tau */*x2_hat;
         s->fr_z_prev = fr_z;
         s->fr_z_r = fr_z_r_new;
         s->fr_d = fr_d_new;

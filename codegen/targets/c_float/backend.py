@@ -57,6 +57,7 @@ def _skipping_non_finite(program: StepProgram, step: list[str]) -> list[str]:
 
 
 def step_statements(printer: FloatCPrinter, program: StepProgram, c_type: str) -> list[str]:
+    printer.sources = program.step.sources
     state_names = tuple(s.name for s in program.states)
     lines = _locals(program.step, program.inputs, "in", c_type)
     lines += _locals(program.step, state_names, "s", c_type)
@@ -73,6 +74,7 @@ def step_statements(printer: FloatCPrinter, program: StepProgram, c_type: str) -
 
 def init_statements(printer: FloatCPrinter, program: StepProgram, c_type: str,
                     config: Config) -> list[str]:
+    printer.sources = program.init.sources
     lines = []
     for line in _locals(program.init, program.inputs, "first", c_type):
         name = line.split(" = ")[0].split()[-1]

@@ -9,6 +9,7 @@ the printed code uses so that the template includes exactly those.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,31 @@ class FloatCPrinter(C99CodePrinter):
         self.helper_prefix = helper_prefix
         self.libm_used: set[str] = set()
         self.helpers_used: set[str] = set()
+        #: what the numbers of the section being printed were folded from (Section.sources):
+        #: a number a parameter made is printed with a note of it
+        self.sources: Mapping[sp.Basic, Mapping[float, frozenset[sp.Expr]]] = {}
+        self._printing: list[sp.Basic] = []
+
+    def _print(self, expr: sp.Basic, **kwargs: object) -> str:
+        self._printing.append(expr)
+        try:
+            return super()._print(expr, **kwargs)
+        finally:
+            self._printing.pop()
+
+    def _provenance(self, value: float) -> str:
+        """' /* Ts*k2 */' for a number folded from parameters (looked up at the node that
+        holds it, or the number itself where it stands alone), else ''."""
+        for node in reversed(self._printing[-2:]):
+            held = self.sources.get(node, {})
+            found = held.get(value)
+            if found is None and (-value) in held:
+                found = frozenset(-source for source in held[-value])
+            named = sorted((s for s in found or () if s.free_symbols), key=sp.sstr)
+            if named:
+                text = " = ".join(sp.sstr(s, order="none").replace("**", "^") for s in named)
+                return f" /* {text} */"
+        return ""
 
     # --- numbers: always literals of the target type -------------------------------------
     def _print_Float(self, expr: sp.Float) -> str:
@@ -79,7 +105,7 @@ class FloatCPrinter(C99CodePrinter):
     _print_Half = _print_Rational
 
     def _number(self, value: float) -> str:
-        text = self.ftype.literal(value)
+        text = self.ftype.literal(value) + self._provenance(value)
         return f"({text})" if value < 0 else text
 
     # --- functions ------------------------------------------------------------------------
