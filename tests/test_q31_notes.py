@@ -37,14 +37,34 @@ def test_input_thresholds_are_the_declared_ranges(name):
     assert seen == 8  # both ends of each input in the step, of the stroke in init
 
 
+def _statements(source: str) -> str:
+    """One statement a line with its note after it, as before wrapping at 100 columns put a
+    long statement's note on the line above it and broke the rest (docs/targets.md)."""
+    joined: list[str] = []
+    for line in source.splitlines():
+        if line.startswith("        ") and joined:
+            joined[-1] += " " + line.strip()
+        else:
+            joined.append(line)
+    lines: list[str] = []
+    note = ""
+    for line in joined:
+        if line.startswith("    /*") and line.endswith("*/"):
+            note = line.strip()
+        else:
+            lines.append(line + (f" {note}" if note else ""))
+            note = ""
+    return "\n".join(lines)
+
+
 @pytest.mark.parametrize("name", ESTIMATORS)
 def test_store_bounds_are_the_state_ranges(name):
     source = (GENERATED / "q31" / f"{name}.c").read_text()
     formats = _header(name)
     stored = dict(re.findall(r"s->(\w+) = (\w+);", source.split("_step(", 1)[1]))
     stores = re.findall(r"const int32_t (\w+) = smo_store\(\w+, -?\d+, (-?\d+), (-?\d+), .*\);"
-                        r" /\* held in \[([^,]+), ([^\]]+)\] in s32\.\d+ \*/", source)
-    assert stores
+                        r" /\* held in \[([^,]+), ([^\]]+)\] in s32\.\d+ \*/", _statements(source))
+    assert stores and len(stores) == source.count("smo_store(")
     for target, low, high, noted_low, noted_high in stores:
         state = next(s for s, value in stored.items() if value == target)
         frac, range_low, range_high = formats[state]
