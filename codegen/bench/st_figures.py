@@ -1,5 +1,5 @@
-"""The PLC targets' figures in README: lines and variables of each generated block, and the
-executor's throughput. `python -m codegen.bench.st_figures [GENERATED]`."""
+"""The PLC targets' figures in docs/plc.md: lines and variables of each generated block, and
+the executor's throughput. `python -m codegen.bench.st_figures [GENERATED]`."""
 
 from __future__ import annotations
 
