@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 from codegen.cli.smo_codegen import main
 from codegen.config import load_config
 from codegen.errors import UserError
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.model.estimators import hosm_estimator, sta_estimator
 from codegen.output import write_files
 from codegen.records.recording import load_csv
@@ -499,7 +500,7 @@ def test_a_float_state_never_initialised_gives_nan_with_status_0(tmp_path):
         assert math.isnan(out.force) and out.status == 0
     lib.lib.sta_observer_init(state, sample)
     lib.lib.sta_observer_step(state, sample, out)
-    assert math.isfinite(out.force) and out.status == 0
+    assert math.isfinite(out.force) and out.status == 1 << NOT_CONVERGED_BIT  # start-up
 
 
 # --- 7. what a newcomer trips over --------------------------------------------------------
@@ -513,9 +514,13 @@ def test_generate_counts_honestly(tmp_path, capsys):
         capsys.readouterr()
         assert main(["generate", "--target", "float32", "--out", str(out)]) == 0
         runs.append(capsys.readouterr().out.strip().splitlines()[-1])
-    assert runs[0] == f"generate: 4 file(s) written in {out}"
-    assert runs[1] == f"generate: up to date (4 file(s) unchanged) in {out}"
-    assert runs[2] == f"generate: 1 file(s) written, 3 unchanged in {out}"
+    # two estimators' .c and .h, and the float32 header they share
+    assert sorted(p.name for p in (out / "float32").iterdir()) == [
+        "hosm_observer.c", "hosm_observer.h", "smo_float32.h", "sta_observer.c",
+        "sta_observer.h"]
+    assert runs[0] == f"generate: 5 file(s) written in {out}"
+    assert runs[1] == f"generate: up to date (5 file(s) unchanged) in {out}"
+    assert runs[2] == f"generate: 1 file(s) written, 4 unchanged in {out}"
 
 
 def test_simulate_saves_a_scenario_as_the_recording_it_reads(tmp_path, capsys):

@@ -12,12 +12,23 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 
 import sympy as sp
 
 from codegen.config import Config, FilterConfig
-from codegen.model.blocks import INPUT_NAMES, Block, StatusFlag, StepModel, signal
+from codegen.errors import UserError
+from codegen.model.blocks import (
+    INPUT_NAMES,
+    Block,
+    LinearFilter,
+    StatusFlag,
+    StepModel,
+    signal,
+)
 from codegen.model.butterworth import butterworth
+from codegen.model.convergence import convergence_flag, error_bound, filter_memory
+from codegen.model.counts import hydraulic_force_of_counts, in_count_units
 from codegen.model.differentiators import (
     levant,
     levant_velocity_step,
@@ -58,6 +69,15 @@ def _conditioned_inputs(config: Config) -> tuple[Block, list[sp.Expr], StatusFla
                       "was clamped to it")
     first_x = _clamp(raw[0], *bounds[0])
     return blk, [first_x, *clamped], flag
+
+
+def _hydraulic_force(blk: Block, config: Config, A: sp.Expr, n: sp.Expr, p_r: sp.Expr,
+                     p_l: sp.Expr) -> sp.Expr:
+    """u of the clamped pressures: values in SI, or counts through the sensors' maps."""
+    if config.sensors.counts:
+        maps = (config.sensors.map_of("p_r"), config.sensors.map_of("p_l"))
+        return hydraulic_force_of_counts(blk, A, n, maps, p_r, p_l)
+    return hydraulic_force(A, n, p_r, p_l)
 
 
 def _envelope(config: Config, states: int) -> list[tuple[float, float]]:
@@ -184,6 +204,7 @@ def _plant_parameters(blk: Block, config: Config) -> tuple[sp.Symbol, sp.Symbol,
 def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
     """The STA estimator with equivalent output injection and the low-pass G
     (docs/semantics.md section 6)."""
+    config = in_count_units(config)
     friction = friction or _default_friction(config, "sta")
     model = Block()
     inputs, (x_first, x, p_r, p_l), clamped = _conditioned_inputs(config)
@@ -192,7 +213,7 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
     sta = super_twisting(x, x_first, config.sta.k1, config.sta.k2, config.Ts,
                          _envelope(config, 2), config.q31.margin)
     model.include(sta)
-    u = model.define("u", hydraulic_force(A, n, p_r, p_l))
+    u = model.define("u", _hydraulic_force(model, config, A, n, p_r, p_l))
     velocity = model.define("v_hat", sta.outputs["velocity"])
     fr = friction.block(velocity, config.Ts, _motion(sta, config), sta.outputs["position"], x)
     model.include(fr)
@@ -205,12 +226,14 @@ def sta_estimator(config: Config, friction: FrictionLaw | None = None) -> StepMo
                  "acceleration": chi.output, "friction": f},
         description="STA load-force estimator with equivalent output injection "
                     "(Ruderman, Fridman, Pasolli 2019, eqs. 8-10, 15-17, 23)",
+        estimator="sta",
     )
 
 
 def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepModel:
     """The HOSM estimator of order N with the filtered load estimate of eq. (29), or with G
     on the inertial term alone (hosm.filter = "inertia")."""
+    config = in_count_units(config)
     friction = friction or _default_friction(config, "hosm")
     hc = config.hosm
     model = Block()
@@ -220,7 +243,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
     diff = levant(x, x_first, hc.order, hc.L, hc.gains, config.Ts, hc.discretisation,
                   _envelope(config, hc.order), config.q31.margin)
     model.include(diff)
-    u = model.define("u", hydraulic_force(A, n, p_r, p_l))
+    u = model.define("u", _hydraulic_force(model, config, A, n, p_r, p_l))
     velocity = model.define("v_hat", diff.outputs["velocity"])
     acceleration = model.define("a_hat", diff.outputs["acceleration"])
     fr = friction.block(velocity, config.Ts, _motion(diff, config), diff.outputs["position"],
@@ -241,7 +264,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
                                  config.filter.discretisation)
             pressure = lowpass(FilterConfig(design.numerator, design.denominator,
                                             design.method), config.Ts, "u_bar",
-                               hydraulic_force(A, n, p_r, p_l))  # an expression: see above
+                               _hydraulic_force(model, config, A, n, p_r, p_l))  # see above
             model.steps.append(pressure)
             u = pressure.output
         estimate = u - f - inertial.output
@@ -252,6 +275,7 @@ def hosm_estimator(config: Config, friction: FrictionLaw | None = None) -> StepM
         description=f"HOSM load-force estimator, Levant differentiator with N = {hc.order} "
                     f"states, {hc.discretisation} (Ruderman, Fridman, Pasolli 2019, eqs. 24-29)"
                     + _variants(config),
+        estimator="hosm",
     )
 
 
@@ -266,8 +290,37 @@ def _variants(config: Config) -> str:
     return "; " + ", ".join(said) if said else ""
 
 
+def _at_equilibrium(model: Block) -> None:
+    """Each filter starts at the equilibrium of its input at the first sample: its input
+    with every state at its initial value (the machine at rest: velocity and acceleration
+    estimates 0, the friction relaxed), so that the first estimate is the static load u - f
+    rather than 0 (docs/semantics.md, "Start at equilibrium")."""
+    values: dict[sp.Basic, sp.Expr] = {s.symbol: s.initial for s in model.states}
+    for index, step in enumerate(model.steps):
+        if isinstance(step, LinearFilter):
+            initial = sp.sympify(step.input).xreplace(values)
+            model.steps[index] = replace(step, initial=initial)
+            values[step.output] = initial * sp.Float(step.dc_gain) if initial != 0 else initial
+        else:
+            values[step.symbol] = sp.sympify(step.expr).xreplace(values)
+
+
+def _monitor(config: Config, model: Block, estimator: str) -> StatusFlag:
+    """NOT_CONVERGED from the differentiator's output error e (`codegen.model.convergence`)."""
+    window = filter_memory([s for s in model.steps if isinstance(s, LinearFilter)])
+    # the presliding coordinate before this step (the state), while no reversal restarts it:
+    # a sample later than p_new, and the friction's own arithmetic stays as it was
+    presliding = signal("fr_p")
+    defined = any(s.symbol == presliding for s in model.states)
+    slid = sp.And(sp.Abs(presliding) >= 1, sp.Eq(signal("fr_d"), signal("fr_d_new")))
+    return convergence_flag(model, signal("e"), error_bound(config, estimator), window,
+                            slid if defined else None)
+
+
 def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
-            outputs: dict[str, sp.Expr], description: str) -> StepModel:
+            outputs: dict[str, sp.Expr], description: str, estimator: str) -> StepModel:
+    converged = _monitor(config, model, estimator)
+    _at_equilibrium(model)
     return StepModel(
         name=name,
         inputs=tuple(signal(n) for n in INPUT_NAMES),
@@ -275,7 +328,7 @@ def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
         steps=model.steps,
         updates=model.updates,
         outputs=outputs,
-        flags=[clamped],
+        flags=[clamped, converged],
         parameters=model.parameters,
         description=description,
         input_ranges={n: getattr(config.ranges, n) for n in INPUT_NAMES},
@@ -284,7 +337,13 @@ def _finish(config: Config, name: str, model: Block, clamped: StatusFlag,
 
 def build_models(config: Config, which: str = "all",
                  friction: FrictionLaw | None = None) -> list[StepModel]:
-    """The estimators selected by `which` ("sta", "hosm" or "all"), in that order."""
+    """The estimators selected by `which` ("sta", "hosm" or "all"), in that order; with
+    sensors.input = "counts" on the sensors' words (`codegen.model.counts`)."""
+    if friction is not None and config.sensors.counts:
+        raise UserError("a friction law of your own takes the velocity in m/s; with "
+                        "sensors.input = \"counts\" the step's velocity is in counts/s: "
+                        "use sensors.input = \"si\" with it")
+    config = in_count_units(config)
     builders = {"sta": sta_estimator, "hosm": hosm_estimator}
     chosen = list(builders) if which == "all" else [which]
     return [builders[key](config, friction) for key in chosen]

@@ -11,10 +11,11 @@ from codegen.config import Config
 from codegen.fixed.formats import QFormat
 from codegen.fixed.ops import KINDS, Op
 from codegen.fixed.program import Constant, FixedProgram
+from codegen.model.counts import folding_notes, output_scale
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
-from codegen.targets.c_common import header_context, wrapped_all
+from codegen.targets.c_common import header_context, sensor_macros, wrapped_all
 from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
 from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
 
@@ -102,6 +103,19 @@ def _consecutive(lines: list[str]) -> list[str]:
     return [_LOWERED.sub(lambda m: names[m.group(0)], line) for line in lines]
 
 
+def _offset_rounding(fixed: FixedProgram) -> float | None:
+    """How far the word of the pressures' offset constant (counts mode) is from its value,
+    N; None where the step has none."""
+    ops = {op.target: op for op in fixed.step_ops}
+    for name, constant in fixed.step_constants.items():
+        if name in ops and ops[name].kind == "const" and any(
+                symbol.name.startswith("o_p_") for source in constant.sources
+                for symbol in source.free_symbols):
+            op = ops[name]
+            return abs(op.fmt.to_float(op.args[0]) - constant.value)
+    return None
+
+
 def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                       ) -> dict[str, str]:
     """{file name: text} of one estimator in q31, and the kernel header it needs."""
@@ -154,5 +168,8 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                     rounding=(ROUNDING, fixed.rounding.c_name, fixed.rounding.value),
                     init_statements=wrapped_all(_consecutive(init)),
                     step_statements=wrapped_all(_consecutive(step)))
+    format_macros += sensor_macros(upper, config, {s.name: s.fmt.lsb * output_scale(config, s.name)
+                                                   for s in fixed.outputs})
+    context["sensor_notes"] = folding_notes(config, _offset_rounding(fixed))
     header = render("c_common/estimator.h.jinja", **context, format_macros=format_macros)
     return {f"{program.name}.h": header, f"{program.name}.c": source, **kernel_headers()}
