@@ -18,15 +18,17 @@ from tests.conftest import compiled, paper_scenario, reference
 
 SCENARIOS = ("trapezoid", "saw")
 
-#: sha256 of `_values(target, estimator)`, recorded from the generated/ of main before the
-#: targets moved into codegen/targets/ and the printing changed.
+#: sha256 of `_values(target, estimator)`. Recorded before the targets moved and the printing
+#: changed; recorded again (`python tests/test_step_values.py`) after the NOT_CONVERGED
+#: friction hold and the count-mode sensors changed what the estimators compute. A change that
+#: means to change the values records them again, and says so.
 DIGESTS = {
-    "float64/sta": "2bf2e27710d020346304f93eed82938674eac8277a27b3925218b93187fda377",
-    "float64/hosm": "2392067d207ddb4154aa2631f2423c1fbca4480450afa8b21fdfae39f0675422",
-    "float32/sta": "027e7e8efd9c59d0bd6e838ef71618ac1345b98764d9646dda3fd44c45a6a7cf",
-    "float32/hosm": "d85da0e782ce59246cc186800fba6287bbca09c28b376410312eaf15b05642b3",
-    "q31/sta": "aa586257cf958196189ba2dc1edc73deaac85ed4d066d1b702879b7c2bb99070",
-    "q31/hosm": "6b86c1232ee575c01a27a46a26543da817ce6cd1ad3750472f32fb3822e9126d",
+    "float64/sta": "d4d8b20dc1a2b456789b490f9d3ffdc3723eeaf5170630491f6d39fb699adce4",
+    "float64/hosm": "bef18aea9c9d23ecf526d44cc8414930b3bf0b1a380cdb27e2c73fa8a7a87934",
+    "float32/sta": "6a81cfaefffa465f80806df53cee5f0648d6678f5f72e05d8349849e9ab92704",
+    "float32/hosm": "223617595b6c9c12ad18f9c92f38cb6d8ffa47e1c9dd87691fea09ac191118ae",
+    "q31/sta": "7ae3632f3d39d94e95df70449eed56a4d60aafd0d0f47b75a50a13f77daa4aba",
+    "q31/hosm": "b2272a17e9bccfde1adf6bddab2a55d59b4a63d09b412f7166aabd79cf8f924b",
 }
 
 
