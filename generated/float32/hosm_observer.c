@@ -25,8 +25,9 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     const float p_l = isfinite(first->p_l) ? first->p_l : 0.0f;
     const float i0 = ((p_l < 0.0f) ? 0.0f : ((p_l > 25000000.0f) ? 25000000.0f : p_l));
     const float i1 = ((p_r < 0.0f) ? 0.0f : ((p_r > 25000000.0f) ? 25000000.0f : p_r));
-    const float i2 = -0.0007605f*i0 + 0.0013f*i1;
-    const float i3 = -0.0007605f*i0 + 0.0013f*i1;
+    const float i2 = -0.0007605f /* A*n */*i0 + 0.0013f /* A */*i1;
+    const float i3 = -0.0007605f /* 0.999999999999948*A*n */*i0 + 0.0013f
+        /* 0.999999999999948*A */*i1;
     s->z1_hat = ((x < 0.0f) ? 0.0f : ((x > 0.25f) ? 0.25f : x));
     s->z2_hat = 0.0f;
     s->z3_hat = 0.0f;
@@ -48,7 +49,8 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     s->last_friction = 0.0f;
 }
 
-void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out)
+void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out)
 {
     if (isfinite(in->x) && isfinite(in->p_r) && isfinite(in->p_l)) {
         const float x = in->x;
@@ -81,35 +83,44 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
         const float t4 = sqrtf(t3);
         const float t5 = sqrtf(t4);
         const float t6 = sg*t4;
-        const float inj1 = 23.283175f*t5*t6;
-        const float inj2 = 203.1689f*t6;
-        const float inj3 = 787.4871f*sg*t5;
-        const float inj4 = 1144.0f*sg;
-        const float u = -0.0007605f*p_l_in + 0.0013f*p_r_in;
+        const float inj1 = 23.283175f /* k1*L^(1/4) */*t5*t6;
+        const float inj2 = 203.1689f /* k2*sqrt(L) */*t6;
+        const float inj3 = 787.4871f /* k3*L^(3/4) */*sg*t5;
+        const float inj4 = 1144.0f /* L*k4 */*sg;
+        const float u = -0.0007605f /* A*n */*p_l_in + 0.0013f /* A */*p_r_in;
         const float fr_d_new = ((z2_hat != 0.0f) ? hosm_observer_sign(z2_hat) : fr_d);
         const bool t7 = (fr_d != fr_d_new);
         const float fr_z_r_new = (t7 ? fr_z_prev : fr_z_r);
-        const float fr_p_new = 0.075f*z2_hat + (t7 ? 0.0f : fr_p);
+        const float fr_p_new = 0.075f /* fr_dt*s */*z2_hat + (t7 ? 0.0f : fr_p);
         const float t8 = fabsf(fr_p_new);
-        const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t8 <= 0.0f) ? 0.0f : ((t8 >= 1.0f) ? 1.0f : t8*(1.0f - smo_logf(t8))));
-        const float fr_zdot = 2000.0f*fr_z - 2000.0f*fr_z_prev;
+        const float fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t8 <= 0.0f) ? 0.0f : ((t8 >= 1.0f)
+            ? 1.0f : t8*(1.0f - smo_logf(t8))));
+        const float fr_zdot = 2000.0f /* 1/fr_dt */*fr_z - 2000.0f /* 1/fr_dt */*fr_z_prev;
         const float t9 = fabsf(z2_hat);
-        const float fr_S = 135.0f + 225.0f*smo_expf(-2151.6575f*((t9 > 0.096f) ? 0.029744511f : t9*sqrtf(t9)));
-        const float force_bar_in = -fr_f + u - 1.7f*z3_hat;
-        const float force_bar = 0.0035006462f*force_bar_in - 0.0028086193f*force_bar_w1 + 0.0014303098f*force_bar_w2 + 1.9338326f*force_bar_y1 - 0.935955f*force_bar_y2;
-        const bool t10 = (t3 > 6.8559884e-06f);
-        const float conv_count_new = (t10 ? 0.0f : ((conv_count >= 145.0f) ? 146.0f : conv_count + 1.0f));
-        const float conv_taint_new = (t10 ? 1.0f : (((fr_d == fr_d_new) && (fabsf(fr_p) >= 1.0f)) ? 0.0f : conv_taint));
+        const float fr_S = 135.0f /* Fc */ + 225.0f /* Fs - Fc */*smo_expf(-2151.6575f
+            /* (1/V)^delta */*((t9 > 0.096f) ? 0.029744511f : t9*sqrtf(t9)));
+        const float force_bar_in = -fr_f + u - 1.7f /* m */*z3_hat;
+        const float force_bar = 0.0035006462f /* force_bar_b0 */*force_bar_in - 0.0028086193f
+            /* -force_bar_b1 */*force_bar_w1 + 0.0014303098f /* force_bar_b2 */*force_bar_w2 +
+            1.9338326f /* -force_bar_a1 */*force_bar_y1 - 0.935955f /* force_bar_a2 */*force_bar_y2;
+        const bool t10 = (t3 > 6.8559884e-06f /* conv_bound */);
+        const float conv_count_new = (t10 ? 0.0f : ((conv_count >= 145.0f /* -1 + conv_window */) ?
+            146.0f : conv_count + 1.0f));
+        const float conv_taint_new = (t10 ? 1.0f : (((fr_d == fr_d_new) && (fabsf(fr_p) >= 1.0f)) ?
+            0.0f : conv_taint));
         out->force = force_bar;
         out->velocity = z2_hat;
         out->acceleration = z3_hat;
         out->friction = fr_f;
-        out->status = ((t0 || t1 || t2 || (p_l < 0.0f) || (p_r < 0.0f) || (x < 0.0f)) ? HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u) | (((conv_count_new < 146.0f) || (conv_taint_new > 0.0f)) ? HOSM_OBSERVER_STATUS_NOT_CONVERGED : 0u);
-        s->z1_hat = 0.0005f*inj1 + z1_hat + 0.0005f*z2_hat;
-        s->z2_hat = 0.0005f*inj2 + z2_hat + 0.0005f*z3_hat;
-        s->z3_hat = 0.0005f*inj3 + z3_hat + 0.0005f*z4_hat;
-        s->z4_hat = 0.0005f*inj4 + z4_hat;
-        s->fr_f = 0.1f*fr_S*fr_z + 0.9f*fr_f + 0.3f*fr_zdot + 35.0f*z2_hat;
+        out->status = ((t0 || t1 || t2 || (p_l < 0.0f) || (p_r < 0.0f) || (x < 0.0f)) ?
+            HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u) | (((conv_count_new < 146.0f /* conv_window */)
+            || (conv_taint_new > 0.0f)) ? HOSM_OBSERVER_STATUS_NOT_CONVERGED : 0u);
+        s->z1_hat = 0.0005f /* Ts */*inj1 + z1_hat + 0.0005f /* Ts */*z2_hat;
+        s->z2_hat = 0.0005f /* Ts */*inj2 + z2_hat + 0.0005f /* Ts */*z3_hat;
+        s->z3_hat = 0.0005f /* Ts */*inj3 + z3_hat + 0.0005f /* Ts */*z4_hat;
+        s->z4_hat = 0.0005f /* Ts */*inj4 + z4_hat;
+        s->fr_f = 0.1f /* fr_dt/tau */*fr_S*fr_z + 0.9f /* 1 - fr_dt/tau */*fr_f + 0.3f
+            /* alpha*fr_dt/tau */*fr_zdot + 35.0f /* fr_dt*sigma/tau */*z2_hat;
         s->fr_z_prev = fr_z;
         s->fr_z_r = fr_z_r_new;
         s->fr_d = fr_d_new;
@@ -133,8 +144,8 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     }
 }
 
-void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out,
-    size_t count)
+void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

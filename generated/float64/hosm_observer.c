@@ -24,8 +24,9 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     const double p_l = isfinite(first->p_l) ? first->p_l : 0.0;
     const double i0 = ((p_l < 0.0) ? 0.0 : ((p_l > 25000000.0) ? 25000000.0 : p_l));
     const double i1 = ((p_r < 0.0) ? 0.0 : ((p_r > 25000000.0) ? 25000000.0 : p_r));
-    const double i2 = -0.0007604999999999999*i0 + 0.0013*i1;
-    const double i3 = -0.0007604999999999602*i0 + 0.001299999999999932*i1;
+    const double i2 = -0.0007604999999999999 /* A*n */*i0 + 0.0013 /* A */*i1;
+    const double i3 = -0.0007604999999999602 /* 0.999999999999948*A*n */*i0 + 0.001299999999999932
+        /* 0.999999999999948*A */*i1;
     s->z1_hat = ((x < 0.0) ? 0.0 : ((x > 0.25) ? 0.25 : x));
     s->z2_hat = 0.0;
     s->z3_hat = 0.0;
@@ -47,7 +48,8 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     s->last_friction = 0.0;
 }
 
-void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out)
+void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out)
 {
     if (isfinite(in->x) && isfinite(in->p_r) && isfinite(in->p_l)) {
         const double x = in->x;
@@ -80,35 +82,45 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
         const double t4 = sqrt(t3);
         const double t5 = sqrt(t4);
         const double t6 = sg*t4;
-        const double inj1 = 23.283174418356154*t5*t6;
-        const double inj2 = 203.16889525712344*t6;
-        const double inj3 = 787.4871214100756*sg*t5;
-        const double inj4 = 1144.0*sg;
-        const double u = -0.0007604999999999999*p_l_in + 0.0013*p_r_in;
+        const double inj1 = 23.283174418356154 /* k1*L^(1/4) */*t5*t6;
+        const double inj2 = 203.16889525712344 /* k2*sqrt(L) */*t6;
+        const double inj3 = 787.4871214100756 /* k3*L^(3/4) */*sg*t5;
+        const double inj4 = 1144.0 /* L*k4 */*sg;
+        const double u = -0.0007604999999999999 /* A*n */*p_l_in + 0.0013 /* A */*p_r_in;
         const double fr_d_new = ((z2_hat != 0.0) ? hosm_observer_sign(z2_hat) : fr_d);
         const bool t7 = (fr_d != fr_d_new);
         const double fr_z_r_new = (t7 ? fr_z_prev : fr_z_r);
-        const double fr_p_new = 0.075*z2_hat + (t7 ? 0.0 : fr_p);
+        const double fr_p_new = 0.075 /* fr_dt*s */*z2_hat + (t7 ? 0.0 : fr_p);
         const double t8 = fabs(fr_p_new);
-        const double fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t8 <= 0.0) ? 0.0 : ((t8 >= 1.0) ? 1.0 : t8*(1.0 - log(t8))));
-        const double fr_zdot = 2000.0*fr_z - 2000.0*fr_z_prev;
+        const double fr_z = fr_z_r_new + (fr_d_new - fr_z_r_new)*((t8 <= 0.0) ? 0.0 : ((t8 >= 1.0) ?
+            1.0 : t8*(1.0 - log(t8))));
+        const double fr_zdot = 2000.0 /* 1/fr_dt */*fr_z - 2000.0 /* 1/fr_dt */*fr_z_prev;
         const double t9 = fabs(z2_hat);
-        const double fr_S = 135.0 + 225.0*exp(-2151.657414559676*((t9 > 0.09599999999999999) ? 0.029744512098872956 : t9*sqrt(t9)));
-        const double force_bar_in = -fr_f + u - 1.7*z3_hat;
-        const double force_bar = 0.0035006462243116765*force_bar_in - 0.0028086193474270438*force_bar_w1 + 0.001430309809760777*force_bar_w2 + 1.9338326770314493*force_bar_y1 - 0.9359550137180949*force_bar_y2;
-        const bool t10 = (t3 > 6.855988443703199e-06);
-        const double conv_count_new = (t10 ? 0.0 : ((conv_count >= 145.0) ? 146.0 : conv_count + 1.0));
-        const double conv_taint_new = (t10 ? 1.0 : (((fr_d == fr_d_new) && (fabs(fr_p) >= 1.0)) ? 0.0 : conv_taint));
+        const double fr_S = 135.0 /* Fc */ + 225.0 /* Fs - Fc */*exp(-2151.657414559676
+            /* (1/V)^delta */*((t9 > 0.09599999999999999) ? 0.029744512098872956 : t9*sqrt(t9)));
+        const double force_bar_in = -fr_f + u - 1.7 /* m */*z3_hat;
+        const double force_bar = 0.0035006462243116765 /* force_bar_b0 */*force_bar_in -
+            0.0028086193474270438 /* -force_bar_b1 */*force_bar_w1 + 0.001430309809760777
+            /* force_bar_b2 */*force_bar_w2 + 1.9338326770314493 /* -force_bar_a1 */*force_bar_y1 -
+            0.9359550137180949 /* force_bar_a2 */*force_bar_y2;
+        const bool t10 = (t3 > 6.855988443703199e-06 /* conv_bound */);
+        const double conv_count_new = (t10 ? 0.0 : ((conv_count >= 145.0 /* -1 + conv_window */) ?
+            146.0 : conv_count + 1.0));
+        const double conv_taint_new = (t10 ? 1.0 : (((fr_d == fr_d_new) && (fabs(fr_p) >= 1.0)) ?
+            0.0 : conv_taint));
         out->force = force_bar;
         out->velocity = z2_hat;
         out->acceleration = z3_hat;
         out->friction = fr_f;
-        out->status = ((t0 || t1 || t2 || (p_l < 0.0) || (p_r < 0.0) || (x < 0.0)) ? HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u) | (((conv_count_new < 146.0) || (conv_taint_new > 0.0)) ? HOSM_OBSERVER_STATUS_NOT_CONVERGED : 0u);
-        s->z1_hat = 0.0005*inj1 + z1_hat + 0.0005*z2_hat;
-        s->z2_hat = 0.0005*inj2 + z2_hat + 0.0005*z3_hat;
-        s->z3_hat = 0.0005*inj3 + z3_hat + 0.0005*z4_hat;
-        s->z4_hat = 0.0005*inj4 + z4_hat;
-        s->fr_f = 0.1*fr_S*fr_z + 0.9*fr_f + 0.30000000000000004*fr_zdot + 35.0*z2_hat;
+        out->status = ((t0 || t1 || t2 || (p_l < 0.0) || (p_r < 0.0) || (x < 0.0)) ?
+            HOSM_OBSERVER_STATUS_INPUT_CLAMPED : 0u) | (((conv_count_new < 146.0 /* conv_window */)
+            || (conv_taint_new > 0.0)) ? HOSM_OBSERVER_STATUS_NOT_CONVERGED : 0u);
+        s->z1_hat = 0.0005 /* Ts */*inj1 + z1_hat + 0.0005 /* Ts */*z2_hat;
+        s->z2_hat = 0.0005 /* Ts */*inj2 + z2_hat + 0.0005 /* Ts */*z3_hat;
+        s->z3_hat = 0.0005 /* Ts */*inj3 + z3_hat + 0.0005 /* Ts */*z4_hat;
+        s->z4_hat = 0.0005 /* Ts */*inj4 + z4_hat;
+        s->fr_f = 0.1 /* fr_dt/tau */*fr_S*fr_z + 0.9 /* 1 - fr_dt/tau */*fr_f + 0.30000000000000004
+            /* alpha*fr_dt/tau */*fr_zdot + 35.0 /* fr_dt*sigma/tau */*z2_hat;
         s->fr_z_prev = fr_z;
         s->fr_z_r = fr_z_r_new;
         s->fr_d = fr_d_new;
@@ -132,8 +144,8 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     }
 }
 
-void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out,
-    size_t count)
+void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

@@ -10,38 +10,43 @@
 #include <stdbool.h>
 #include "smo_fixed.h"
 
+/* How every right shift below rounds: the configuration's [q31] rounding = "nearest". */
+#define ROUNDING SMO_ROUND_NEAREST
+
 void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *first)
 {
     const int32_t x = first->x;
     const int32_t p_r = first->p_r;
     const int32_t p_l = first->p_l;
-    const bool q2 = p_l < 0; /* p_l < 0 in s32.6 */
-    const bool q4 = p_l > 1600000000; /* p_l > 25000000 in s32.6 */
-    const int32_t q5 = q4 ? 1600000000 /* 25000000, s32.6 */ : p_l;
-    const int32_t q6 = q2 ? 0 /* 0, s32.6 */ : q5;
-    const int32_t i0 = q6;
-    const bool q8 = p_r < 0; /* p_r < 0 in s32.6 */
-    const bool q10 = p_r > 1600000000; /* p_r > 25000000 in s32.6 */
-    const int32_t q11 = q10 ? 1600000000 /* 25000000, s32.6 */ : p_r;
-    const int32_t q12 = q8 ? 0 /* 0, s32.6 */ : q11;
-    const int32_t i1 = q12;
-    const int32_t q14 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, i1, 32u, SMO_ROUND_NEAREST);
-    const int32_t q20 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, i0, 32u, SMO_ROUND_NEAREST);
-    const int32_t q21 = q14 + q20;
-    const int32_t i2 = q21;
-    const int32_t q23 = smo_mul(1429365116 /* 0.999999999999948*A = 0.0013 m^2, s32.40 */, i1, 32u, SMO_ROUND_NEAREST);
-    const int32_t q29 = smo_mul(-836178593 /* -0.999999999999948*A*n = -0.0007605 m^2, s32.40 */, i0, 32u, SMO_ROUND_NEAREST);
-    const int32_t q30 = q23 + q29;
-    const int32_t i3 = q30;
-    const bool q32 = x < 0; /* x < 0 in s32.32 */
-    const bool q34 = x > 1073741824; /* x > 0.25 in s32.32 */
-    const int32_t q35 = q34 ? 1073741824 /* 0.25, s32.32 */ : x;
-    const int32_t q36 = q32 ? 0 /* 0, s32.32 */ : q35;
-    const int32_t q48 = smo_requant(i2, -1, SMO_ROUND_NEAREST);
-    const int32_t q49 = smo_requant(i2, -1, SMO_ROUND_NEAREST);
-    const int32_t q50 = smo_requant(i3, -1, SMO_ROUND_NEAREST);
-    const int32_t q51 = smo_requant(i3, -1, SMO_ROUND_NEAREST);
-    s->z1_hat = q36;
+    const bool q1 = p_l < 0; /* p_l < 0 in s32.6 */
+    const bool q2 = p_l > 1600000000; /* p_l > 25000000 in s32.6 */
+    const int32_t q3 = q2 ? 1600000000 /* 25000000, s32.6 */ : p_l;
+    const int32_t q4 = q1 ? 0 /* 0, s32.6 */ : q3;
+    const int32_t i0 = q4;
+    const bool q5 = p_r < 0; /* p_r < 0 in s32.6 */
+    const bool q6 = p_r > 1600000000; /* p_r > 25000000 in s32.6 */
+    const int32_t q7 = q6 ? 1600000000 /* 25000000, s32.6 */ : p_r;
+    const int32_t q8 = q5 ? 0 /* 0, s32.6 */ : q7;
+    const int32_t i1 = q8;
+    const int32_t q9 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, i1, 32u, ROUNDING);
+    const int32_t q10 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, i0, 32u, ROUNDING);
+    const int32_t q11 = q9 + q10;
+    const int32_t i2 = q11;
+    const int32_t q12 = smo_mul(1429365116 /* 0.999999999999948*A = 0.0013 m^2, s32.40 */, i1, 32u,
+        ROUNDING);
+    const int32_t q13 = smo_mul(-836178593 /* -0.999999999999948*A*n = -0.0007605 m^2, s32.40 */,
+        i0, 32u, ROUNDING);
+    const int32_t q14 = q12 + q13;
+    const int32_t i3 = q14;
+    const bool q15 = x < 0; /* x < 0 in s32.32 */
+    const bool q16 = x > 1073741824; /* x > 0.25 in s32.32 */
+    const int32_t q17 = q16 ? 1073741824 /* 0.25, s32.32 */ : x;
+    const int32_t q18 = q15 ? 0 /* 0, s32.32 */ : q17;
+    const int32_t q19 = smo_requant(i2, -1, ROUNDING);
+    const int32_t q20 = smo_requant(i2, -1, ROUNDING);
+    const int32_t q21 = smo_requant(i3, -1, ROUNDING);
+    const int32_t q22 = smo_requant(i3, -1, ROUNDING);
+    s->z1_hat = q18;
     s->z2_hat = 0 /* 0, s32.30 */;
     s->z3_hat = 0 /* 0, s32.27 */;
     s->z4_hat = 0 /* 0, s32.20 */;
@@ -52,194 +57,231 @@ void hosm_observer_init(hosm_observer_state_t *s, const hosm_observer_input_t *f
     s->fr_p = 0 /* 0, s32.24 */;
     s->conv_count = 0 /* 0, s32.23 */;
     s->conv_taint = 0 /* 0, s32.30 */;
-    s->force_bar_w1 = q48;
-    s->force_bar_w2 = q49;
-    s->force_bar_y1 = q50;
-    s->force_bar_y2 = q51;
+    s->force_bar_w1 = q19;
+    s->force_bar_w2 = q20;
+    s->force_bar_y1 = q21;
+    s->force_bar_y2 = q22;
 }
 
-void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out)
+void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out)
 {
     uint32_t status = 0u;
     const int32_t x = in->x;
     const bool t0 = x > 1073741824; /* x > 0.25 in s32.32 */
-    const bool q2 = x < 0; /* x < 0 in s32.32 */
-    const int32_t q4 = t0 ? 1073741824 /* 0.25, s32.32 */ : x;
-    const int32_t x_in = q2 ? 0 /* 0, s32.32 */ : q4;
+    const bool q1 = x < 0; /* x < 0 in s32.32 */
+    const int32_t q2 = t0 ? 1073741824 /* 0.25, s32.32 */ : x;
+    const int32_t x_in = q1 ? 0 /* 0, s32.32 */ : q2;
     const int32_t p_r = in->p_r;
     const bool t1 = p_r > 1600000000; /* p_r > 25000000 in s32.6 */
-    const bool q7 = p_r < 0; /* p_r < 0 in s32.6 */
-    const int32_t q9 = t1 ? 1600000000 /* 25000000, s32.6 */ : p_r;
-    const int32_t p_r_in = q7 ? 0 /* 0, s32.6 */ : q9;
+    const bool q3 = p_r < 0; /* p_r < 0 in s32.6 */
+    const int32_t q4 = t1 ? 1600000000 /* 25000000, s32.6 */ : p_r;
+    const int32_t p_r_in = q3 ? 0 /* 0, s32.6 */ : q4;
     const int32_t p_l = in->p_l;
     const bool t2 = p_l > 1600000000; /* p_l > 25000000 in s32.6 */
-    const bool q12 = p_l < 0; /* p_l < 0 in s32.6 */
-    const int32_t q14 = t2 ? 1600000000 /* 25000000, s32.6 */ : p_l;
-    const int32_t p_l_in = q12 ? 0 /* 0, s32.6 */ : q14;
+    const bool q5 = p_l < 0; /* p_l < 0 in s32.6 */
+    const int32_t q6 = t2 ? 1600000000 /* 25000000, s32.6 */ : p_l;
+    const int32_t p_l_in = q5 ? 0 /* 0, s32.6 */ : q6;
     const int32_t z1_hat = s->z1_hat;
-    const int32_t q16 = -z1_hat;
-    const int32_t e = x_in + q16;
+    const int32_t q7 = -z1_hat;
+    const int32_t e = x_in + q7;
     const int32_t sg = smo_sign(e) * 1073741824;
     const int32_t t3 = smo_abs(e);
-    const int32_t t4 = smo_sqrt(t3, 30u, SMO_ROUND_NEAREST);
-    const int32_t t5 = smo_sqrt(t4, 31u, SMO_ROUND_NEAREST);
-    const int32_t t6 = smo_mul(sg, t4, 32u, SMO_ROUND_NEAREST);
-    const int32_t q24 = smo_mul(1562507386 /* k1*L^(1/4) = 23.2831744 m^(1/4)/s, s32.26 */, t5, 32u, SMO_ROUND_NEAREST);
-    const int32_t q25 = smo_clamp(q24, 0, 611513259); /* clamped to [0, 18.2245153] in s32.25 */
-    const int32_t q26 = smo_clamp(t6, -328925439, 328925439); /* clamped to [-0.612671373, 0.612671373] in s32.29 */
-    const int32_t inj1 = smo_mul(q25, q26, 27u, SMO_ROUND_NEAREST);
-    const int32_t inj2 = smo_mul(1704304220 /* k2*sqrt(L) = 203.168895 m^(1/2)/s^2, s32.23 */, q26, 28u, SMO_ROUND_NEAREST);
-    const int32_t q31 = smo_mul(1651480192 /* k3*L^(3/4) = 787.487121 m^(3/4)/s^3, s32.21 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t inj3 = smo_mul(q31, t5, 29u, SMO_ROUND_NEAREST);
-    const int32_t inj4 = smo_mul(1199570944 /* L*k4 = 1144 m/s^4, s32.20 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q36 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, SMO_ROUND_NEAREST);
-    const int32_t q42 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u, SMO_ROUND_NEAREST);
-    const int32_t u = q36 + q42;
+    const int32_t t4 = smo_sqrt(t3, 30u, ROUNDING);
+    const int32_t t5 = smo_sqrt(t4, 31u, ROUNDING);
+    const int32_t t6 = smo_mul(sg, t4, 32u, ROUNDING);
+    const int32_t q8 = smo_mul(1562507386 /* k1*L^(1/4) = 23.2831744 m^(1/4)/s, s32.26 */, t5, 32u,
+        ROUNDING);
+    const int32_t q9 = smo_clamp(q8, 0, 611513259); /* clamped to [0, 18.2245153] in s32.25 */
+    /* clamped to [-0.612671373, 0.612671373] in s32.29 */
+    const int32_t q10 = smo_clamp(t6, -328925439, 328925439);
+    const int32_t inj1 = smo_mul(q9, q10, 27u, ROUNDING);
+    const int32_t inj2 = smo_mul(1704304220 /* k2*sqrt(L) = 203.168895 m^(1/2)/s^2, s32.23 */, q10,
+        28u, ROUNDING);
+    const int32_t q11 = smo_mul(1651480192 /* k3*L^(3/4) = 787.487121 m^(3/4)/s^3, s32.21 */, sg,
+        32u, ROUNDING);
+    const int32_t inj3 = smo_mul(q11, t5, 29u, ROUNDING);
+    const int32_t inj4 = smo_mul(1199570944 /* L*k4 = 1144 m/s^4, s32.20 */, sg, 32u, ROUNDING);
+    const int32_t q12 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, ROUNDING);
+    const int32_t q13 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u,
+        ROUNDING);
+    const int32_t u = q12 + q13;
     const int32_t z2_hat = s->z2_hat;
-    const int32_t q44 = smo_sign(z2_hat) * 1073741824;
-    const bool q45 = z2_hat != 0; /* z2_hat != 0 in s32.30 */
+    const int32_t q14 = smo_sign(z2_hat) * 1073741824;
+    const bool q15 = z2_hat != 0; /* z2_hat != 0 in s32.30 */
     const int32_t fr_d = s->fr_d;
-    const int32_t fr_d_new = q45 ? q44 : fr_d;
+    const int32_t fr_d_new = q15 ? q14 : fr_d;
     const bool t7 = fr_d != fr_d_new;
     const int32_t fr_z_prev = s->fr_z_prev;
     const int32_t fr_z_r = s->fr_z_r;
     const int32_t fr_z_r_new = t7 ? fr_z_prev : fr_z_r;
     const int32_t fr_p = s->fr_p;
-    const int32_t q51 = t7 ? 0 /* 0, s32.24 */ : fr_p;
-    const int32_t q53 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, z2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_p_new = q53 + q51;
+    const int32_t q16 = t7 ? 0 /* 0, s32.24 */ : fr_p;
+    const int32_t q17 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, z2_hat, 32u, ROUNDING);
+    const int32_t fr_p_new = q17 + q16;
     const int32_t t8 = smo_abs(fr_p_new);
-    const int32_t q56 = -fr_z_r_new;
-    const int32_t q57 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
-    const int32_t q58 = smo_requant(q56, 1, SMO_ROUND_NEAREST);
-    const int32_t q59 = q57 + q58;
-    const bool q61 = t8 <= 0; /* t8 <= 0 in s32.24 */
-    const bool q63 = t8 >= 16777216; /* t8 >= 1 in s32.24 */
-    const int32_t q64 = smo_clamp(t8, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
-    const int32_t q65 = smo_ln(q64, 24u);
-    const int32_t q66 = -q65;
-    const int32_t q68 = 67108864 /* 1, s32.26 */ + q66;
-    const int32_t q69 = smo_mul(q64, q68, 24u, SMO_ROUND_NEAREST);
-    const int32_t q70 = smo_clamp(q69, 32, 68521773); /* clamped to [4.76837158e-07, 1.02105398] in s32.26 */
-    const int32_t q71 = smo_requant(q70, -4, SMO_ROUND_NEAREST);
-    const int32_t q72 = q63 ? 1073741824 /* 1, s32.30 */ : q71;
-    const int32_t q73 = q61 ? 0 /* 0, s32.30 */ : q72;
-    const int32_t q74 = smo_mul(q59, q73, 32u, SMO_ROUND_NEAREST);
-    const int32_t q75 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
-    const int32_t fr_z = q75 + q74;
-    const int32_t q78 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q81 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_zdot = q78 + q81;
+    const int32_t q18 = -fr_z_r_new;
+    const int32_t q19 = smo_requant(fr_d_new, 1, ROUNDING);
+    const int32_t q20 = smo_requant(q18, 1, ROUNDING);
+    const int32_t q21 = q19 + q20;
+    const bool q22 = t8 <= 0; /* t8 <= 0 in s32.24 */
+    const bool q23 = t8 >= 16777216; /* t8 >= 1 in s32.24 */
+    /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    const int32_t q24 = smo_clamp(t8, 1, 16777215);
+    const int32_t q25 = smo_ln(q24, 24u);
+    const int32_t q26 = -q25;
+    const int32_t q27 = 67108864 /* 1, s32.26 */ + q26;
+    const int32_t q28 = smo_mul(q24, q27, 24u, ROUNDING);
+    /* clamped to [4.76837158e-07, 1.02105398] in s32.26 */
+    const int32_t q29 = smo_clamp(q28, 32, 68521773);
+    const int32_t q30 = smo_requant(q29, -4, ROUNDING);
+    const int32_t q31 = q23 ? 1073741824 /* 1, s32.30 */ : q30;
+    const int32_t q32 = q22 ? 0 /* 0, s32.30 */ : q31;
+    const int32_t q33 = smo_mul(q21, q32, 32u, ROUNDING);
+    const int32_t q34 = smo_requant(fr_z_r_new, 3, ROUNDING);
+    const int32_t fr_z = q34 + q33;
+    const int32_t q35 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, ROUNDING);
+    const int32_t q36 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u,
+        ROUNDING);
+    const int32_t fr_zdot = q35 + q36;
     const int32_t t9 = smo_abs(z2_hat);
-    const bool q87 = t9 > 103079215; /* t9 > 0.0959999999 in s32.30 */
-    const int32_t q88 = smo_clamp(t9, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q89 = smo_sqrt(q88, 32u, SMO_ROUND_NEAREST);
-    const int32_t q90 = smo_clamp(q89, 0, 665373472); /* clamped to [0, 0.309838668] in s32.31 */
-    const int32_t q91 = smo_mul(q88, q90, 25u, SMO_ROUND_NEAREST);
-    const int32_t q92 = q87 ? 2044027307 /* 0.0297445121, s32.36 */ : q91;
-    const int32_t q95 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q92, 32u, SMO_ROUND_NEAREST);
-    const int32_t q96 = smo_exp(q95, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q97 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q96, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q97;
+    const bool q37 = t9 > 103079215; /* t9 > 0.0959999999 in s32.30 */
+    const int32_t q38 = smo_clamp(t9, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
+    const int32_t q39 = smo_sqrt(q38, 32u, ROUNDING);
+    const int32_t q40 = smo_clamp(q39, 0, 665373472); /* clamped to [0, 0.309838668] in s32.31 */
+    const int32_t q41 = smo_mul(q38, q40, 25u, ROUNDING);
+    const int32_t q42 = q37 ? 2044027307 /* 0.0297445121, s32.36 */ : q41;
+    const int32_t q43 = smo_mul(-1128088163
+        /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q42, 32u, ROUNDING);
+    const int32_t q44 = smo_exp(q43, 23u, 30u, ROUNDING);
+    const int32_t q45 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q44, 32u, ROUNDING);
+    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q45;
     const int32_t fr_f = s->fr_f;
-    const int32_t q100 = -fr_f;
-    const int32_t q105 = smo_requant(q100, 4, SMO_ROUND_NEAREST);
+    const int32_t q46 = -fr_f;
+    const int32_t q47 = smo_requant(q46, 4, ROUNDING);
     const int32_t z3_hat = s->z3_hat;
-    const int32_t q107 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, z3_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q108 = u + q105;
-    const int32_t force_bar_in = q108 + q107;
+    const int32_t q48 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, z3_hat, 32u, ROUNDING);
+    const int32_t q49 = u + q47;
+    const int32_t force_bar_in = q49 + q48;
     const int32_t force_bar_y1 = s->force_bar_y1;
-    const int32_t q115 = smo_mul(2076437026 /* -force_bar_a1 = 1.93383268, s32.30 */, force_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q50 = smo_mul(2076437026 /* -force_bar_a1 = 1.93383268, s32.30 */, force_bar_y1,
+        32u, ROUNDING);
     const int32_t force_bar_w2 = s->force_bar_w2;
-    const int32_t q125 = smo_mul(1535783 /* force_bar_b2 = 0.00143030981, s32.30 */, force_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q127 = smo_mul(7517581 /* force_bar_b0 = 0.00350064622, s32.31 */, force_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q51 = smo_mul(1535783 /* force_bar_b2 = 0.00143030981, s32.30 */, force_bar_w2,
+        32u, ROUNDING);
+    const int32_t q52 = smo_mul(7517581 /* force_bar_b0 = 0.00350064622, s32.31 */, force_bar_in,
+        32u, ROUNDING);
     const int32_t force_bar_w1 = s->force_bar_w1;
-    const int32_t q129 = smo_mul(-3015732 /* force_bar_b1 = -0.00280861935, s32.30 */, force_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q53 = smo_mul(-3015732 /* force_bar_b1 = -0.00280861935, s32.30 */, force_bar_w1,
+        32u, ROUNDING);
     const int32_t force_bar_y2 = s->force_bar_y2;
-    const int32_t q131 = smo_mul(-1004974044 /* -force_bar_a2 = -0.935955014, s32.30 */, force_bar_y2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q132 = q125 + q127;
-    const int32_t q133 = q132 + q115;
-    const int32_t q134 = q133 + q129;
-    const int32_t force_bar = q134 + q131;
+    const int32_t q54 = smo_mul(-1004974044 /* -force_bar_a2 = -0.935955014, s32.30 */,
+        force_bar_y2, 32u, ROUNDING);
+    const int32_t q55 = q51 + q52;
+    const int32_t q56 = q55 + q50;
+    const int32_t q57 = q56 + q53;
+    const int32_t force_bar = q57 + q54;
     const bool t10 = t3 > 29446; /* t3 > 6.85593113e-06 in s32.32 (conv_bound = 6.85598844e-06) */
     const int32_t conv_count = s->conv_count;
-    const bool q138 = conv_count >= 1216348160; /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
-    const int32_t q139 = smo_clamp(conv_count, -1196032, 1216348159); /* clamped to [-0.142578125, 145] in s32.23 */
-    const int32_t q141 = 8388608 /* 1, s32.23 */ + q139;
-    const int32_t q142 = q138 ? 1224736768 /* conv_window = 146, s32.23 */ : q141;
-    const int32_t conv_count_new = t10 ? 0 /* 0, s32.23 */ : q142;
-    const bool q146 = fr_d == fr_d_new;
-    const int32_t q147 = smo_abs(fr_p);
-    const bool q148 = q147 >= 16777216; /* q147 >= 1 in s32.24 */
-    const bool q149 = q146 && q148;
+    /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
+    const bool q58 = conv_count >= 1216348160;
+    /* clamped to [-0.142578125, 145] in s32.23 */
+    const int32_t q59 = smo_clamp(conv_count, -1196032, 1216348159);
+    const int32_t q60 = 8388608 /* 1, s32.23 */ + q59;
+    const int32_t q61 = q58 ? 1224736768 /* conv_window = 146, s32.23 */ : q60;
+    const int32_t conv_count_new = t10 ? 0 /* 0, s32.23 */ : q61;
+    const bool q62 = fr_d == fr_d_new;
+    const int32_t q63 = smo_abs(fr_p);
+    const bool q64 = q63 >= 16777216; /* q63 >= 1 in s32.24 */
+    const bool q65 = q62 && q64;
     const int32_t conv_taint = s->conv_taint;
-    const int32_t q150 = q149 ? 0 /* 0, s32.30 */ : conv_taint;
-    const int32_t conv_taint_new = t10 ? 1073741824 /* 1, s32.30 */ : q150;
-    const int32_t q152 = smo_requant(force_bar, -1, SMO_ROUND_NEAREST);
-    const bool q153 = t0 || t1 || t2 || q12 || q7 || q2;
-    const bool q154 = conv_count_new < 1224736768; /* conv_count_new < 146 in s32.23 (conv_window = 146) */
-    const bool q155 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
-    const bool q156 = q154 || q155;
-    const int32_t q161 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj1, 32u, SMO_ROUND_NEAREST);
-    const int32_t q163 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, z2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q164 = z1_hat + q161;
-    const int32_t q165 = q164 + q163;
-    const int32_t q166 = smo_store(q165, 0, -538443777, 1612185601, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125366211, 0.375366211] in s32.32 */
-    const int32_t q170 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, inj2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q172 = smo_mul(17179869 /* Ts = 0.0005 s, s32.35 */, z3_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q173 = z2_hat + q170;
-    const int32_t q174 = q173 + q172;
-    const int32_t q175 = smo_store(q174, 0, -1612186480, 1612186480, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50146566, 1.50146566] in s32.30 */
-    const int32_t q178 = smo_requant(z3_hat, 1, SMO_ROUND_NEAREST);
-    const int32_t q180 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj3, 32u, SMO_ROUND_NEAREST);
+    const int32_t q66 = q65 ? 0 /* 0, s32.30 */ : conv_taint;
+    const int32_t conv_taint_new = t10 ? 1073741824 /* 1, s32.30 */ : q66;
+    const int32_t q67 = smo_requant(force_bar, -1, ROUNDING);
+    const bool q68 = t0 || t1 || t2 || q5 || q3 || q1;
+    /* conv_count_new < 146 in s32.23 (conv_window = 146) */
+    const bool q69 = conv_count_new < 1224736768;
+    const bool q70 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
+    const bool q71 = q69 || q70;
+    const int32_t q72 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj1, 32u, ROUNDING);
+    const int32_t q73 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, z2_hat, 32u, ROUNDING);
+    const int32_t q74 = z1_hat + q72;
+    const int32_t q75 = q74 + q73;
+    /* held in [-0.125366211, 0.375366211] in s32.32 */
+    const int32_t q76 = smo_store(q75, 0, -538443777, 1612185601, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q77 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, inj2, 32u, ROUNDING);
+    const int32_t q78 = smo_mul(17179869 /* Ts = 0.0005 s, s32.35 */, z3_hat, 32u, ROUNDING);
+    const int32_t q79 = z2_hat + q77;
+    const int32_t q80 = q79 + q78;
+    /* held in [-1.50146566, 1.50146566] in s32.30 */
+    const int32_t q81 = smo_store(q80, 0, -1612186480, 1612186480, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q82 = smo_requant(z3_hat, 1, ROUNDING);
+    const int32_t q83 = smo_mul(68719477 /* Ts = 0.0005 s, s32.37 */, inj3, 32u, ROUNDING);
     const int32_t z4_hat = s->z4_hat;
-    const int32_t q182 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, z4_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q183 = q178 + q180;
-    const int32_t q184 = q183 + q182;
-    const int32_t q185 = smo_store(q184, -1, -2015382201, 2015382201, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-15.0157675, 15.0157675] in s32.27 */
-    const int32_t q188 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, inj4, 32u, SMO_ROUND_NEAREST);
-    const int32_t q189 = z4_hat + q188;
-    const int32_t q190 = smo_store(q189, 0, -1583817011, 1583817011, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1510.44561, 1510.44561] in s32.20 */
-    const int32_t q196 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q198 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q199 = smo_clamp(q198, 113246208, 301989922); /* clamped to [13.5, 36.0000041] in s32.23 */
-    const int32_t q202 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, z2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q204 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q205 = smo_mul(q199, fr_z, 33u, SMO_ROUND_NEAREST);
-    const int32_t q206 = q202 + q204;
-    const int32_t q207 = q206 + q196;
-    const int32_t q208 = q207 + q205;
-    const int32_t q209 = smo_store(q208, -1, -1360408778, 1360408778, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5189.54765, 5189.54765] in s32.18 */
-    const int32_t q210 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q211 = smo_store(fr_p_new, 0, -1259520001, 1259520001, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0732422, 75.0732422] in s32.24 */
-    const int32_t q212 = smo_requant(force_bar_in, -1, SMO_ROUND_NEAREST);
-    const int32_t q213 = smo_store(force_bar, -2, -887183952, 1329142352, SMO_ROUND_NEAREST, &status, HOSM_OBSERVER_STATUS_STATE_SATURATED); /* held in [-27074.7056, 40562.2056] in s32.15 */
-    out->force = q152;
+    const int32_t q84 = smo_mul(137438953 /* Ts = 0.0005 s, s32.38 */, z4_hat, 32u, ROUNDING);
+    const int32_t q85 = q82 + q83;
+    const int32_t q86 = q85 + q84;
+    /* held in [-15.0157675, 15.0157675] in s32.27 */
+    const int32_t q87 = smo_store(q86, -1, -2015382201, 2015382201, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q88 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, inj4, 32u, ROUNDING);
+    const int32_t q89 = z4_hat + q88;
+    /* held in [-1510.44561, 1510.44561] in s32.20 */
+    const int32_t q90 = smo_store(q89, 0, -1583817011, 1583817011, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q91 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, ROUNDING);
+    const int32_t q92 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, ROUNDING);
+    /* clamped to [13.5, 36.0000041] in s32.23 */
+    const int32_t q93 = smo_clamp(q92, 113246208, 301989922);
+    const int32_t q94 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, z2_hat, 32u,
+        ROUNDING);
+    const int32_t q95 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u,
+        ROUNDING);
+    const int32_t q96 = smo_mul(q93, fr_z, 33u, ROUNDING);
+    const int32_t q97 = q94 + q95;
+    const int32_t q98 = q97 + q91;
+    const int32_t q99 = q98 + q96;
+    /* held in [-5189.54765, 5189.54765] in s32.18 */
+    const int32_t q100 = smo_store(q99, -1, -1360408778, 1360408778, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q101 = smo_store(fr_z, -3, -1074790400, 1074790400, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-75.0732422, 75.0732422] in s32.24 */
+    const int32_t q102 = smo_store(fr_p_new, 0, -1259520001, 1259520001, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q103 = smo_requant(force_bar_in, -1, ROUNDING);
+    /* held in [-27074.7056, 40562.2056] in s32.15 */
+    const int32_t q104 = smo_store(force_bar, -2, -887183952, 1329142352, ROUNDING, &status,
+        HOSM_OBSERVER_STATUS_STATE_SATURATED);
+    out->force = q67;
     out->velocity = z2_hat;
     out->acceleration = z3_hat;
     out->friction = fr_f;
-    if (q153) { status |= HOSM_OBSERVER_STATUS_INPUT_CLAMPED; }
-    if (q156) { status |= HOSM_OBSERVER_STATUS_NOT_CONVERGED; }
+    if (q68) { status |= HOSM_OBSERVER_STATUS_INPUT_CLAMPED; }
+    if (q71) { status |= HOSM_OBSERVER_STATUS_NOT_CONVERGED; }
     out->status = status;
-    s->z1_hat = q166;
-    s->z2_hat = q175;
-    s->z3_hat = q185;
-    s->z4_hat = q190;
-    s->fr_f = q209;
-    s->fr_z_prev = q210;
+    s->z1_hat = q76;
+    s->z2_hat = q81;
+    s->z3_hat = q87;
+    s->z4_hat = q90;
+    s->fr_f = q100;
+    s->fr_z_prev = q101;
     s->fr_z_r = fr_z_r_new;
     s->fr_d = fr_d_new;
-    s->fr_p = q211;
+    s->fr_p = q102;
     s->conv_count = conv_count_new;
     s->conv_taint = conv_taint_new;
-    s->force_bar_w1 = q212;
+    s->force_bar_w1 = q103;
     s->force_bar_w2 = force_bar_w1;
-    s->force_bar_y1 = q213;
+    s->force_bar_y1 = q104;
     s->force_bar_y2 = force_bar_y1;
 }
 
-void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in, hosm_observer_output_t *out,
-    size_t count)
+void hosm_observer_run(hosm_observer_state_t *s, const hosm_observer_input_t *in,
+    hosm_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

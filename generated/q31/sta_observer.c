@@ -10,14 +10,17 @@
 #include <stdbool.h>
 #include "smo_fixed.h"
 
+/* How every right shift below rounds: the configuration's [q31] rounding = "nearest". */
+#define ROUNDING SMO_ROUND_NEAREST
+
 void sta_observer_init(sta_observer_state_t *s, const sta_observer_input_t *first)
 {
     const int32_t x = first->x;
-    const bool q2 = x < 0; /* x < 0 in s32.32 */
-    const bool q4 = x > 1073741824; /* x > 0.25 in s32.32 */
-    const int32_t q5 = q4 ? 1073741824 /* 0.25, s32.32 */ : x;
-    const int32_t q6 = q2 ? 0 /* 0, s32.32 */ : q5;
-    s->x1_hat = q6;
+    const bool q1 = x < 0; /* x < 0 in s32.32 */
+    const bool q2 = x > 1073741824; /* x > 0.25 in s32.32 */
+    const int32_t q3 = q2 ? 1073741824 /* 0.25, s32.32 */ : x;
+    const int32_t q4 = q1 ? 0 /* 0, s32.32 */ : q3;
+    s->x1_hat = q4;
     s->x2_hat = 0 /* 0, s32.30 */;
     s->fr_f = 0 /* 0, s32.18 */;
     s->fr_z_prev = 0 /* 0, s32.30 */;
@@ -32,165 +35,195 @@ void sta_observer_init(sta_observer_state_t *s, const sta_observer_input_t *firs
     s->chi_bar_y2 = 0 /* 0, s32.29 */;
 }
 
-void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in, sta_observer_output_t *out)
+void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in,
+    sta_observer_output_t *out)
 {
     uint32_t status = 0u;
     const int32_t x = in->x;
     const bool t0 = x > 1073741824; /* x > 0.25 in s32.32 */
-    const bool q2 = x < 0; /* x < 0 in s32.32 */
-    const int32_t q4 = t0 ? 1073741824 /* 0.25, s32.32 */ : x;
-    const int32_t x_in = q2 ? 0 /* 0, s32.32 */ : q4;
+    const bool q1 = x < 0; /* x < 0 in s32.32 */
+    const int32_t q2 = t0 ? 1073741824 /* 0.25, s32.32 */ : x;
+    const int32_t x_in = q1 ? 0 /* 0, s32.32 */ : q2;
     const int32_t p_r = in->p_r;
     const bool t1 = p_r > 1600000000; /* p_r > 25000000 in s32.6 */
-    const bool q7 = p_r < 0; /* p_r < 0 in s32.6 */
-    const int32_t q9 = t1 ? 1600000000 /* 25000000, s32.6 */ : p_r;
-    const int32_t p_r_in = q7 ? 0 /* 0, s32.6 */ : q9;
+    const bool q3 = p_r < 0; /* p_r < 0 in s32.6 */
+    const int32_t q4 = t1 ? 1600000000 /* 25000000, s32.6 */ : p_r;
+    const int32_t p_r_in = q3 ? 0 /* 0, s32.6 */ : q4;
     const int32_t p_l = in->p_l;
     const bool t2 = p_l > 1600000000; /* p_l > 25000000 in s32.6 */
-    const bool q12 = p_l < 0; /* p_l < 0 in s32.6 */
-    const int32_t q14 = t2 ? 1600000000 /* 25000000, s32.6 */ : p_l;
-    const int32_t p_l_in = q12 ? 0 /* 0, s32.6 */ : q14;
+    const bool q5 = p_l < 0; /* p_l < 0 in s32.6 */
+    const int32_t q6 = t2 ? 1600000000 /* 25000000, s32.6 */ : p_l;
+    const int32_t p_l_in = q5 ? 0 /* 0, s32.6 */ : q6;
     const int32_t x1_hat = s->x1_hat;
-    const int32_t q16 = -x1_hat;
-    const int32_t e = x_in + q16;
+    const int32_t q7 = -x1_hat;
+    const int32_t e = x_in + q7;
     const int32_t sg = smo_sign(e) * 1073741824;
-    const int32_t q20 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, SMO_ROUND_NEAREST);
-    const int32_t q26 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u, SMO_ROUND_NEAREST);
-    const int32_t u = q20 + q26;
+    const int32_t q8 = smo_mul(1429365116 /* A = 0.0013 m^2, s32.40 */, p_r_in, 32u, ROUNDING);
+    const int32_t q9 = smo_mul(-836178593 /* -A*n = -0.0007605 m^2, s32.40 */, p_l_in, 32u,
+        ROUNDING);
+    const int32_t u = q8 + q9;
     const int32_t x2_hat = s->x2_hat;
-    const int32_t q28 = smo_sign(x2_hat) * 1073741824;
-    const bool q29 = x2_hat != 0; /* x2_hat != 0 in s32.30 */
+    const int32_t q10 = smo_sign(x2_hat) * 1073741824;
+    const bool q11 = x2_hat != 0; /* x2_hat != 0 in s32.30 */
     const int32_t fr_d = s->fr_d;
-    const int32_t fr_d_new = q29 ? q28 : fr_d;
+    const int32_t fr_d_new = q11 ? q10 : fr_d;
     const bool t3 = fr_d != fr_d_new;
     const int32_t fr_z_prev = s->fr_z_prev;
     const int32_t fr_z_r = s->fr_z_r;
     const int32_t fr_z_r_new = t3 ? fr_z_prev : fr_z_r;
     const int32_t fr_p = s->fr_p;
-    const int32_t q35 = t3 ? 0 /* 0, s32.24 */ : fr_p;
-    const int32_t q37 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_p_new = q37 + q35;
+    const int32_t q12 = t3 ? 0 /* 0, s32.24 */ : fr_p;
+    const int32_t q13 = smo_mul(5033165 /* fr_dt*s = 0.075 s/m, s32.26 */, x2_hat, 32u, ROUNDING);
+    const int32_t fr_p_new = q13 + q12;
     const int32_t t4 = smo_abs(fr_p_new);
-    const int32_t q40 = -fr_z_r_new;
-    const int32_t q41 = smo_requant(fr_d_new, 1, SMO_ROUND_NEAREST);
-    const int32_t q42 = smo_requant(q40, 1, SMO_ROUND_NEAREST);
-    const int32_t q43 = q41 + q42;
-    const bool q45 = t4 <= 0; /* t4 <= 0 in s32.24 */
-    const bool q47 = t4 >= 16777216; /* t4 >= 1 in s32.24 */
-    const int32_t q48 = smo_clamp(t4, 1, 16777215); /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
-    const int32_t q49 = smo_ln(q48, 24u);
-    const int32_t q50 = -q49;
-    const int32_t q52 = 67108864 /* 1, s32.26 */ + q50;
-    const int32_t q53 = smo_mul(q48, q52, 24u, SMO_ROUND_NEAREST);
-    const int32_t q54 = smo_clamp(q53, 32, 68521773); /* clamped to [4.76837158e-07, 1.02105398] in s32.26 */
-    const int32_t q55 = smo_requant(q54, -4, SMO_ROUND_NEAREST);
-    const int32_t q56 = q47 ? 1073741824 /* 1, s32.30 */ : q55;
-    const int32_t q57 = q45 ? 0 /* 0, s32.30 */ : q56;
-    const int32_t q58 = smo_mul(q43, q57, 32u, SMO_ROUND_NEAREST);
-    const int32_t q59 = smo_requant(fr_z_r_new, 3, SMO_ROUND_NEAREST);
-    const int32_t fr_z = q59 + q58;
-    const int32_t q62 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, SMO_ROUND_NEAREST);
-    const int32_t q65 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_zdot = q62 + q65;
+    const int32_t q14 = -fr_z_r_new;
+    const int32_t q15 = smo_requant(fr_d_new, 1, ROUNDING);
+    const int32_t q16 = smo_requant(q14, 1, ROUNDING);
+    const int32_t q17 = q15 + q16;
+    const bool q18 = t4 <= 0; /* t4 <= 0 in s32.24 */
+    const bool q19 = t4 >= 16777216; /* t4 >= 1 in s32.24 */
+    /* clamped to [5.96046448e-08, 0.99999994] in s32.24 */
+    const int32_t q20 = smo_clamp(t4, 1, 16777215);
+    const int32_t q21 = smo_ln(q20, 24u);
+    const int32_t q22 = -q21;
+    const int32_t q23 = 67108864 /* 1, s32.26 */ + q22;
+    const int32_t q24 = smo_mul(q20, q23, 24u, ROUNDING);
+    /* clamped to [4.76837158e-07, 1.02105398] in s32.26 */
+    const int32_t q25 = smo_clamp(q24, 32, 68521773);
+    const int32_t q26 = smo_requant(q25, -4, ROUNDING);
+    const int32_t q27 = q19 ? 1073741824 /* 1, s32.30 */ : q26;
+    const int32_t q28 = q18 ? 0 /* 0, s32.30 */ : q27;
+    const int32_t q29 = smo_mul(q17, q28, 32u, ROUNDING);
+    const int32_t q30 = smo_requant(fr_z_r_new, 3, ROUNDING);
+    const int32_t fr_z = q30 + q29;
+    const int32_t q31 = smo_mul(2097152000 /* 1/fr_dt = 2000 1/s, s32.20 */, fr_z, 29u, ROUNDING);
+    const int32_t q32 = smo_mul(-2097152000 /* -1/fr_dt = -2000 1/s, s32.20 */, fr_z_prev, 32u,
+        ROUNDING);
+    const int32_t fr_zdot = q31 + q32;
     const int32_t t5 = smo_abs(x2_hat);
-    const bool q71 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
-    const int32_t q72 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
-    const int32_t q73 = smo_sqrt(q72, 32u, SMO_ROUND_NEAREST);
-    const int32_t q74 = smo_clamp(q73, 0, 665373472); /* clamped to [0, 0.309838668] in s32.31 */
-    const int32_t q75 = smo_mul(q72, q74, 25u, SMO_ROUND_NEAREST);
-    const int32_t q76 = q71 ? 2044027307 /* 0.0297445121, s32.36 */ : q75;
-    const int32_t q79 = smo_mul(-1128088163 /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q76, 32u, SMO_ROUND_NEAREST);
-    const int32_t q80 = smo_exp(q79, 23u, 30u, SMO_ROUND_NEAREST);
-    const int32_t q81 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q80, 32u, SMO_ROUND_NEAREST);
-    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q81;
-    const int32_t chi_bar_in = smo_mul(1830729810 /* k2 = 3.41 m/s^2, s32.29 */, sg, 32u, SMO_ROUND_NEAREST);
+    const bool q33 = t5 > 103079215; /* t5 > 0.0959999999 in s32.30 */
+    const int32_t q34 = smo_clamp(t5, 0, 103079215); /* clamped to [0, 0.0959999999] in s32.30 */
+    const int32_t q35 = smo_sqrt(q34, 32u, ROUNDING);
+    const int32_t q36 = smo_clamp(q35, 0, 665373472); /* clamped to [0, 0.309838668] in s32.31 */
+    const int32_t q37 = smo_mul(q34, q36, 25u, ROUNDING);
+    const int32_t q38 = q33 ? 2044027307 /* 0.0297445121, s32.36 */ : q37;
+    const int32_t q39 = smo_mul(-1128088163
+        /* -(1/V)^delta = -2151.65741 s^(3/2)/m^(3/2), s32.19 */, q38, 32u, ROUNDING);
+    const int32_t q40 = smo_exp(q39, 23u, 30u, ROUNDING);
+    const int32_t q41 = smo_mul(1887436800 /* Fs - Fc = 225 N, s32.23 */, q40, 32u, ROUNDING);
+    const int32_t fr_S = 283115520 /* Fc = 135 N, s32.21 */ + q41;
+    const int32_t chi_bar_in = smo_mul(1830729810 /* k2 = 3.41 m/s^2, s32.29 */, sg, 32u, ROUNDING);
     const int32_t chi_bar_y1 = s->chi_bar_y1;
-    const int32_t q91 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q42 = smo_mul(2076437026 /* -chi_bar_a1 = 1.93383268, s32.30 */, chi_bar_y1, 32u,
+        ROUNDING);
     const int32_t chi_bar_w2 = s->chi_bar_w2;
-    const int32_t q101 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q103 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u, SMO_ROUND_NEAREST);
+    const int32_t q43 = smo_mul(1535783 /* chi_bar_b2 = 0.00143030981, s32.30 */, chi_bar_w2, 32u,
+        ROUNDING);
+    const int32_t q44 = smo_mul(15035161 /* chi_bar_b0 = 0.00350064622, s32.32 */, chi_bar_in, 32u,
+        ROUNDING);
     const int32_t chi_bar_w1 = s->chi_bar_w1;
-    const int32_t q105 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u, SMO_ROUND_NEAREST);
+    const int32_t q45 = smo_mul(-3015732 /* chi_bar_b1 = -0.00280861935, s32.30 */, chi_bar_w1, 32u,
+        ROUNDING);
     const int32_t chi_bar_y2 = s->chi_bar_y2;
-    const int32_t q107 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2, 32u, SMO_ROUND_NEAREST);
-    const int32_t q108 = q101 + q103;
-    const int32_t q109 = q108 + q91;
-    const int32_t q110 = q109 + q105;
-    const int32_t chi_bar = q110 + q107;
+    const int32_t q46 = smo_mul(-1004974044 /* -chi_bar_a2 = -0.935955014, s32.30 */, chi_bar_y2,
+        32u, ROUNDING);
+    const int32_t q47 = q43 + q44;
+    const int32_t q48 = q47 + q42;
+    const int32_t q49 = q48 + q45;
+    const int32_t chi_bar = q49 + q46;
     const int32_t t6 = smo_abs(e);
     const bool t7 = t6 > 34551; /* t6 > 8.04453157e-06 in s32.32 (conv_bound = 8.04461308e-06) */
     const int32_t conv_count = s->conv_count;
-    const bool q115 = conv_count >= 1216348160; /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
-    const int32_t q116 = smo_clamp(conv_count, -1196032, 1216348159); /* clamped to [-0.142578125, 145] in s32.23 */
-    const int32_t q118 = 8388608 /* 1, s32.23 */ + q116;
-    const int32_t q119 = q115 ? 1224736768 /* conv_window = 146, s32.23 */ : q118;
-    const int32_t conv_count_new = t7 ? 0 /* 0, s32.23 */ : q119;
-    const bool q123 = fr_d == fr_d_new;
-    const int32_t q124 = smo_abs(fr_p);
-    const bool q125 = q124 >= 16777216; /* q124 >= 1 in s32.24 */
-    const bool q126 = q123 && q125;
+    /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
+    const bool q50 = conv_count >= 1216348160;
+    /* clamped to [-0.142578125, 145] in s32.23 */
+    const int32_t q51 = smo_clamp(conv_count, -1196032, 1216348159);
+    const int32_t q52 = 8388608 /* 1, s32.23 */ + q51;
+    const int32_t q53 = q50 ? 1224736768 /* conv_window = 146, s32.23 */ : q52;
+    const int32_t conv_count_new = t7 ? 0 /* 0, s32.23 */ : q53;
+    const bool q54 = fr_d == fr_d_new;
+    const int32_t q55 = smo_abs(fr_p);
+    const bool q56 = q55 >= 16777216; /* q55 >= 1 in s32.24 */
+    const bool q57 = q54 && q56;
     const int32_t conv_taint = s->conv_taint;
-    const int32_t q127 = q126 ? 0 /* 0, s32.30 */ : conv_taint;
-    const int32_t conv_taint_new = t7 ? 1073741824 /* 1, s32.30 */ : q127;
+    const int32_t q58 = q57 ? 0 /* 0, s32.30 */ : conv_taint;
+    const int32_t conv_taint_new = t7 ? 1073741824 /* 1, s32.30 */ : q58;
     const int32_t fr_f = s->fr_f;
-    const int32_t q129 = -fr_f;
-    const int32_t q134 = smo_requant(q129, 4, SMO_ROUND_NEAREST);
-    const int32_t q136 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, SMO_ROUND_NEAREST);
-    const int32_t q137 = u + q134;
-    const int32_t q138 = q137 + q136;
-    const int32_t q139 = smo_requant(q138, -1, SMO_ROUND_NEAREST);
-    const bool q140 = t0 || t1 || t2 || q12 || q7 || q2;
-    const bool q141 = conv_count_new < 1224736768; /* conv_count_new < 146 in s32.23 (conv_window = 146) */
-    const bool q142 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
-    const bool q143 = q141 || q142;
-    const int32_t q147 = smo_sqrt(t6, 30u, SMO_ROUND_NEAREST);
-    const int32_t q148 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q151 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q152 = smo_mul(q148, q147, 37u, SMO_ROUND_NEAREST);
-    const int32_t q153 = x1_hat + q151;
-    const int32_t q154 = q153 + q152;
-    const int32_t q155 = smo_store(q154, 0, -538451208, 1612193032, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-0.125367941, 0.375367941] in s32.32 */
-    const int32_t q159 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, SMO_ROUND_NEAREST);
-    const int32_t q160 = x2_hat + q159;
-    const int32_t q161 = smo_store(q160, 0, -1614018117, 1614018117, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.50317151, 1.50317151] in s32.30 */
-    const int32_t q167 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, SMO_ROUND_NEAREST);
-    const int32_t q169 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, SMO_ROUND_NEAREST);
-    const int32_t q170 = smo_clamp(q169, 113246208, 301989922); /* clamped to [13.5, 36.0000041] in s32.23 */
-    const int32_t q173 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u, SMO_ROUND_NEAREST);
-    const int32_t q175 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u, SMO_ROUND_NEAREST);
-    const int32_t q176 = smo_mul(q170, fr_z, 33u, SMO_ROUND_NEAREST);
-    const int32_t q177 = q173 + q175;
-    const int32_t q178 = q177 + q167;
-    const int32_t q179 = q178 + q176;
-    const int32_t q180 = smo_store(q179, -1, -1361444355, 1361444355, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-5193.49806, 5193.49806] in s32.18 */
-    const int32_t q181 = smo_store(fr_z, -3, -1074790400, 1074790400, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-1.00097656, 1.00097656] in s32.30 */
-    const int32_t q182 = smo_store(fr_p_new, 0, -1259528710, 1259528710, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-75.0737613, 75.0737613] in s32.24 */
-    const int32_t q183 = smo_requant(chi_bar_in, -2, SMO_ROUND_NEAREST);
-    const int32_t q184 = smo_store(chi_bar, -2, -1998635810, 1998635810, SMO_ROUND_NEAREST, &status, STA_OBSERVER_STATUS_STATE_SATURATED); /* held in [-3.7227493, 3.7227493] in s32.29 */
-    out->force = q139;
+    const int32_t q59 = -fr_f;
+    const int32_t q60 = smo_requant(q59, 4, ROUNDING);
+    const int32_t q61 = smo_mul(-891290 /* -m = -1.7 kg, s32.19 */, chi_bar, 32u, ROUNDING);
+    const int32_t q62 = u + q60;
+    const int32_t q63 = q62 + q61;
+    const int32_t q64 = smo_requant(q63, -1, ROUNDING);
+    const bool q65 = t0 || t1 || t2 || q5 || q3 || q1;
+    /* conv_count_new < 146 in s32.23 (conv_window = 146) */
+    const bool q66 = conv_count_new < 1224736768;
+    const bool q67 = conv_taint_new > 0; /* conv_taint_new > 0 in s32.30 */
+    const bool q68 = q66 || q67;
+    const int32_t q69 = smo_sqrt(t6, 30u, ROUNDING);
+    const int32_t q70 = smo_mul(2058803847 /* Ts*k1 = 0.00187247119 m^(1/2), s32.40 */, sg, 32u,
+        ROUNDING);
+    const int32_t q71 = smo_mul(8589935 /* Ts = 0.0005 s, s32.34 */, x2_hat, 32u, ROUNDING);
+    const int32_t q72 = smo_mul(q70, q69, 37u, ROUNDING);
+    const int32_t q73 = x1_hat + q71;
+    const int32_t q74 = q73 + q72;
+    /* held in [-0.125367941, 0.375367941] in s32.32 */
+    const int32_t q75 = smo_store(q74, 0, -538451208, 1612193032, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q76 = smo_mul(7322919 /* Ts*k2 = 0.001705 m/s, s32.32 */, sg, 32u, ROUNDING);
+    const int32_t q77 = x2_hat + q76;
+    /* held in [-1.50317151, 1.50317151] in s32.30 */
+    const int32_t q78 = smo_store(q77, 0, -1614018117, 1614018117, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q79 = smo_mul(1932735283 /* 1 - fr_dt/tau = 0.9, s32.31 */, fr_f, 32u, ROUNDING);
+    const int32_t q80 = smo_mul(1717986918 /* fr_dt/tau = 0.1, s32.34 */, fr_S, 32u, ROUNDING);
+    /* clamped to [13.5, 36.0000041] in s32.23 */
+    const int32_t q81 = smo_clamp(q80, 113246208, 301989922);
+    const int32_t q82 = smo_mul(18350080 /* fr_dt*sigma/tau = 35 N*s/m, s32.19 */, x2_hat, 32u,
+        ROUNDING);
+    const int32_t q83 = smo_mul(644245094 /* alpha*fr_dt/tau = 0.3 N*s, s32.31 */, fr_zdot, 32u,
+        ROUNDING);
+    const int32_t q84 = smo_mul(q81, fr_z, 33u, ROUNDING);
+    const int32_t q85 = q82 + q83;
+    const int32_t q86 = q85 + q79;
+    const int32_t q87 = q86 + q84;
+    /* held in [-5193.49806, 5193.49806] in s32.18 */
+    const int32_t q88 = smo_store(q87, -1, -1361444355, 1361444355, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-1.00097656, 1.00097656] in s32.30 */
+    const int32_t q89 = smo_store(fr_z, -3, -1074790400, 1074790400, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    /* held in [-75.0737613, 75.0737613] in s32.24 */
+    const int32_t q90 = smo_store(fr_p_new, 0, -1259528710, 1259528710, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    const int32_t q91 = smo_requant(chi_bar_in, -2, ROUNDING);
+    /* held in [-3.7227493, 3.7227493] in s32.29 */
+    const int32_t q92 = smo_store(chi_bar, -2, -1998635810, 1998635810, ROUNDING, &status,
+        STA_OBSERVER_STATUS_STATE_SATURATED);
+    out->force = q64;
     out->velocity = x2_hat;
     out->acceleration = chi_bar;
     out->friction = fr_f;
-    if (q140) { status |= STA_OBSERVER_STATUS_INPUT_CLAMPED; }
-    if (q143) { status |= STA_OBSERVER_STATUS_NOT_CONVERGED; }
+    if (q65) { status |= STA_OBSERVER_STATUS_INPUT_CLAMPED; }
+    if (q68) { status |= STA_OBSERVER_STATUS_NOT_CONVERGED; }
     out->status = status;
-    s->x1_hat = q155;
-    s->x2_hat = q161;
-    s->fr_f = q180;
-    s->fr_z_prev = q181;
+    s->x1_hat = q75;
+    s->x2_hat = q78;
+    s->fr_f = q88;
+    s->fr_z_prev = q89;
     s->fr_z_r = fr_z_r_new;
     s->fr_d = fr_d_new;
-    s->fr_p = q182;
+    s->fr_p = q90;
     s->conv_count = conv_count_new;
     s->conv_taint = conv_taint_new;
-    s->chi_bar_w1 = q183;
+    s->chi_bar_w1 = q91;
     s->chi_bar_w2 = chi_bar_w1;
-    s->chi_bar_y1 = q184;
+    s->chi_bar_y1 = q92;
     s->chi_bar_y2 = chi_bar_y1;
 }
 
-void sta_observer_run(sta_observer_state_t *s, const sta_observer_input_t *in, sta_observer_output_t *out,
-    size_t count)
+void sta_observer_run(sta_observer_state_t *s, const sta_observer_input_t *in,
+    sta_observer_output_t *out, size_t count)
 {
     size_t i;
     for (i = 0u; i < count; ++i) {

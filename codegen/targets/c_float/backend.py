@@ -18,7 +18,7 @@ from codegen.model.counts import count_ranges, folding_notes, offset_constant, o
 from codegen.model.lowpass_filter import check_dc_gain
 from codegen.program import Section, StepProgram, is_boolean
 from codegen.rendering import render
-from codegen.targets.c_common import Field, header_context, sensor_macros
+from codegen.targets.c_common import Field, header_context, sensor_macros, wrapped_all
 from codegen.targets.c_float import float32_math
 from codegen.targets.c_float.printer import FLOAT32, FLOAT64, FloatCPrinter, FloatType
 from codegen.targets.float_limits import check_stroke_resolution
@@ -58,6 +58,7 @@ def _skipping_non_finite(program: StepProgram, step: list[str]) -> list[str]:
 
 
 def step_statements(printer: FloatCPrinter, program: StepProgram, c_type: str) -> list[str]:
+    printer.sources = program.step.sources
     state_names = tuple(s.name for s in program.states)
     lines = _locals(program.step, program.inputs, "in", c_type)
     lines += _locals(program.step, state_names, "s", c_type)
@@ -74,6 +75,7 @@ def step_statements(printer: FloatCPrinter, program: StepProgram, c_type: str) -
 
 def init_statements(printer: FloatCPrinter, program: StepProgram, c_type: str,
                     config: Config) -> list[str]:
+    printer.sources = program.init.sources
     lines = []
     for line in _locals(program.init, program.inputs, "first", c_type):
         name = line.split(" = ")[0].split()[-1]
@@ -108,8 +110,8 @@ def render_float_target(program: StepProgram, config: Config, target: str) -> di
                       "Non-finite inputs are caught with isfinite(): do not build this file "
                       "with -ffinite-math-only or -ffast-math."],
         helpers=printer.helper_definitions(),
-        init_statements=init,
-        step_statements=step,
+        init_statements=wrapped_all(init),
+        step_statements=wrapped_all(step),
     )
     scales = {o: output_scale(config, o) for o in program.outputs}
     offset = offset_constant(config)

@@ -4,6 +4,7 @@ smo_fixed.h and smo_fixed_tables.h beside it."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 
 from codegen.config import Config
@@ -14,7 +15,7 @@ from codegen.model.counts import folding_notes, output_scale
 from codegen.program import StepProgram
 from codegen.program.units import ParameterNotes
 from codegen.rendering import render
-from codegen.targets.c_common import header_context, sensor_macros
+from codegen.targets.c_common import header_context, sensor_macros, wrapped_all
 from codegen.targets.q31.kernel_header import HEADER_NAME, kernel_headers
 from codegen.targets.q31.spellings import SPELLINGS, CForm, c_integer
 
@@ -86,6 +87,22 @@ def _read_where_first_used(reads: Mapping[str, str], ops: list[Op], statements: 
     return list(pending.values()) + lines
 
 
+#: The macro, defined once at the top of each q31 .c, that every rounding kernel is passed.
+ROUNDING = "ROUNDING"
+_LOWERED = re.compile(r"\bq(\d+)\b")
+
+
+def _consecutive(lines: list[str]) -> list[str]:
+    """The lowering's temporaries (q<n>, numbered as the lowering made and dropped them)
+    renamed q1, q2, ... in the order the function defines them, so that a reviewer finds each
+    one's definition above its uses by its number. Only names change."""
+    names: dict[str, str] = {}
+    for line in lines:
+        for match in _LOWERED.finditer(line):
+            names.setdefault(match.group(0), f"q{len(names) + 1}")
+    return [_LOWERED.sub(lambda m: names[m.group(0)], line) for line in lines]
+
+
 def _offset_rounding(fixed: FixedProgram) -> float | None:
     """How far the word of the pressures' offset constant (counts mode) is from its value,
     N; None where the step has none."""
@@ -103,7 +120,7 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
                       ) -> dict[str, str]:
     """{file name: text} of one estimator in q31, and the kernel header it needs."""
     upper = program.name.upper()
-    form = CForm(fixed.rounding.c_name, f"{upper}_STATUS_STATE_SATURATED")
+    form = CForm(ROUNDING, f"{upper}_STATUS_STATE_SATURATED")
     context = header_context(program, config, "q31", "int32_t", fixed.flags)
     budget = {"output": "out.", "state": "state."}
     format_macros = [
@@ -148,7 +165,9 @@ def render_q31_target(program: StepProgram, fixed: FixedProgram, config: Config
     step += [f"s->{n} = {literals.get(fixed.step_states[n], fixed.step_states[n])};"
              for n in state_names]
     source = render("q31/estimator.c.jinja", **context, kernel_header=HEADER_NAME,
-                    init_statements=init, step_statements=step)
+                    rounding=(ROUNDING, fixed.rounding.c_name, fixed.rounding.value),
+                    init_statements=wrapped_all(_consecutive(init)),
+                    step_statements=wrapped_all(_consecutive(step)))
     format_macros += sensor_macros(upper, config, {s.name: s.fmt.lsb * output_scale(config, s.name)
                                                    for s in fixed.outputs})
     context["sensor_notes"] = folding_notes(config, _offset_rounding(fixed))
