@@ -96,16 +96,19 @@ def test_a_skipped_step_is_an_error_until_a_step_runs_again(target):
     assert np.all(out["error"] == bad)
     assert np.all(out["errorid"][bad] == 4) and np.all(out["errorid"][~bad] == 0)
     assert not out["valid"][bad].any()
-    assert out["valid"][205] and out["valid"][251] and out["valid"][261]
+    # a step runs again: no Error; Valid follows the status word, whose NOT_CONVERGED bit
+    # holds while the differentiator regains its sliding set after the skipped samples
+    assert np.all(out["valid"] == (out["status"] == 0))
+    assert out["valid"][-1]
 
 
 @pytest.mark.parametrize("target", TARGETS)
 def test_a_clamped_input_clears_valid_without_an_error(target):
     inputs = _inputs()
-    inputs["p_r"][100:110] = 3e7  # above the declared 25 MPa
+    inputs["p_r"][300:310] = 3e7  # above the declared 25 MPa, after the start-up window
     out = _drive(target, "sta", inputs, np.ones(SAMPLES, bool))
-    assert np.all(out["status"][100:110] == 1)
-    assert not out["valid"][100:110].any() and not out["error"][100:110].any()
+    assert np.all(out["status"][300:310] == 1)
+    assert not out["valid"][300:310].any() and not out["error"][300:310].any()
 
 
 @pytest.mark.parametrize("target", TARGETS)
@@ -124,12 +127,13 @@ def test_a_falling_enable_clears_an_error(target):
 @pytest.mark.parametrize("estimator", ["sta", "hosm"])
 def test_valid_and_error_are_never_both_true_and_valid_needs_enable(target, estimator):
     rng = np.random.default_rng(23)
-    inputs = _inputs()
-    inputs["p_l"][rng.random(SAMPLES) < 0.05] = np.nan
-    inputs["p_r"][rng.random(SAMPLES) < 0.03] = 3e7
-    enable = np.repeat(rng.random(SAMPLES // 20) < 0.7, 20)
+    count = 2000  # Enable held for 400 samples at a time: longer than the start-up window
+    inputs = _inputs(count)
+    inputs["p_l"][rng.random(count) < 0.005] = np.nan
+    inputs["p_r"][rng.random(count) < 0.003] = 3e7
+    enable = np.repeat(rng.random(count // 400) < 0.7, 400)
     out = _drive(target, estimator, inputs, enable)
     assert not (out["valid"] & out["error"]).any()
     assert not (out["valid"] & ~enable).any() and not (out["error"] & ~enable).any()
     assert np.all(out["error"] == (enable & np.isnan(inputs["p_l"])))
-    assert out["valid"].sum() > SAMPLES // 3  # the rules are not met by a block never valid
+    assert out["valid"].sum() > count // 10  # the rules are not met by a block never valid

@@ -383,14 +383,14 @@ class _Compiler:
             if kind not in REAL_TYPES:
                 raise StError(f"real literal {node} without a REAL or LREAL type")
             return self._const(REAL_TYPES[kind](float(str(node.value)))), kind
+        if isinstance(node, tf.HexInteger | tf.BitString):  # before Integer: subclasses of it
+            text = str(node.value)
+            value = int(text, 16) if isinstance(node, tf.HexInteger) else int(text, 0)
+            return self._const(value), "ANY_INT"
         if isinstance(node, tf.Integer):
             if node.type_name is not None:
                 raise StError(f"typed integer literal {node}")
             return self._const(int(str(node.value))), "ANY_INT"
-        if isinstance(node, tf.HexInteger | tf.BitString):
-            text = str(node.value)
-            value = int(text, 16) if isinstance(node, tf.HexInteger) else int(text, 0)
-            return self._const(value), "ANY_INT"
         if isinstance(node, tf.Boolean):
             return ("True" if str(node.value).upper() == "TRUE" else "False"), "BOOL"
         if isinstance(node, tf.SimpleVariable):
