@@ -43,7 +43,8 @@ def test_default_output_is_generated_and_matches_python_m(tmp_path):
 
 def test_selection_of_target_and_estimator(tmp_path):
     assert main(["--target", "float32", "--estimator", "hosm", "--out", str(tmp_path)]) == 0
-    assert sorted(_tree(tmp_path)) == ["float32/hosm_observer.c", "float32/hosm_observer.h"]
+    assert sorted(_tree(tmp_path)) == ["float32/hosm_observer.c", "float32/hosm_observer.h",
+                                       "float32/smo_float32.h"]
 
 
 @pytest.mark.parametrize("seed", ["0", "12345"])

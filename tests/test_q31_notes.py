@@ -27,14 +27,21 @@ def test_input_thresholds_are_the_declared_ranges(name):
     source = (GENERATED / "q31" / f"{name}.c").read_text()
     formats = _header(name)
     ranges = load_config(None).ranges
-    seen = 0
-    for signal, _operator, word, noted in re.findall(
-            r"= (x|p_r|p_l) ([<>]=?) (-?\d+); /\* \1 \2 ([-+.e\d]+) in s32\.\d+ \*/", source):
-        value = int(word) / 2.0 ** formats[signal][0]
-        assert float(noted) == pytest.approx(value, rel=1e-8), (signal, word)
-        assert value in getattr(ranges, signal), (signal, value)
-        seen += 1
-    assert seen == 8  # both ends of each input in the step, of the stroke in init
+    init, step = source.split(f"void {name}_step(")
+    seen = {}
+    for part, text in (("init", init), ("step", step)):
+        for signal, _operator, word, noted in re.findall(
+                r"= (x|p_r|p_l) ([<>]=?) (-?\d+); /\* \1 \2 ([-+.e\d]+) in s32\.\d+ \*/",
+                text):
+            value = int(word) / 2.0 ** formats[signal][0]
+            assert float(noted) == pytest.approx(value, rel=1e-8), (signal, word)
+            assert value in getattr(ranges, signal), (signal, value)
+            seen.setdefault(part, []).append(signal)
+    # both ends of each input in the step; in init, of the stroke and of each input the
+    # equilibrium start reads
+    assert sorted(seen["step"]) == sorted(2 * ["x", "p_r", "p_l"])
+    assert seen["init"].count("x") == 2
+    assert all(seen["init"].count(signal) == 2 for signal in seen["init"])
 
 
 def _statements(source: str) -> str:
