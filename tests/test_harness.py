@@ -24,6 +24,8 @@ def test_same_content_is_compiled_once(tmp_path, monkeypatch):
     inputs = {"x": np.full(10, 0.1), "p_r": np.full(10, 5e6), "p_l": np.full(10, 8e6)}
     np.testing.assert_array_equal(first.run(inputs)["force"], again.run(inputs)["force"])
     source = copy / "sta_observer.c"
-    source.write_text(source.read_text().replace("1.7*chi_bar", "1.8*chi_bar"))
+    text = source.read_text()
+    assert "1.7 /* m */*chi_bar" in text, "the mass's term is not where this test edits it"
+    source.write_text(text.replace("1.7 /* m */*chi_bar", "1.8 /* m */*chi_bar"))
     build(copy, "sta_observer")
     assert len(sorted(cache_dir().glob("*.so"))) == 2

@@ -7,7 +7,9 @@ import os
 import re
 import shutil
 import subprocess
+import tempfile
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
@@ -30,18 +32,23 @@ def _listed() -> dict[tuple[str, str], int]:
 
 
 def _found() -> dict[tuple[str, str], int]:
+    """The findings per (rule, target), on a copy of generated/: cppcheck's addon writes its
+    .dump and .ctu-info files beside each source, where the test of generated/ would see them."""
     found: Counter = Counter()
-    for target in TARGETS:
-        findings = set()
-        for source in sorted((GENERATED / target).glob("*.c")):
-            result = subprocess.run(
-                ["cppcheck", "--addon=misra", "--std=c99", "--quiet",
-                 "--template={file}:{line}:{id}", f"-I{GENERATED / target}", str(source)],
-                capture_output=True, text=True, check=False)
-            assert result.returncode == 0, result.stderr
-            findings |= set(re.findall(r"^(.+?):(\d+):misra-c2012-(\d+\.\d+)$", result.stderr,
-                                       re.M))
-        found.update((rule, target) for _, _, rule in findings)
+    with tempfile.TemporaryDirectory() as scratch:
+        for target in TARGETS:
+            copy = Path(scratch) / target
+            shutil.copytree(GENERATED / target, copy)
+            findings = set()
+            for source in sorted(copy.glob("*.c")):
+                result = subprocess.run(
+                    ["cppcheck", "--addon=misra", "--std=c99", "--quiet",
+                     "--template={file}:{line}:{id}", f"-I{copy}", str(source)],
+                    capture_output=True, text=True, check=False)
+                assert result.returncode == 0, result.stderr
+                findings |= set(re.findall(r"^(.+?):(\d+):misra-c2012-(\d+\.\d+)$",
+                                           result.stderr, re.M))
+            found.update((rule, target) for _, _, rule in findings)
     return dict(found)
 
 

@@ -73,7 +73,12 @@ def test_ten_million_steps_neither_saturate_nor_drift(target, estimator):
         force = lib.to_float(words)["force"]
     else:
         out = lib.run(inputs)
-        assert np.all(np.isfinite(out["force"])) and not np.any(out["status"])
+        assert np.all(np.isfinite(out["force"]))
+        # clean steps but the start-up window's NOT_CONVERGED (docs/semantics.md section 12):
+        # a drift out of the sliding set would set it again
+        status = out["status"]
+        start_up = np.argmax(status == 0)
+        assert 0 < start_up < 1000 and not np.any(status[start_up:]), start_up
         force = out["force"]
     assert len(force) == 10_000_000
     blocks = force.reshape(copies, -1)

@@ -38,7 +38,8 @@ def test_help_lists_every_subcommand_and_their_options():
 def test_generate_subcommand_is_the_generate_command(tmp_path):
     assert _script("generate", "--target", "float32", "--out", str(tmp_path)).returncode == 0
     assert sorted(p.name for p in (tmp_path / "float32").iterdir()) == [
-        "hosm_observer.c", "hosm_observer.h", "sta_observer.c", "sta_observer.h"]
+        "hosm_observer.c", "hosm_observer.h", "smo_float32.h", "sta_observer.c",
+        "sta_observer.h"]
 
 
 def _rows(count: int = 200, fs: float = 2000.0) -> list[list[str]]:

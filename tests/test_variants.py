@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.signal import bilinear, butter, lfilter
+from scipy.signal import bilinear, butter, lfilter, lfilter_zi
 
 from codegen.bench.envelope_check import integer_closed_loop
 from codegen.bench.variants_check import rms
@@ -196,7 +196,8 @@ def test_pressure_low_pass_is_the_butterworth_on_u():
     u = plant.A * (data.p_r - plant.n * data.p_l)
     num, den = butter(2, 600.0, analog=True)
     b, a = bilinear(num, den, fs=config.fs)
-    expected = inertia["force"][:, 0] - u + lfilter(b, a, u)
+    # started at equilibrium (docs/semantics.md section 11): as if u[0] had always been there
+    expected = inertia["force"][:, 0] - u + lfilter(b, a, u, zi=lfilter_zi(b, a) * u[0])[0]
     np.testing.assert_allclose(filtered["force"][:, 0], expected, rtol=0, atol=1e-6)
     assert rms(filtered["force"][:, 0] - inertia["force"][:, 0]) > 1.0  # it does filter
 
@@ -320,14 +321,15 @@ def _smoothed(x: np.ndarray, r: float) -> np.ndarray:
     return out
 
 
-def _detector_by_hand(x: np.ndarray, low: float, travel: float, window: int, r: float
+def _detector_by_hand(x: np.ndarray, start: float, travel: float, window: int, r: float
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The rest detector written again from the words of docs/beyond_the_paper.md, before each step:
     the count of samples since x_bar (`_smoothed`) last moved by more than `travel` from where it
     last moved, or turned (capped at the window), the way it last went (it turns once it is back by
-    more than `travel` from its extreme since the last turn) and where it last turned (the anchor
-    and the extreme start at the stroke's low end)."""
-    anchor, count, heading, extreme, turn = low, 0, 0.0, low, low
+    more than `travel` from its extreme since the last turn) and where it last turned; it starts
+    at rest where the piston stands (docs/semantics.md section 11: the anchor, the extreme and
+    the turn at the clamped first stroke, the count at the window)."""
+    anchor, count, heading, extreme, turn = start, window, 0.0, start, start
     counts, headings, turns = np.empty(len(x)), np.empty(len(x)), np.empty(len(x))
     for k, value in enumerate(_smoothed(x, r).tolist()):
         counts[k], headings[k], turns[k] = count, heading, turn
@@ -360,7 +362,8 @@ def test_the_rest_detector_is_the_one_readme_describes(estimator, sensor):
     r = 0.25 if coarse else 1.0  # the low-pass on a coarse stroke sensor only
     builder = sta_estimator if estimator == "sta" else hosm_estimator
     states = run_reference(builder(config), data.inputs(), record_states=True).states
-    counts, headings, turns = _detector_by_hand(data.x, config.ranges.x[0], detector.travel,
+    start = float(np.clip(data.x[0], *config.ranges.x))
+    counts, headings, turns = _detector_by_hand(data.x, start, detector.travel,
                                                 detector.window, r)
     np.testing.assert_array_equal(states["fr_rest_count"][:, 0], counts)
     np.testing.assert_array_equal(states["fr_d"][:, 0], headings)
