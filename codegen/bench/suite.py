@@ -26,6 +26,7 @@ from codegen.bench.variants_check import (
 )
 from codegen.config import Config
 from codegen.pipeline import TARGETS, generate
+from firmware_sim.world.scenarios import st_bench_scenario
 
 #: Every section but speed, in the order of the full bench: name: (whether it measures the
 #: generated C, what measures it from the configuration and the generated directory).
@@ -73,7 +74,7 @@ def section(config: Config, config_path: str | None, name: str) -> dict:
         return {name: measure_section(config, Path())}
     with tempfile.TemporaryDirectory() as work:
         generated = Path(work)
-        generate(config, generated, list(TARGETS))
+        generate(config, generated, list(TARGETS), st_bench=st_bench_scenario(config))
         if name == "speed":
             return speed_figures(config, config_path, generated, 3)
         return {name: measure_section(config, generated)}
