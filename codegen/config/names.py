@@ -1,7 +1,8 @@
 """Estimator names: the one check that a name is a valid identifier in every target.
 
 A name becomes C functions and types (`NAME_init`, `NAME_state_t`), upper-cased C macros
-(`NAME_H`, `NAME_STATUS_*`, `NAME_<FIELD>_FRAC_BITS`), an ST function block `NAME` and a
+(`NAME_H`, `NAME_STATUS_*`, `NAME_<FIELD>_FRAC_BITS`, `NAME_SAMPLING_HZ`, the
+sensor macros), an ST function block `NAME` and a
 program `NAME_testbench` (ST is case-insensitive), and file names (`NAME.h`, `NAME.st`, ...).
 Every target is checked whichever one is generated, so that a configuration that works for
 one target works for all. Each refusal is one line naming the key, the value, the rule and
@@ -70,9 +71,16 @@ FIELDS = ("X", "P_R", "P_L", "FORCE", "VELOCITY", "ACCELERATION", "FRICTION", "X
           "X2_HAT", *(f"Z{i}_HAT" for i in range(1, 9)), "FR_F", "FR_Z_PREV", "FR_Z_R", "FR_D",
           "FR_P", "CONV_COUNT", "CONV_TAINT",
           *(f"{f}_{s}{k}" for f in ("CHI_BAR", "FORCE_BAR") for s in "WY" for k in (1, 2)))
+#: The configuration's macros in every header (`c_common.config_macros`) and, in counts
+#: mode, the sensor macros (`c_common.sensor_macros`): per input its word range and map,
+#: per output the SI value of one unit of its word and the conversion to SI.
 MACRO_SUFFIXES = ("H", "STATUS_INPUT_CLAMPED", "STATUS_STATE_SATURATED",
                   "STATUS_NON_FINITE_INPUT", "STATUS_NOT_CONVERGED",
-                  *(f"{f}_FRAC_BITS" for f in FIELDS))
+                  "SAMPLING_HZ", "CONFIG_DIGEST",
+                  *(f"{f}_FRAC_BITS" for f in FIELDS),
+                  *(f"{n.upper()}_{s}" for n in INPUT_NAMES
+                    for s in ("COUNT_MIN", "COUNT_MAX", "SI_PER_COUNT", "SI_AT_COUNT_0")),
+                  *(f"{n.upper()}_{s}" for n in OUTPUT_NAMES for s in ("SI_PER_WORD", "TO_SI")))
 FILE_SUFFIXES = (".h", ".c", ".st", ".xml", "_testbench.st", ".TcPOU", "_testbench.TcPOU")
 #: The support files of a target beside the estimators' files.
 SUPPORT_FILES = ("smo_fixed.h", "smo_fixed_tables.h", "smo_float32.h")
