@@ -72,7 +72,8 @@ def test_block_interface_and_language(target, estimator):
                                   "friction": t, "status": "DWORD"}
     constants = {n: v.initial for n, v in unit.variables.items() if v.section == "constant"}
     assert constants == {"status_input_clamped": 1, "status_non_finite_input": 4,
-                         "status_invalid": 5, "error_non_finite_input": 4}
+                         "status_not_converged": 8, "status_invalid": 0xD,
+                         "error_non_finite_input": 4}
     text = _source(target, f"{ESTIMATOR_NAMES[estimator]}.st")
     calls = set(re.findall(r"\b([A-Z_]+)\(", text))
     assert calls <= {"SQRT", "EXP", "LN", "ABS"}

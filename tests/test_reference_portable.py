@@ -62,9 +62,12 @@ def test_the_plc_test_bench_vectors_take_the_portable_functions(monkeypatch):
         return portable_exp(x)
 
     monkeypatch.setitem(float64._PORTABLE[0], "exp", counted)
+    # the reference itself, not the suite's shared results (tests/conftest.py), which answer
+    # a run another test made already without calling exp at all
+    monkeypatch.setattr(st, "run_reference", float64.run_reference)
     config = load_config(None)
     inputs = PAPER_SCENARIOS["saw"](config, duration=0.05).inputs()
-    run_reference(sta_estimator(config), inputs)
+    float64.run_reference(sta_estimator(config), inputs)
     assert not calls
     bench = st_bench_scenario(config)  # simulated before the count starts
     calls.clear()
