@@ -145,6 +145,7 @@ def test_reset_in_st_starts_at_equilibrium(press_code, target, estimator):
     block = load_block(str(press_code / target / f"{ESTIMATOR_NAMES[estimator]}.st"),
                        "LREAL" if target == "st-lreal" else "REAL")
     instance = block.unit.instance()
+    instance["enable"] = True  # PLCopen's Enable: a disabled block runs nothing
     forces = []
     for data, reset in ((idle, False), (loaded, True)):
         for k in range(len(data.t)):
