@@ -209,19 +209,27 @@ class StExpressionPrinter(C99CodePrinter):
 class StStatements:
     """ST statements of one section, with every branch lifted into IF ... END_IF.
 
-    `temporaries` collects the variables the lifting adds (name, is_boolean), for VAR_TEMP."""
+    `temporaries` collects the variables the lifting adds (name, is_boolean), for VAR_TEMP.
+    `nonnegative`: each variable assigned a value that is never negative (the program's
+    temporary t3 := ABS(e)), as a symbol of the same name that says so, so that a root of it
+    (RootN(t3, 5) of HOSM N = 5) prints as the guarded EXP(LN(.) / n) its value allows: the
+    common subexpressions are real symbols, which forget what their definitions prove."""
 
     st_type: StType
     reserved: set[str]
     lines: list[str] = field(default_factory=list)
     temporaries: list[tuple[str, bool]] = field(default_factory=list)
+    nonnegative: dict[sp.Symbol, sp.Symbol] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.printer = StExpressionPrinter(self.st_type)
 
     def assign(self, target: str, expr: sp.Basic, depth: int = 0) -> None:
         """`target := expr;`, the branches of expr lifted before it (or it is one IF)."""
-        expr = _rewrite(sp.sympify(expr))
+        expr = sp.sympify(expr).xreplace(self.nonnegative)
+        if expr.is_nonnegative:
+            self.nonnegative[sp.Symbol(target, real=True)] = sp.Symbol(target, nonnegative=True)
+        expr = _rewrite(expr)
         if isinstance(expr, sp.Piecewise):
             self._branch(target, expr, depth)
         else:
