@@ -2679,7 +2679,7 @@ END_IF;</xhtml:p></ST>
     END_IF;
 END_IF;</xhtml:p></ST>
         </body>
-        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output&#39;s peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.</xhtml:p></documentation>
+        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal (in a LOOSE_ window but its NOT_CONVERGED bit, which compares |e| with its bound where the outputs may diverge); absolute tolerances are fractions of each output&#39;s peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.</xhtml:p></documentation>
       </pou>
     </pous>
   </types>

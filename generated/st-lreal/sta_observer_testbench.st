@@ -4,7 +4,7 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest 635f2b08cdc3009b.
  * Regenerate with: generate --target st-lreal
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Test bench of sta_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.
+ * Test bench of sta_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal (in a LOOSE_ window but its NOT_CONVERGED bit, which compares |e| with its bound where the outputs may diverge); absolute tolerances are fractions of each output's peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.
  * Samples 1..2000 (constants ABS_TOL_<output> and REL_TOL_<output>):
  *   force: relative 1e-06, absolute 0.00312269
  *   velocity: relative 1e-06, absolute 2.1142e-07

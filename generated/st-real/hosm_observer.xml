@@ -2673,7 +2673,7 @@ END_IF;</xhtml:p></ST>
     IF k &lt;= TIGHT_LAST THEN
         ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
     ELSE
-        ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= LOOSE_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= LOOSE_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= LOOSE_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= LOOSE_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
+        ok := (ABS(observer.force - EXPECTED_FORCE[k]) &lt;= LOOSE_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) &lt;= LOOSE_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) &lt;= LOOSE_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) &lt;= LOOSE_ABS_TOL_FRICTION) AND ((observer.status AND 16#FFFFFFF7) = (EXPECTED_STATUS[k] AND 16#FFFFFFF7));
     END_IF;
     IF NOT ok THEN
         failures := failures + 1;
@@ -2688,7 +2688,7 @@ END_IF;</xhtml:p></ST>
     END_IF;
 END_IF;</xhtml:p></ST>
         </body>
-        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output&#39;s peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.</xhtml:p></documentation>
+        <documentation><xhtml:p>Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| &lt;= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal (in a LOOSE_ window but its NOT_CONVERGED bit, which compares |e| with its bound where the outputs may diverge); absolute tolerances are fractions of each output&#39;s peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.</xhtml:p></documentation>
       </pou>
     </pous>
   </types>

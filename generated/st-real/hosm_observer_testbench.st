@@ -4,7 +4,7 @@
  * Configuration: built-in default (paper Table 1, docs/semantics.md), values digest 635f2b08cdc3009b.
  * Regenerate with: generate --target st-real
  * Sampling: call once per sample at fs = 2000 Hz (a cyclic task of 0.5 ms); a task at another rate needs sampling.fs regenerated.
- * Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal; absolute tolerances are fractions of each output's peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.
+ * Test bench of hosm_observer: 2000 samples of the trapezoid scenario, one per call; expected values from the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * |expected| for each output, and the status word equal (in a LOOSE_ window but its NOT_CONVERGED bit, which compares |e| with its bound where the outputs may diverge); absolute tolerances are fractions of each output's peak over the bench. Samples count from 1 here (k, first_failure: ST arrays are [1..N]); verify and the C test bench count from 0, so sample k here is their sample k - 1.
  * Samples 1..38 (tight window, constants TIGHT_ABS_TOL_<output>):
  *   force: relative 0, absolute 0.0943109
  *   velocity: relative 0, absolute 1.8029e-05
@@ -2062,7 +2062,7 @@ IF NOT done THEN
     IF k <= TIGHT_LAST THEN
         ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= TIGHT_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= TIGHT_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= TIGHT_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= TIGHT_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
     ELSE
-        ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= LOOSE_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= LOOSE_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= LOOSE_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= LOOSE_ABS_TOL_FRICTION) AND (observer.status = EXPECTED_STATUS[k]);
+        ok := (ABS(observer.force - EXPECTED_FORCE[k]) <= LOOSE_ABS_TOL_FORCE) AND (ABS(observer.velocity - EXPECTED_VELOCITY[k]) <= LOOSE_ABS_TOL_VELOCITY) AND (ABS(observer.acceleration - EXPECTED_ACCELERATION[k]) <= LOOSE_ABS_TOL_ACCELERATION) AND (ABS(observer.friction - EXPECTED_FRICTION[k]) <= LOOSE_ABS_TOL_FRICTION) AND ((observer.status AND 16#FFFFFFF7) = (EXPECTED_STATUS[k] AND 16#FFFFFFF7));
     END_IF;
     IF NOT ok THEN
         failures := failures + 1;

@@ -30,6 +30,7 @@ from codegen import __version__
 from codegen.config import Config
 from codegen.errors import UserError
 from codegen.model.blocks import StepModel, non_finite_bit
+from codegen.model.convergence import NOT_CONVERGED_BIT
 from codegen.model.counts import count_ranges, output_scale
 from codegen.model.lowpass_filter import check_dc_gain
 from codegen.program import StepProgram, is_boolean
@@ -396,7 +397,13 @@ def _window_check(window: Window) -> str:
         if tol.relative:
             bound += f" + {window.name}REL_TOL_{upper} * ABS(EXPECTED_{upper}[k])"
         checks.append(f"(ABS(observer.{tol.output} - EXPECTED_{upper}[k]) <= {bound})")
-    checks.append("(observer.status = EXPECTED_STATUS[k])")
+    if window.name == "LOOSE_":
+        # where the REAL outputs may diverge from float64's, so may the bit that compares
+        # |e| with its bound; every other status bit stays exact
+        keep = f"16#{0xFFFFFFFF & ~(1 << NOT_CONVERGED_BIT):X}"
+        checks.append(f"((observer.status AND {keep}) = (EXPECTED_STATUS[k] AND {keep}))")
+    else:
+        checks.append("(observer.status = EXPECTED_STATUS[k])")
     return " AND ".join(checks)
 
 
@@ -531,7 +538,9 @@ def render_st_target(program: StepProgram, model: StepModel, config: Config, tar
               if bench is None else f"the first {bench.samples} samples of {bench.source}")
     notes = [f"Test bench of {program.name}: {source}, one per call; expected values from "
              "the float64 reference. Pass: |actual - expected| <= ABS_TOL + REL_TOL * "
-             "|expected| for each output, and the status word equal; absolute tolerances "
+             "|expected| for each output, and the status word equal (in a LOOSE_ window "
+             "but its NOT_CONVERGED bit, which compares |e| with its bound where the "
+             "outputs may diverge); absolute tolerances "
              "are fractions of each output's peak over the bench. Samples count from 1 "
              "here (k, first_failure: ST arrays are [1..N]); verify and the C test bench "
              "count from 0, so sample k here is their sample k - 1.",
