@@ -138,12 +138,15 @@ class Lowering(OneSignalBounds):
         """Where the value computed by `op` can be from the boxes of its operands alone; a
         kernel's value where its contract in smo_fixed.h puts it (an analyser that uses the
         contracts knows no more of it)."""
-        if op.kind in ("sqrt", "exp", "power"):
-            return Interval(0.0, op.fmt.max_value)
-        if op.kind == "ln":
-            f_in = op.args[1]
-            return Interval(-f_in * math.log(2.0) - op.fmt.lsb,
-                            (31 - f_in) * math.log(2.0) + op.fmt.lsb)
+        if op.kind in ("sqrt", "exp", "power", "ln"):
+            fmt = op.fmt
+            if fmt is None:
+                raise ValueError(f"{op.kind} of {op.target} has no Q format")
+            if op.kind == "ln":
+                f_in = op.args[1]
+                return Interval(-f_in * math.log(2.0) - fmt.lsb,
+                                (31 - f_in) * math.log(2.0) + fmt.lsb)
+            return Interval(0.0, fmt.max_value)
         known = self.by_name
         boxed = {n: Operand(n, o.fmt, o.boxed) for n, o in known.items()
                  if n in op.args and isinstance(n, str)}

@@ -73,7 +73,7 @@ def _max_error(gains: tuple[float, ...], discretisation: str, h: float, noisy: b
             flip = rng.random(_RUNS) < 1.0 / dwell[1]
             noise_sign = np.where(flip, -noise_sign, noise_sign)
         else:
-            eta = 0.0
+            eta = np.zeros(_RUNS)
         e = d[0] + eta - z[0]
         worst = np.maximum(worst, np.abs(e))
         sg = np.sign(e)

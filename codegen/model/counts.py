@@ -32,9 +32,10 @@ def count_ranges(config: Config) -> dict[str, tuple[float, float]]:
     counts that read the declared range's ends."""
     if not config.sensors.counts or config.sensors.input == COUNT_UNITS:
         return {name: getattr(config.ranges, name) for name in INPUT_NAMES}
-    return {name: tuple(config.sensors.map_of(name).count_of(v)
-                        for v in getattr(config.ranges, name))
-            for name in INPUT_NAMES}
+    ends = {name: getattr(config.ranges, name) for name in INPUT_NAMES}
+    return {name: (config.sensors.map_of(name).count_of(low),
+                   config.sensors.map_of(name).count_of(high))
+            for name, (low, high) in ends.items()}
 
 
 def output_scale(config: Config, name: str) -> float:

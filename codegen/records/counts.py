@@ -36,4 +36,4 @@ def in_step_units(config: Config, data: Scenario) -> Scenario:
     if not config.sensors.counts:
         return data
     converted = step_inputs(config, data.inputs())
-    return replace(data, **{name: converted[name] for name in INPUT_NAMES})
+    return replace(data, x=converted["x"], p_r=converted["p_r"], p_l=converted["p_l"])
