@@ -15,9 +15,12 @@ import sympy as sp
 
 from codegen.config import Config, load_config
 from codegen.config.schema import SCHEMA
-from codegen.model.estimators import rest_detector, standstill_band
+from codegen.model.blocks import LinearFilter
+from codegen.model.convergence import error_bound, filter_memory
+from codegen.model.estimators import build_models, rest_detector, standstill_band
 from codegen.model.lowpass_filter import discretise
 from codegen.pipeline import render_all
+from tests.test_q31_notes import _statements
 
 ESTIMATORS = {"sta": "sta_observer", "hosm": "hosm_observer"}
 #: a constant where it is used: word /* [expr = ...] value [unit], s32.F */
@@ -63,6 +66,11 @@ def _expected(config: Config, estimator: str) -> dict[str, tuple[float, sp.Expr]
         values["L"] = (config.hosm.L, _schema_unit("hosm", "L", order))
         values |= {f"k{i}": (g, _schema_unit("hosm", "gains", order))
                    for i, g in enumerate(config.hosm.gains, start=1)}
+    # the validity bit's: the sliding-set bound B of e (m) and the slowest filter's memory
+    (model,) = build_models(config, estimator)
+    filters = [s for s in model.steps if isinstance(s, LinearFilter)]
+    values |= {"conv_bound": (error_bound(config, estimator), _schema_unit("ranges", "x", order)),
+               "conv_window": (float(filter_memory(filters)), sp.Integer(1))}
     b, a = discretise(config.filter, config.Ts)
     for name in ("chi_bar", "force_bar"):
         values |= {f"{name}_b{k}": (c, sp.Integer(1)) for k, c in enumerate(b)}
@@ -89,6 +97,7 @@ def mismatches(source: str, config: Config, estimator: str) -> tuple[list[str], 
     against `config`, and the values of the constants that are not named (numbers of the
     model that no parameter made)."""
     names = _expected(config, estimator)
+    source = _statements(source)  # a long statement's note is on the line above it
     wrong, unnamed = [], []
     for word, frac, note in THRESHOLD.findall(source):
         wrong += _wrong(note, _word(word), int(frac), names)
@@ -193,5 +202,5 @@ def test_the_standstill_rule_thresholds_are_named():
     for estimator, source in _sources(config).items():
         wrong, _ = mismatches(source, config, estimator)
         assert not wrong, (estimator, wrong)
-        thresholds = " ".join(note for _, _, note in THRESHOLD.findall(source))
+        thresholds = " ".join(note for _, _, note in THRESHOLD.findall(_statements(source)))
         assert "fr_rest_travel = " in thresholds and "fr_rest_window = " in thresholds

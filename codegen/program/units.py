@@ -34,11 +34,12 @@ PARAMETER_KEYS = {
     "s": "friction.s", "sigma": "friction.sigma", "alpha": "friction.alpha",
     "tau": "friction.tau", "fr_band": "friction.standstill_band",
     "fr_rest_travel": "friction.standstill_travel",
+    "conv_bound": "ranges.x",  # the validity bit's bound of the stroke's estimation error
 }
 #: Parameters whose unit is that of 1 / fs: the sampling period.
 PERIODS = ("Ts", "fr_dt")
-#: Parameters that count samples (the rest detector's window).
-COUNTS = ("fr_rest_window",)
+#: Parameters that count samples (the rest detector's window, the validity bit's window).
+COUNTS = ("fr_rest_window", "conv_window")
 
 
 def schema_unit(key: str, order: int) -> sp.Expr:

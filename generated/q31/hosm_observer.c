@@ -181,7 +181,7 @@ void hosm_observer_step(hosm_observer_state_t *s, const hosm_observer_input_t *i
     const int32_t q56 = q55 + q50;
     const int32_t q57 = q56 + q53;
     const int32_t force_bar = q57 + q54;
-    const bool t10 = t3 > 29446; /* t3 > 6.85593113e-06 in s32.32 (conv_bound = 6.85598844e-06) */
+    const bool t10 = t3 > 29446; /* t3 > 6.85593113e-06 in s32.32 (conv_bound = 6.85598844e-06 m) */
     const int32_t conv_count = s->conv_count;
     /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
     const bool q58 = conv_count >= 1216348160;

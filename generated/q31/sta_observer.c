@@ -132,7 +132,7 @@ void sta_observer_step(sta_observer_state_t *s, const sta_observer_input_t *in,
     const int32_t q49 = q48 + q45;
     const int32_t chi_bar = q49 + q46;
     const int32_t t6 = smo_abs(e);
-    const bool t7 = t6 > 34551; /* t6 > 8.04453157e-06 in s32.32 (conv_bound = 8.04461308e-06) */
+    const bool t7 = t6 > 34551; /* t6 > 8.04453157e-06 in s32.32 (conv_bound = 8.04461308e-06 m) */
     const int32_t conv_count = s->conv_count;
     /* conv_count >= 145 in s32.23 (-1 + conv_window = 145) */
     const bool q50 = conv_count >= 1216348160;
