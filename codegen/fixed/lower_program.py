@@ -93,7 +93,7 @@ def _lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, I
     for name, expr in program.init.results:
         state = next(s for s in state_signals if s.name == name)
         init.context = f"{program.name}, initial value of state {name}"
-        value = init.to_format(init.lower(expr), state.fmt)
+        value = init.hold(init.lower(expr), state)
         fixed.init_states[name] = value.name
     fixed.init_ops = _live(init.ops, set(fixed.init_states.values()))
     fixed.init_constants = init.constants_of(fixed.init_ops)

@@ -307,6 +307,23 @@ class Lowering(OneSignalBounds):
             return moved  # proven inside the range for every input: no hold, no status
         return self.emit("store", (value.name, shift, low, high), signal.fmt, signal.interval)
 
+    def hold(self, value: Operand, signal: Signal) -> Operand:
+        """`value` in the signal's format, clamped to its range where it can leave it: an
+        initial state, which has no status word to report a hold, starts where the step would
+        hold the same value (a filter at the equilibrium of a load beyond the envelope)."""
+        moved = self.to_format(value, signal.fmt)
+        frac = signal.fmt.frac_bits
+        low = math.ceil(math.ldexp(signal.interval.low, frac))
+        high = math.floor(math.ldexp(signal.interval.high, frac))
+        lowest = math.ceil(math.ldexp(moved.reached.low, frac))
+        highest = math.floor(math.ldexp(moved.reached.high, frac))
+        if low <= lowest and highest <= high:
+            return moved
+        inside = Interval(max(moved.interval.low, signal.interval.low),
+                          min(moved.interval.high, signal.interval.high))
+        return self.emit("clamp", (moved.name, low, high), signal.fmt, inside,
+                         error=moved.error, own=moved.own)
+
     def _quantized(self, value: float, fmt: QFormat) -> int:
         """The integer of a constant in fmt; one that fmt cannot hold is a lowering error,
         never a silently saturated constant."""
