@@ -138,12 +138,15 @@ class Lowering(OneSignalBounds):
         """Where the value computed by `op` can be from the boxes of its operands alone; a
         kernel's value where its contract in smo_fixed.h puts it (an analyser that uses the
         contracts knows no more of it)."""
-        if op.kind in ("sqrt", "exp", "power"):
-            return Interval(0.0, op.fmt.max_value)
-        if op.kind == "ln":
-            f_in = op.args[1]
-            return Interval(-f_in * math.log(2.0) - op.fmt.lsb,
-                            (31 - f_in) * math.log(2.0) + op.fmt.lsb)
+        if op.kind in ("sqrt", "exp", "power", "ln"):
+            fmt = op.fmt
+            if fmt is None:
+                raise ValueError(f"{op.kind} of {op.target} has no Q format")
+            if op.kind == "ln":
+                f_in = op.args[1]
+                return Interval(-f_in * math.log(2.0) - fmt.lsb,
+                                (31 - f_in) * math.log(2.0) + fmt.lsb)
+            return Interval(0.0, fmt.max_value)
         known = self.by_name
         boxed = {n: Operand(n, o.fmt, o.boxed) for n, o in known.items()
                  if n in op.args and isinstance(n, str)}
@@ -303,6 +306,23 @@ class Lowering(OneSignalBounds):
             self.check(moved)
             return moved  # proven inside the range for every input: no hold, no status
         return self.emit("store", (value.name, shift, low, high), signal.fmt, signal.interval)
+
+    def hold(self, value: Operand, signal: Signal) -> Operand:
+        """`value` in the signal's format, clamped to its range where it can leave it: an
+        initial state, which has no status word to report a hold, starts where the step would
+        hold the same value (a filter at the equilibrium of a load beyond the envelope)."""
+        moved = self.to_format(value, signal.fmt)
+        frac = signal.fmt.frac_bits
+        low = math.ceil(math.ldexp(signal.interval.low, frac))
+        high = math.floor(math.ldexp(signal.interval.high, frac))
+        lowest = math.ceil(math.ldexp(moved.reached.low, frac))
+        highest = math.floor(math.ldexp(moved.reached.high, frac))
+        if low <= lowest and highest <= high:
+            return moved
+        inside = Interval(max(moved.interval.low, signal.interval.low),
+                          min(moved.interval.high, signal.interval.high))
+        return self.emit("clamp", (moved.name, low, high), signal.fmt, inside,
+                         error=moved.error, own=moved.own)
 
     def _quantized(self, value: float, fmt: QFormat) -> int:
         """The integer of a constant in fmt; one that fmt cannot hold is a lowering error,
