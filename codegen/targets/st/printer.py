@@ -227,8 +227,12 @@ class StStatements:
     def assign(self, target: str, expr: sp.Basic, depth: int = 0) -> None:
         """`target := expr;`, the branches of expr lifted before it (or it is one IF)."""
         expr = sp.sympify(expr).xreplace(self.nonnegative)
-        if expr.is_nonnegative:
-            self.nonnegative[sp.Symbol(target, real=True)] = sp.Symbol(target, nonnegative=True)
+        if depth == 0:  # a branch's assignment is a part of its statement's
+            known = sp.Symbol(target, real=True)
+            if expr.is_nonnegative:
+                self.nonnegative[known] = sp.Symbol(target, nonnegative=True)
+            else:  # assigned again, with a value that may be negative
+                self.nonnegative.pop(known, None)
         expr = _rewrite(expr)
         if isinstance(expr, sp.Piecewise):
             self._branch(target, expr, depth)
