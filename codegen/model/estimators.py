@@ -299,14 +299,34 @@ def _at_equilibrium(model: Block) -> None:
     with every state at its initial value (the machine at rest: velocity and acceleration
     estimates 0, the friction relaxed), so that the first estimate is the static load u - f
     rather than 0 (docs/semantics.md, "Start at equilibrium")."""
-    values: dict[sp.Basic, sp.Expr] = {s.symbol: s.initial for s in model.states}
+    steps: list[tuple] = [("filter", s.input, s.output, s.dc_gain) if isinstance(s, LinearFilter)
+                          else ("define", s.symbol, s.expr) for s in model.steps]
+    initials = iter(_equilibrium_inputs(tuple((s.symbol, s.initial) for s in model.states),
+                                        tuple(steps)))
     for index, step in enumerate(model.steps):
         if isinstance(step, LinearFilter):
-            initial = sp.sympify(step.input).xreplace(values)
-            model.steps[index] = replace(step, initial=initial)
-            values[step.output] = initial * sp.Float(step.dc_gain) if initial != 0 else initial
+            model.steps[index] = replace(step, initial=next(initials))
+
+
+@functools.lru_cache(maxsize=64)
+def _equilibrium_inputs(states: tuple[tuple[sp.Symbol, sp.Expr], ...],
+                        steps: tuple[tuple, ...]) -> tuple[sp.Expr, ...]:
+    """The filters' inputs at equilibrium, in order. sympy folds the substituted piecewise
+    conditions slowly (a second or more with standstill = "hold"), and the expressions
+    hold the parameters as symbols: configurations that differ only in their values
+    (tune's candidates, a batch of variants) share one result."""
+    values: dict[sp.Basic, sp.Expr] = dict(states)
+    found = []
+    for kind, *rest in steps:
+        if kind == "filter":
+            signal_in, output, dc_gain = rest
+            initial = sp.sympify(signal_in).xreplace(values)
+            found.append(initial)
+            values[output] = initial * sp.Float(dc_gain) if initial != 0 else initial
         else:
-            values[step.symbol] = sp.sympify(step.expr).xreplace(values)
+            symbol, expr = rest
+            values[symbol] = sp.sympify(expr).xreplace(values)
+    return tuple(found)
 
 
 def _monitor(config: Config, model: Block, estimator: str) -> StatusFlag:
