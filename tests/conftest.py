@@ -17,6 +17,7 @@ from hypothesis import settings
 from matplotlib.image import imread
 
 from codegen.config import Config, load_config
+from codegen.fixed.lowering_cache import CACHE_VARIABLE
 from codegen.model.estimators import BUILDERS
 from codegen.records.scenario import Scenario
 from codegen.reference import ReferenceResult, run_reference
@@ -81,18 +82,13 @@ def _ctrl_c_as_in_a_terminal():
 
 @pytest.fixture(scope="session", autouse=True)
 def _each_lowering_once_per_run(tmp_path_factory):
-    """The q31 lowering of a program, a pure function of the program and its ranges, takes
-    seconds (the range and error analysis), and generate, verify, the integer-model checks
-    and the envelope checks ask for the same ones again and again, in every worker: each is
-    computed once per run and shared (tests/shared_results.py). What goes through
-    `fixed_programs` gets a copy of the one lowering; the command-line runs in a process of
-    their own lower as usual."""
-    import codegen.pipeline
-
-    lowering = shared(codegen.pipeline.lower_program, run_directory(tmp_path_factory,
-                                                                     "lowerings"))
+    """The q31 lowering of a program takes seconds (the range and error analysis), and
+    generate, verify, the integer-model checks, the envelope checks and the commands the
+    tests start ask for the same ones again and again: $SMO_LOWERING_CACHE
+    (codegen/fixed/lowering_cache.py) in this run's own directory shares each one between
+    the workers and their commands, and nothing outlives the run."""
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(codegen.pipeline, "lower_program", lowering)
+        patch.setenv(CACHE_VARIABLE, str(run_directory(tmp_path_factory, "lowerings")))
         yield
 
 

@@ -18,6 +18,7 @@ from codegen.fixed.format_choice import tightest_format
 from codegen.fixed.formats import QFormat, Rounding
 from codegen.fixed.intervals import Interval, UnboundedError, UnsupportedError
 from codegen.fixed.lower_section import Lowering
+from codegen.fixed.lowering_cache import reused
 from codegen.fixed.ops import KINDS, Op, Operand, UnaryArgs
 from codegen.fixed.program import FixedProgram, Signal
 from codegen.fixed.refusal import FormatError, refuse_imprecise, refuse_unsteady
@@ -38,9 +39,15 @@ def lower_program(program: StepProgram, rounding: Rounding, inputs: dict[str, In
     its interval needs.
 
     Raises FormatError when a signal cannot be held with the precision it needs."""
+    return reused(_lowered, program, rounding, inputs, dict(states), dict(outputs or {}),
+                  dict(input_formats or {}))
+
+
+def _lowered(program: StepProgram, rounding: Rounding, inputs: dict[str, Interval],
+             states: dict[str, DerivedRange], outputs: dict[str, DerivedRange],
+             input_formats: dict[str, QFormat]) -> FixedProgram:
     try:
-        fixed = _lower_program(program, rounding, inputs, states, outputs or {},
-                               input_formats or {})
+        fixed = _lower_program(program, rounding, inputs, states, outputs, input_formats)
     except UnsupportedError as err:
         raise FormatError(
             f"{program.name}: the q31 target cannot compute this in fixed point ({err}); it "

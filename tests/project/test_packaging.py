@@ -40,19 +40,23 @@ def _in_ci() -> bool:
 
 
 def _install_quick_start(venv: Path, tmp_path: Path) -> None:
-    """README's first command, `python3 -m pip install -e .`, into a venv of its own. Only
-    outside CI, and only when pip cannot fetch even one small dependency, is a failure a skip:
-    the registry is out of reach, not the packaging wrong."""
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, capture_output=True)
+    """README's first command, `python3 -m pip install -e .`, into a venv of its own. The
+    venv is made without a pip of its own (this pip installs into it, `--python`): the
+    same packages and entry points, without the time of installing pip. Only outside CI,
+    and only when pip cannot fetch even one small dependency, is a failure a skip: the
+    registry is out of reach, not the packaging wrong."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True,
+                   capture_output=True)
     python = str(venv / "bin" / "python")
-    install = subprocess.run([python, "-m", "pip", "install", "--disable-pip-version-check",
-                              "-e", "."], cwd=ROOT, capture_output=True, text=True,
-                             check=False, timeout=900)
+    install = subprocess.run([sys.executable, "-m", "pip", "--python", python, "install",
+                              "--disable-pip-version-check", "-e", "."],
+                             cwd=ROOT, capture_output=True, text=True, check=False,
+                             timeout=900)
     if install.returncode == 0:
         return
     if not _in_ci():
-        probe = subprocess.run([python, "-m", "pip", "download", "--no-deps", "--no-cache-dir",
-                                "--disable-pip-version-check", "--timeout", "15",
+        probe = subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps",
+                                "--no-cache-dir", "--disable-pip-version-check", "--timeout", "15",
                                 "--retries", "1", "--dest", str(tmp_path / "probe"), "tomli-w"],
                                capture_output=True, text=True, check=False, timeout=120)
         if probe.returncode != 0:

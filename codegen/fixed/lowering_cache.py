@@ -1,0 +1,71 @@
+"""Lowerings shared between processes: a lowering is a pure function of its arguments and
+of the generator's source, and its range and error analysis takes seconds per estimator,
+so where $SMO_LOWERING_CACHE names a directory, a program lowered again (by any process:
+the test suite sets it for its workers and the commands they start) reads the result kept
+there. Unset, every lowering is computed.
+
+An entry is named by a hash of the pickled arguments, of the Python and sympy versions and
+of every Python source of the `codegen` package, so that no change of the generator reads a
+result it did not compute. A lowering that raises is not kept; an entry is written whole or
+not at all, and one that cannot be read is computed again. Each caller gets objects of its
+own (unpickled), since a FixedProgram is mutable.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pickle
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+import sympy as sp
+
+#: The environment variable naming the shared directory.
+CACHE_VARIABLE = "SMO_LOWERING_CACHE"
+
+Result = TypeVar("Result")
+
+
+@functools.cache
+def source_digest() -> str:
+    """A hash of every Python source of the codegen package and of the versions the
+    lowering's results depend on."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256(f"{sys.version}|{sp.__version__}".encode())
+    for path in sorted(root.rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def reused(compute: Callable[..., Result], *arguments: object) -> Result:
+    """compute(*arguments), read from the shared directory when an equal call kept it."""
+    value = os.environ.get(CACHE_VARIABLE)
+    if not value:
+        return compute(*arguments)
+    try:
+        pickled = pickle.dumps(arguments, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return compute(*arguments)
+    directory = Path(value)
+    entry = directory / f"{hashlib.sha256(source_digest().encode() + pickled).hexdigest()}.pickle"
+    try:
+        return pickle.loads(entry.read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+        pass
+    result = compute(*arguments)
+    part: str | None = None
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        handle, part = tempfile.mkstemp(dir=directory, prefix=".", suffix=".part")
+        with os.fdopen(handle, "wb") as out:
+            out.write(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
+        os.replace(part, entry)
+    except OSError:  # a directory that cannot be written only costs the reuse
+        if part is not None:
+            Path(part).unlink(missing_ok=True)
+    return result
