@@ -22,6 +22,7 @@ from codegen.errors import UserError
 from codegen.model.blocks import (
     INPUT_NAMES,
     Block,
+    Definition,
     LinearFilter,
     StatusFlag,
     StepModel,
@@ -299,8 +300,15 @@ def _at_equilibrium(model: Block) -> None:
     with every state at its initial value (the machine at rest: velocity and acceleration
     estimates 0, the friction relaxed), so that the first estimate is the static load u - f
     rather than 0 (docs/semantics.md, "Start at equilibrium")."""
-    steps: list[tuple] = [("filter", s.input, s.output, s.dc_gain) if isinstance(s, LinearFilter)
-                          else ("define", s.symbol, s.expr) for s in model.steps]
+    steps: list[tuple] = []
+    for index, step in enumerate(model.steps):
+        if isinstance(step, LinearFilter):
+            # its gain matters only where a later step reads its output
+            read = any(step.output in sp.sympify(_read_by(later)).free_symbols
+                       for later in model.steps[index + 1:])
+            steps.append(("filter", step.input, step.output, step.dc_gain if read else None))
+        else:
+            steps.append(("define", step.symbol, step.expr))
     initials = iter(_equilibrium_inputs(tuple((s.symbol, s.initial) for s in model.states),
                                         tuple(steps)))
     for index, step in enumerate(model.steps):
@@ -314,7 +322,8 @@ def _equilibrium_inputs(states: tuple[tuple[sp.Symbol, sp.Expr], ...],
     """The filters' inputs at equilibrium, in order. sympy folds the substituted piecewise
     conditions slowly (a second or more with standstill = "hold"), and the expressions
     hold the parameters as symbols: configurations that differ only in their values
-    (tune's candidates, a batch of variants) share one result."""
+    (tune's candidates, a batch of variants) share one result, and so do low-passes of
+    other coefficients whose output no later step reads (their gain is left out, None)."""
     values: dict[sp.Basic, sp.Expr] = dict(states)
     found = []
     for kind, *rest in steps:
@@ -322,11 +331,16 @@ def _equilibrium_inputs(states: tuple[tuple[sp.Symbol, sp.Expr], ...],
             signal_in, output, dc_gain = rest
             initial = sp.sympify(signal_in).xreplace(values)
             found.append(initial)
-            values[output] = initial * sp.Float(dc_gain) if initial != 0 else initial
+            if dc_gain is not None:
+                values[output] = initial * sp.Float(dc_gain) if initial != 0 else initial
         else:
             symbol, expr = rest
             values[symbol] = sp.sympify(expr).xreplace(values)
     return tuple(found)
+
+
+def _read_by(step: LinearFilter | Definition) -> sp.Basic:
+    return step.input if isinstance(step, LinearFilter) else step.expr
 
 
 def _monitor(config: Config, model: Block, estimator: str) -> StatusFlag:
