@@ -4,11 +4,11 @@ so where $SMO_LOWERING_CACHE names a directory, a program lowered again (by any 
 the test suite sets it for its workers and the commands they start) reads the result kept
 there. Unset, every lowering is computed.
 
-An entry is named by a hash of the pickled arguments, of the Python and sympy versions and
-of every Python source of the `codegen` package, so that no change of the generator reads a
-result it did not compute. A lowering that raises is not kept; an entry is written whole or
-not at all, and one that cannot be read is computed again. Each caller gets objects of its
-own (unpickled), since a FixedProgram is mutable.
+An entry is named by a hash of the pickled arguments, of the Python, sympy, numpy and scipy
+versions and of every Python source of the `codegen` package, so that no change of the
+generator reads a result it did not compute. A lowering that raises is not kept; an entry
+is written whole or not at all, and one that cannot be read is computed again. Each caller
+gets objects of its own (unpickled), since a FixedProgram is mutable.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
+import numpy as np
+import scipy
 import sympy as sp
 
 #: The environment variable naming the shared directory.
@@ -33,10 +35,11 @@ Result = TypeVar("Result")
 
 @functools.cache
 def source_digest() -> str:
-    """A hash of every Python source of the codegen package and of the versions the
-    lowering's results depend on."""
+    """A hash of every Python source of the codegen package and of the versions of what the
+    lowering computes with."""
     root = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256(f"{sys.version}|{sp.__version__}".encode())
+    versions = f"{sys.version}|{sp.__version__}|{np.__version__}|{scipy.__version__}"
+    digest = hashlib.sha256(versions.encode())
     for path in sorted(root.rglob("*.py")):
         digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
