@@ -145,7 +145,7 @@ class Tuned:
 @pytest.fixture(scope="module")
 def tuned_press(tmp_path_factory) -> Callable[[int], Tuned]:
     """The first design of each sensor, made once for the tests of this file that start
-    from it (a tune of the press takes most of a minute)."""
+    from it (a design search over the press's duty cycle is the slowest part of these tests)."""
     runs: dict[int, Tuned] = {}
 
     def tuned(bits: int) -> Tuned:
