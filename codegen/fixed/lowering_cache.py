@@ -2,7 +2,8 @@
 of the generator's source, and its range and error analysis takes seconds per estimator,
 so where $SMO_LOWERING_CACHE names a directory, a program lowered again (by any process:
 the test suite sets it for its workers and the commands they start) reads the result kept
-there. Unset, every lowering is computed.
+there. Unset, every lowering is computed. The entries are pickles, which run code when
+read: name a directory that only you can write.
 
 An entry is named by a hash of the pickled arguments, of the Python, sympy, numpy and scipy
 versions and of every Python source of the `codegen` package, so that no change of the
@@ -58,17 +59,24 @@ def reused(compute: Callable[..., Result], *arguments: object) -> Result:
     entry = directory / f"{hashlib.sha256(source_digest().encode() + pickled).hexdigest()}.pickle"
     try:
         return pickle.loads(entry.read_bytes())
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
+    except Exception:  # not kept yet, or cut short or corrupt: computed (again) and kept
         pass
     result = compute(*arguments)
+    try:
+        data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return result
     part: str | None = None
     try:
         directory.mkdir(parents=True, exist_ok=True)
         handle, part = tempfile.mkstemp(dir=directory, prefix=".", suffix=".part")
         with os.fdopen(handle, "wb") as out:
-            out.write(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
+            out.write(data)
         os.replace(part, entry)
-    except OSError:  # a directory that cannot be written only costs the reuse
-        if part is not None:
+        part = None
+    except OSError:
+        pass  # a directory that cannot be written only costs the reuse
+    finally:
+        if part is not None:  # not renamed into place (an error, or an interrupt)
             Path(part).unlink(missing_ok=True)
     return result

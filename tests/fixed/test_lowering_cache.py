@@ -95,3 +95,18 @@ def test_lower_program_goes_through_it(cache, config):
     assert len(list(cache.glob("*.pickle"))) == 1
     read = fixed_programs(config, programs)
     assert read == computed and read[0] is not computed[0]
+
+
+def test_a_result_that_cannot_be_pickled_is_returned_and_not_kept(cache):
+    result = reused(lambda width: (lambda: width), 2)
+    assert result() == 2 and not list(cache.glob("*"))
+
+
+def test_an_interrupted_write_leaves_no_part_file(cache, monkeypatch):
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lowering_cache.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        reused(_lowering, "sta", 2)
+    assert not list(cache.glob(".*")) and not list(cache.glob("*.pickle"))
