@@ -9,16 +9,15 @@ older result."""
 
 from __future__ import annotations
 
-import hashlib
 import os
-import pickle
 import sys
-import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
 
 import pytest
+
+from codegen.fixed.lowering_cache import kept
 
 #: A result whose pickle is larger is computed again rather than kept (the design searches'
 #: batches of runs).
@@ -37,32 +36,13 @@ def run_directory(factory: pytest.TempPathFactory, name: str) -> Path:
 
 
 def shared(function: Callable, directory: Path) -> Callable:
-    """`function`, each result kept in `directory` by its arguments and returned as a copy."""
+    """`function`, each result kept in `directory` by its arguments and returned as a copy
+    (codegen/fixed/lowering_cache.py's `kept`, the lowerings' own mechanism)."""
     name = f"{function.__module__}.{function.__qualname__}"
 
     def call(*args: object, **kwargs: object) -> object:
-        try:
-            arguments = pickle.dumps((name, args, sorted(kwargs.items())), protocol=5)
-        except (pickle.PicklingError, TypeError, AttributeError):
-            return function(*args, **kwargs)
-        path = directory / f"{hashlib.sha256(arguments).hexdigest()}.pickle"
-        try:
-            return pickle.loads(path.read_bytes())
-        except FileNotFoundError:
-            pass
-        result = function(*args, **kwargs)
-        try:
-            data = pickle.dumps(result, protocol=5)
-        except (pickle.PicklingError, TypeError, AttributeError):
-            return result
-        if len(data) > LARGEST:
-            return result
-        # written beside and renamed, so that another worker reads all of it or nothing
-        handle, temporary = tempfile.mkstemp(dir=directory, prefix=".", suffix=".tmp")
-        with os.fdopen(handle, "wb") as out:
-            out.write(data)
-        os.replace(temporary, path)
-        return result
+        return kept(directory, (name, args, sorted(kwargs.items())),
+                    lambda: function(*args, **kwargs), LARGEST)
 
     call.__wrapped__ = function  # type: ignore[attr-defined]
     return call

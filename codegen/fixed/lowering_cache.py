@@ -51,20 +51,29 @@ def reused(compute: Callable[..., Result], *arguments: object) -> Result:
     value = os.environ.get(CACHE_VARIABLE)
     if not value:
         return compute(*arguments)
+    return kept(Path(value), (source_digest(), arguments), lambda: compute(*arguments))
+
+
+def kept(directory: Path, key: object, compute: Callable[[], Result],
+         largest: int | None = None) -> Result:
+    """compute(), or the result kept in `directory` under the pickle of `key` (a fresh copy).
+    A key or result that cannot be pickled, or a result larger than `largest` bytes, is not
+    kept; an unreadable entry is computed again and replaced."""
     try:
-        pickled = pickle.dumps(arguments, protocol=pickle.HIGHEST_PROTOCOL)
+        pickled = pickle.dumps(key, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, TypeError, AttributeError):
-        return compute(*arguments)
-    directory = Path(value)
-    entry = directory / f"{hashlib.sha256(source_digest().encode() + pickled).hexdigest()}.pickle"
+        return compute()
+    entry = directory / f"{hashlib.sha256(pickled).hexdigest()}.pickle"
     try:
         return pickle.loads(entry.read_bytes())
     except Exception:  # not kept yet, or cut short or corrupt: computed (again) and kept
         pass
-    result = compute(*arguments)
+    result = compute()
     try:
         data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
     except (pickle.PicklingError, TypeError, AttributeError):
+        return result
+    if largest is not None and len(data) > largest:
         return result
     part: str | None = None
     try:
