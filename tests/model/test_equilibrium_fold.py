@@ -50,6 +50,7 @@ def test_configurations_that_differ_in_values_share_one_fold_with_their_own_star
               replace(config, filter=butterworth),
               replace(config, plant=replace(config.plant, m=config.plant.m * 2.0))]
     for build in (sta_estimator, hosm_estimator):
+        estimators._equilibrium_inputs.cache_clear()
         build(config)
         before = estimators._equilibrium_inputs.cache_info()
         for other in others:
@@ -62,8 +63,8 @@ def test_configurations_that_differ_in_values_share_one_fold_with_their_own_star
 def test_another_structure_is_folded_on_its_own():
     config = _hold()
     paper = replace(config, standstill=replace(config.standstill, mode="paper"))
-    before = estimators._equilibrium_inputs.cache_info().misses
+    estimators._equilibrium_inputs.cache_clear()
     for build in (sta_estimator, hosm_estimator):
         held, plain = build(config), build(paper)
         assert _starts(held) == _unfolded(held) and _starts(plain) == _unfolded(plain)
-    assert estimators._equilibrium_inputs.cache_info().misses >= before + 2
+    assert estimators._equilibrium_inputs.cache_info().misses == 4
