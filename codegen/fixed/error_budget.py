@@ -4,7 +4,6 @@ bounds a step's own rounding: the parts of the error analysis beyond each op's o
 
 from __future__ import annotations
 
-from collections import ChainMap
 from collections.abc import Mapping
 from dataclasses import replace
 
@@ -20,6 +19,18 @@ OWN_TIGHTENING_LSBS = 64
 #: Equal pieces of a root signal's interval over which its rounding errors are bounded (the
 #: geometric pieces toward zero, where the error rules change fastest, come on top).
 EXACT_ROOT_PIECES = 8
+
+
+class Overlay(dict[str, Operand]):
+    """Operands written over `under`, which is read for any name not written (a ChainMap of
+    two, at the speed of a dict for the names written)."""
+
+    def __init__(self, under: Mapping[str, Operand]) -> None:
+        super().__init__()
+        self.under = under
+
+    def __missing__(self, name: str) -> Operand:
+        return self.under[name]
 
 
 class OwnErrors(Mapping[str, Operand]):
@@ -116,18 +127,16 @@ class OneSignalBounds:
         never wider than its bound over the whole)."""
         worst = 0.0
         for piece in pieces(root.interval, EXACT_ROOT_PIECES):
-            local: dict[str, Operand] = {root.name: Operand(root.name, root.fmt, piece)}
-            known = ChainMap(local, self.by_name)
-            for op in ops:
+            known = Overlay(self.by_name)
+            known[root.name] = Operand(root.name, root.fmt, piece)
+            for op in ops:  # the error rules read the operands, never the op's own entry
                 whole = self.by_name[op.target]
                 narrowed = intersect(exact_interval(op, known, self.rounding), whole.interval)
-                local[op.target] = Operand(op.target, op.fmt, narrowed, 0.0)
-                error = error_bound(op, known, self.rounding)
-                if op.kind == "const":
-                    error = whole.error
-                local[op.target] = Operand(op.target, op.fmt, narrowed,
+                error = (whole.error if op.kind == "const"
+                         else error_bound(op, known, self.rounding))
+                known[op.target] = Operand(op.target, op.fmt, narrowed,
                                            min(error, getattr(whole, which)))
-            worst = max(worst, local[result].error)
+            worst = max(worst, known[result].error)
         return worst
 
     def _root(self, symbol: sp.Symbol) -> set[sp.Symbol]:

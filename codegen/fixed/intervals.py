@@ -16,21 +16,34 @@ import functools
 import itertools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import sympy as sp
 
 from codegen.program.powers import Cbrt, RootN, Sqrt
 
 
-@dataclass(frozen=True)
 class Interval:
-    low: float
-    high: float
+    """[low, high], a value: equal and hashed by its ends, and never changed once made (the
+    analysis makes millions, so a plain class with slots, not a frozen dataclass)."""
 
-    def __post_init__(self) -> None:
-        if self.low > self.high:
-            raise ValueError(f"empty interval [{self.low}, {self.high}]")
+    __slots__ = ("high", "low")
+
+    def __init__(self, low: float, high: float) -> None:
+        if low > high:
+            raise ValueError(f"empty interval [{low}, {high}]")
+        self.low = low
+        self.high = high
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Interval):
+            return NotImplemented
+        return self.low == other.low and self.high == other.high
+
+    def __hash__(self) -> int:
+        return hash((self.low, self.high))
+
+    def __repr__(self) -> str:
+        return f"Interval(low={self.low!r}, high={self.high!r})"
 
     @property
     def magnitude(self) -> float:
@@ -43,7 +56,8 @@ class Interval:
         return Interval(self.low + other.low, self.high + other.high)
 
     def __mul__(self, other: Interval) -> Interval:
-        products = [a * b for a in (self.low, self.high) for b in (other.low, other.high)]
+        products = (self.low * other.low, self.low * other.high, self.high * other.low,
+                    self.high * other.high)
         return Interval(min(products), max(products))
 
     def __neg__(self) -> Interval:
@@ -299,7 +313,7 @@ def modulus(expr: sp.Basic, symbol: sp.Symbol, whole: Interval, error: float,
             local = values.high - values.low
         except UnboundedError:
             local = math.inf
-        if slope is not None:
+        if slope is not None and local > worst:  # else this piece cannot raise the worst
             with contextlib.suppress(UnboundedError):
                 local = min(local, _bound(slope, env, lsb, None).high * error)
         worst = max(worst, local)

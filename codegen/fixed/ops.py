@@ -267,15 +267,18 @@ def shift_rounding(rounding: Rounding, fmt: QFormat | None, shift: int) -> float
     return fmt.lsb * (0.5 if rounding is Rounding.NEAREST else 1.0)
 
 
-@dataclass(frozen=True)
 class Facts(Generic[A_co]):
     """What a rule may know of one op: its args, format and rounding, and the operands'
     intervals and error bounds (`known`, by name). Operand i is the op's i-th name
-    (`Args.names`)."""
+    (`Args.names`). Never changed once made; a plain class with slots, since the error
+    analysis makes one for every op over every piece of an interval."""
 
-    op: Op
-    known: Mapping[str, Operand]
-    rounding: Rounding
+    __slots__ = ("known", "op", "rounding")
+
+    def __init__(self, op: Op, known: Mapping[str, Operand], rounding: Rounding) -> None:
+        self.op = op
+        self.known = known
+        self.rounding = rounding
 
     @property
     def args(self) -> A_co:
