@@ -349,9 +349,11 @@ def test_a_signal_at_any_step_of_a_write_leaves_all_old_or_all_new(
 
 
 def _strace(trace: Path, *syscalls: str) -> list[str]:
+    """strace of `syscalls` alone; with the seccomp filter, the command's other system calls
+    (thousands while Python imports) run without stopping in the tracer."""
     names = ",".join(syscalls)
-    return ["strace", "-f", "-qq", "-e", "signal=none", "-o", str(trace), "-e",
-            f"trace={names}"]
+    return ["strace", "-f", "--seccomp-bpf", "-qq", "-e", "signal=none", "-o", str(trace),
+            "-e", f"trace={names}"]
 
 
 def _traced_pid(trace: Path, ready: Callable[[list[str]], bool],
