@@ -5,17 +5,18 @@ the test suite sets it for its workers and the commands they start) reads the re
 there. Unset, every lowering is computed. The entries are pickles, which run code when
 read: name a directory that only you can write.
 
-An entry is named by a hash of the pickled arguments, of the Python, sympy, numpy and scipy
-versions and of every Python source of the `codegen` package, so that no change of the
-generator reads a result it did not compute. A lowering that raises is not kept; an entry
-is written whole or not at all, and one that cannot be read is computed again. Each caller
-gets objects of its own (unpickled), since a FixedProgram is mutable.
+An entry is named by a hash of the pickled arguments (`key_bytes`), of the Python, sympy,
+numpy and scipy versions and of every Python source of the `codegen` package, so that no
+change of the generator reads a result it did not compute. A lowering that raises is not
+kept; an entry is written whole or not at all, and one that cannot be read is computed
+again. Each caller gets objects of its own (unpickled), since a FixedProgram is mutable.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import io
 import os
 import pickle
 import sys
@@ -54,14 +55,27 @@ def reused(compute: Callable[..., Result], *arguments: object) -> Result:
     return kept(Path(value), (source_digest(), arguments), lambda: compute(*arguments))
 
 
+def key_bytes(key: object) -> bytes:
+    """The pickle of `key` without pickle's memo, so that equal keys give equal bytes: with
+    it, an object met twice is written once and then referred to, and two equal sympy
+    expressions differ by which of their parts are one object (which depends on what
+    sympy's caches held while they were built). A key that refers to itself raises
+    RecursionError."""
+    out = io.BytesIO()
+    pickler = pickle.Pickler(out, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.fast = True  # no memo: every object written out in full wherever it occurs
+    pickler.dump(key)
+    return out.getvalue()
+
+
 def kept(directory: Path, key: object, compute: Callable[[], Result],
          largest: int | None = None) -> Result:
     """compute(), or the result kept in `directory` under the pickle of `key` (a fresh copy).
     A key or result that cannot be pickled, or a result larger than `largest` bytes, is not
     kept; an unreadable entry is computed again and replaced."""
     try:
-        pickled = pickle.dumps(key, protocol=pickle.HIGHEST_PROTOCOL)
-    except (pickle.PicklingError, TypeError, AttributeError):
+        pickled = key_bytes(key)
+    except (pickle.PicklingError, TypeError, AttributeError, RecursionError):
         return compute()
     entry = directory / f"{hashlib.sha256(pickled).hexdigest()}.pickle"
     try:

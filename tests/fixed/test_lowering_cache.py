@@ -97,6 +97,33 @@ def test_lower_program_goes_through_it(cache, config):
     assert read == computed and read[0] is not computed[0]
 
 
+def test_equal_arguments_made_of_other_objects_share_one_entry(cache):
+    """Two equal keys, one holding one object twice and the other two equal objects (as
+    two builds of one program do, depending on what sympy's caches held): one entry."""
+    import sympy as sp
+
+    shared = sp.Float(0.1) * sp.Symbol("x")
+    sp.core.cache.clear_cache()  # else sympy hands back the object it already made
+    again = sp.Float(0.1) * sp.Symbol("x")
+    assert shared == again and shared is not again
+    reused(_lowering, (shared, shared), 2)
+    reused(_lowering, (shared, again), 2)
+    assert len(CALLS) == 1 and len(list(cache.glob("*.pickle"))) == 1
+
+
+def test_lower_program_is_read_back_by_a_later_build_of_the_same_configuration(cache,
+                                                                              config):
+    """A second build of the same models, whose expressions share other objects than the
+    first build's, reads the first build's lowering."""
+    from codegen.model.estimators import build_models
+    from codegen.pipeline import fixed_programs
+    from codegen.program import build_program
+
+    first = fixed_programs(config, [build_program(m) for m in build_models(config, "hosm")])
+    second = fixed_programs(config, [build_program(m) for m in build_models(config, "hosm")])
+    assert second == first and len(list(cache.glob("*.pickle"))) == 1
+
+
 def test_a_result_that_cannot_be_pickled_is_returned_and_not_kept(cache):
     result = reused(lambda width: (lambda: width), 2)
     assert result() == 2 and not list(cache.glob("*"))
