@@ -55,16 +55,23 @@ def reused(compute: Callable[..., Result], *arguments: object) -> Result:
     return kept(Path(value), (source_digest(), arguments), lambda: compute(*arguments))
 
 
+class _UnsharedPickler(pickle._Pickler):
+    """pickle's own (Python) pickler with its memo left empty: every object is written out in
+    full wherever it occurs. (The C pickler's fast mode, meant for this, fails on deeply
+    nested expressions with a KeyError.)"""
+
+    def memoize(self, obj: object) -> None:
+        pass
+
+
 def key_bytes(key: object) -> bytes:
     """The pickle of `key` without pickle's memo, so that equal keys give equal bytes: with
     it, an object met twice is written once and then referred to, and two equal sympy
     expressions differ by which of their parts are one object (which depends on what
-    sympy's caches held while they were built). A key that refers to itself raises
-    RecursionError."""
+    sympy's caches held while they were built). A key that refers to itself, or is nested
+    deeper than Python's recursion limit, raises RecursionError."""
     out = io.BytesIO()
-    pickler = pickle.Pickler(out, protocol=pickle.HIGHEST_PROTOCOL)
-    pickler.fast = True  # no memo: every object written out in full wherever it occurs
-    pickler.dump(key)
+    _UnsharedPickler(out, protocol=pickle.HIGHEST_PROTOCOL).dump(key)
     return out.getvalue()
 
 

@@ -111,6 +111,13 @@ def test_equal_arguments_made_of_other_objects_share_one_entry(cache):
     assert len(CALLS) == 1 and len(list(cache.glob("*.pickle"))) == 1
 
 
+def test_a_key_that_refers_to_itself_is_computed_and_not_kept(cache):
+    looped: list = []
+    looped.append(looped)
+    assert reused(_lowering, looped, 2) == {"ops": [looped, looped]}
+    assert len(CALLS) == 1 and not list(cache.glob("*.pickle"))
+
+
 def test_lower_program_is_read_back_by_a_later_build_of_the_same_configuration(cache,
                                                                               config):
     """A second build of the same models, whose expressions share other objects than the
