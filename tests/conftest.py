@@ -165,8 +165,10 @@ def assert_nontrivial_png(path: Path) -> None:
     """A PNG that is there, of some size, and not one flat colour."""
     data = path.read_bytes()
     assert data.startswith(b"\x89PNG") and len(data) > 5000
-    image = imread(path)
-    assert image.std() > 0.01 and len(np.unique(image.reshape(-1, image.shape[-1]), axis=0)) > 3
+    image = imread(path)  # floats in [0, 1], a row of channels per pixel
+    levels = np.round(image.reshape(-1, image.shape[-1]) * 255).astype(np.int64)
+    colours = levels @ (256 ** np.arange(levels.shape[1], dtype=np.int64))  # one number each
+    assert image.std() > 0.01 and len(np.unique(colours)) > 3
 
 
 # --- spreading the suite over the pytest-xdist workers ----------------------------------------

@@ -5,6 +5,7 @@ high-precision references (densely measured)."""
 from __future__ import annotations
 
 import math
+from functools import cache
 
 import numpy as np
 import pytest
@@ -435,10 +436,13 @@ def test_transcendental_kernels_agree_densely(c, f):
 
 
 # --- accuracy, dense --------------------------------------------------------------------------
+@cache  # the same arguments for every case of a test: made once, read only
 def _log_uniform_positive(count: int) -> np.ndarray:
     rng = np.random.default_rng(2)
     values = np.exp2(rng.uniform(0, 31, count)).astype(np.int64)
-    return np.unique(np.clip(np.concatenate([values, np.arange(1, 5000)]), 1, 2**31 - 1))
+    arguments = np.unique(np.clip(np.concatenate([values, np.arange(1, 5000)]), 1, 2**31 - 1))
+    arguments.setflags(write=False)
+    return arguments
 
 
 @pytest.mark.parametrize("f_in", [31, 20, 0])
