@@ -22,8 +22,9 @@ EXACT_ROOT_PIECES = 8
 
 
 class Overlay(dict[str, Operand]):
-    """Operands written over `under`, which is read for any name not written (a ChainMap of
-    two, at the speed of a dict for the names written)."""
+    """Operands written over `under`: `overlay[name]` reads `under` for a name not written
+    (at the speed of a dict for the names written). Only `[]` reads through; `in`, `get`,
+    `len` and iteration see the names written alone, and the error rules read by `[]`."""
 
     def __init__(self, under: Mapping[str, Operand]) -> None:
         super().__init__()
@@ -129,9 +130,12 @@ class OneSignalBounds:
         for piece in pieces(root.interval, EXACT_ROOT_PIECES):
             known = Overlay(self.by_name)
             known[root.name] = Operand(root.name, root.fmt, piece)
-            for op in ops:  # the error rules read the operands, never the op's own entry
+            for op in ops:
                 whole = self.by_name[op.target]
+                # read before this piece writes the op's entry: its own interval is the whole
                 narrowed = intersect(exact_interval(op, known, self.rounding), whole.interval)
+                # an error rule reads the operands alone; a constant's error is its
+                # quantisation, which no rule gives
                 error = (whole.error if op.kind == "const"
                          else error_bound(op, known, self.rounding))
                 known[op.target] = Operand(op.target, op.fmt, narrowed,

@@ -23,8 +23,10 @@ from codegen.program.powers import Cbrt, RootN, Sqrt
 
 
 class Interval:
-    """[low, high], a value: equal and hashed by its ends, and never changed once made (the
-    analysis makes millions, so a plain class with slots, not a frozen dataclass)."""
+    """[low, high], a value: equal and hashed by its ends. It must not be changed once made
+    (instances are shared, BOOLEAN among them); that is not enforced, since the analysis
+    makes millions and a plain class with slots is several times quicker to make than a
+    frozen dataclass."""
 
     __slots__ = ("high", "low")
 

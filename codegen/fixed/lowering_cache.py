@@ -58,18 +58,21 @@ def reused(compute: Callable[..., Result], *arguments: object) -> Result:
 class _UnsharedPickler(pickle._Pickler):
     """pickle's own (Python) pickler with its memo left empty: every object is written out in
     full wherever it occurs. (The C pickler's fast mode, meant for this, fails on deeply
-    nested expressions with a KeyError.)"""
+    nested expressions with a KeyError.) `memoize` is the hook every save method calls; were
+    a later Python to bypass it, tests/fixed/test_lowering_cache.py's shared-entry test fails."""
 
     def memoize(self, obj: object) -> None:
         pass
 
 
 def key_bytes(key: object) -> bytes:
-    """The pickle of `key` without pickle's memo, so that equal keys give equal bytes: with
-    it, an object met twice is written once and then referred to, and two equal sympy
-    expressions differ by which of their parts are one object (which depends on what
-    sympy's caches held while they were built). A key that refers to itself, or is nested
-    deeper than Python's recursion limit, raises RecursionError."""
+    """The pickle of `key` without pickle's memo, so that which parts of a key are one object
+    does not change its bytes: two builds of one program share different objects, depending
+    on what sympy's caches held while they were built. Keys built alike in one process give
+    equal bytes; a set of several elements is written in hash order, which another process
+    may not share (a miss, not a wrong hit). A key that refers to itself, or is nested a few
+    hundred levels deep (each level takes several frames of the recursion limit), raises
+    RecursionError."""
     out = io.BytesIO()
     _UnsharedPickler(out, protocol=pickle.HIGHEST_PROTOCOL).dump(key)
     return out.getvalue()
@@ -92,7 +95,7 @@ def kept(directory: Path, key: object, compute: Callable[[], Result],
     result = compute()
     try:
         data = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
-    except (pickle.PicklingError, TypeError, AttributeError):
+    except (pickle.PicklingError, TypeError, AttributeError, RecursionError):
         return result
     if largest is not None and len(data) > largest:
         return result

@@ -270,8 +270,8 @@ def shift_rounding(rounding: Rounding, fmt: QFormat | None, shift: int) -> float
 class Facts(Generic[A_co]):
     """What a rule may know of one op: its args, format and rounding, and the operands'
     intervals and error bounds (`known`, by name). Operand i is the op's i-th name
-    (`Args.names`). Never changed once made; a plain class with slots, since the error
-    analysis makes one for every op over every piece of an interval."""
+    (`Args.names`). It must not be changed once made (not enforced: a plain class with slots,
+    since the error analysis makes one for every op over every piece of an interval)."""
 
     __slots__ = ("known", "op", "rounding")
 

@@ -47,9 +47,10 @@ def _cores() -> None:
 
 
 @cache
+@cache
 def _fresh(target: str) -> Path:
     """What `generate --target T` writes today (generated/ may lag behind a generator change
-    that another commit regenerates)."""
+    that another commit regenerates), once per process: the tests read it or copy it."""
     out = Path(tempfile.mkdtemp(prefix=f"smo-verify-{target}-"))
     generate(default_config(), out, [target])
     return out
