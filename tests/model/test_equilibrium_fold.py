@@ -50,8 +50,7 @@ def test_configurations_that_differ_in_values_share_one_fold_with_their_own_star
               replace(config, filter=butterworth),
               replace(config, plant=replace(config.plant, m=config.plant.m * 2.0))]
     for build in (sta_estimator, hosm_estimator):
-        estimators._equilibrium_inputs.cache_clear()
-        build(config)
+        build(config)  # folded now or by an earlier test: the others must add no fold
         before = estimators._equilibrium_inputs.cache_info()
         for other in others:
             model = build(other)
