@@ -4,14 +4,19 @@ interpreter, warnings shown) or in this process, and the one check every refusal
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
 import subprocess
 import sys
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from codegen.cli import generate
 from codegen.cli.smo_codegen import main
 
 HEADER = "t,x,p_r,p_l"
@@ -26,6 +31,37 @@ def smo_codegen(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONWARNINGS": "default"}
     return subprocess.run([sys.executable, "-m", "codegen.cli.smo_codegen", *args], cwd=cwd,
                           capture_output=True, text=True, check=False, env=env, timeout=600)
+
+
+def in_process(args: list[str], cwd: Path,
+               entry: Callable[[list[str]], int] = main) -> subprocess.CompletedProcess:
+    """`smo-codegen ARGS` (or another entry point) run in this process in `cwd`, with what
+    `smo_codegen` gives: the exit status, stdout, and stderr with every warning raised
+    written to it. For the tests whose subject is what a command says and writes, not the
+    interpreter it starts in: a fresh interpreter spends two seconds importing."""
+    out, err = io.StringIO(), io.StringIO()
+    previous = os.getcwd()
+    with warnings.catch_warnings(record=True) as raised:
+        warnings.simplefilter("always")
+        os.chdir(cwd)
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    code = entry(list(args))
+                except SystemExit as stop:  # argparse's usage errors and --help
+                    code = stop.code if isinstance(stop.code, int) else int(stop.code is not None)
+        finally:
+            os.chdir(previous)
+    for w in raised:
+        err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line))
+    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
+
+
+def script_in_process(argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """The console script argv[0] (`generate` or `smo-codegen`) with argv[1:], run by
+    `in_process`: what a command line in a file (a regenerate line, a CI job) runs."""
+    entries = {"generate": generate.main, "smo-codegen": main}
+    return in_process(argv[1:], cwd, entries[argv[0]])
 
 
 def script(name: str) -> str:

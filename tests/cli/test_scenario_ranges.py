@@ -13,16 +13,20 @@ from pathlib import Path
 
 import pytest
 
-from codegen.cli import generate, smo_codegen
+from tests.cli.helpers import script_in_process
 
 STROKE = "[ranges]\nx = [0.3, 0.6]\n"  # the built-in scenarios move in about [0.05, 0.15] m
 
 
-def run(cwd: Path, *argv: str) -> subprocess.CompletedProcess:
+def run_installed(cwd: Path, *argv: str) -> subprocess.CompletedProcess:
     command = shutil.which(argv[0])
     assert command, f"the console script `{argv[0]}` is not installed"
     return subprocess.run([command, *argv[1:]], cwd=cwd, capture_output=True, text=True,
                           check=False)
+
+
+def run(cwd: Path, *argv: str) -> subprocess.CompletedProcess:
+    return script_in_process(list(argv), cwd)
 
 
 def assert_refused(result: subprocess.CompletedProcess, prefix: str, name: str,
@@ -48,20 +52,13 @@ CASES = {  # input: (configuration, declared range as printed, command)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_a_scenario_outside_the_declared_ranges_is_refused(tmp_path, monkeypatch, capsys,
-                                                           name):
+def test_a_scenario_outside_the_declared_ranges_is_refused(tmp_path, name):
     """x through the installed script, p_r and p_l through the same entry points in this
     process (each script start costs seconds of imports)."""
     toml, declared, argv = CASES[name]
     (tmp_path / "c.toml").write_text(toml)
-    if name == "x":
-        result = run(tmp_path, *argv, "--config", "c.toml")
-    else:
-        monkeypatch.chdir(tmp_path)
-        entry = {"generate": generate.main, "smo-codegen": smo_codegen.main}[argv[0]]
-        status = entry([*argv[1:], "--config", "c.toml"])
-        out, err = capsys.readouterr()
-        result = subprocess.CompletedProcess(argv, status, out, err)
+    runner = run_installed if name == "x" else run
+    result = runner(tmp_path, *argv, "--config", "c.toml")
     assert_refused(result, " ".join(argv[:2]) if argv[0] == "smo-codegen" else argv[0],
                    name, declared)
     assert not (tmp_path / "s").exists()

@@ -15,7 +15,7 @@ import pytest
 
 from codegen.config import config_from_dict
 from codegen.errors import UserError
-from tests.cli.helpers import one_line_refusal, smo_codegen
+from tests.cli.helpers import in_process, one_line_refusal
 
 
 @pytest.mark.parametrize(("tau", "said"), [
@@ -27,8 +27,8 @@ from tests.cli.helpers import one_line_refusal, smo_codegen
 ])
 def test_a_lag_shorter_than_the_step_is_refused(tmp_path, tau, said):
     (tmp_path / "c.toml").write_text(f"[friction]\ntau = {tau}\n")
-    line = one_line_refusal(smo_codegen(["generate", "--target", "float32", "--config",
-                                         "c.toml", "--out", "out"], tmp_path))
+    line = one_line_refusal(in_process(["generate", "--target", "float32", "--config",
+                                        "c.toml", "--out", "out"], tmp_path))
     for fragment in said:
         assert fragment in line, line
     assert not (tmp_path / "out").exists()
@@ -46,10 +46,10 @@ def test_float32_passes_verify_at_the_shortest_lag(tmp_path):
     """tau = Ts: the generated float32 is correct, and verify says so (with a tolerance of
     16 ULP of the lag's scale alone it failed, fr_f 0.0016 N off at sample 237)."""
     (tmp_path / "c.toml").write_text("[friction]\ntau = 0.0005\n")
-    made = smo_codegen(["generate", "--target", "float32", "--config", "c.toml", "--out",
-                        "out"], tmp_path)
+    made = in_process(["generate", "--target", "float32", "--config", "c.toml", "--out",
+                       "out"], tmp_path)
     assert made.returncode == 0, made.stderr
-    checked = smo_codegen(["verify", "--target", "float32", "--config", "c.toml",
-                           "--generated", "out"], tmp_path)
+    checked = in_process(["verify", "--target", "float32", "--config", "c.toml",
+                          "--generated", "out"], tmp_path)
     assert checked.returncode == 0, checked.stdout + checked.stderr
     assert "state fr_f" in checked.stdout and "|alpha|/tau" in checked.stdout

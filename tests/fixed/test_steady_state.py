@@ -19,7 +19,7 @@ from codegen.config import load_config
 from codegen.model.estimators import build_models
 from codegen.reference import run_reference
 from firmware_sim.runners.harness import build
-from tests.cli.helpers import one_line_refusal, smo_codegen
+from tests.cli.helpers import in_process, one_line_refusal
 from tests.unwrapped import unwrapped
 
 STEPS = 100_000
@@ -41,8 +41,8 @@ BOUND = re.compile(r"output force: [^\n]*within ([0-9.e+-]+) N \+ ([0-9.e+-]+) \
 def test_the_q31_force_at_a_constant_load_is_float64s_or_refused(tmp_path, case):
     fs, text = CASES[case]
     (tmp_path / "c.toml").write_text(f"[sampling]\nfs = {fs}\n{text}")
-    result = smo_codegen(["generate", "--target", "q31", "--config", "c.toml", "--out",
-                          "out"], tmp_path)
+    result = in_process(["generate", "--target", "q31", "--config", "c.toml", "--out",
+                         "out"], tmp_path)
     if result.returncode != 0:
         line = one_line_refusal(result)
         assert "q31 refused" in line and "allowed" in line, line

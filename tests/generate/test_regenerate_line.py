@@ -7,20 +7,18 @@ gives the same bytes; the default configuration's line stays as committed."""
 from __future__ import annotations
 
 import shlex
-import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from tests.cli.helpers import script_in_process
+
 HEAVY = "[ranges]\nx = [0, 0.3]\n"
 
 
 def run(cwd: Path, argv: list[str]) -> subprocess.CompletedProcess:
-    command = shutil.which(argv[0])
-    assert command, f"the console script `{argv[0]}` is not installed"
-    return subprocess.run([command, *argv[1:]], cwd=cwd, capture_output=True, text=True,
-                          check=False)
+    return script_in_process(argv, cwd)
 
 
 def regenerate_lines(directory: Path) -> set[str]:

@@ -1,17 +1,20 @@
 """The suite's own machinery: conftest.py installs nothing; results shared between workers
 (tests/shared_results.py) are computed once, handed out as copies and never kept for a call
 that raised; every test is in one xdist group, a file's tests together unless marked
-`spread`, and the groups queued with the slow ones first."""
+`spread`, and the groups queued with the slow ones first; a command run in the test's own
+process says what it says in a fresh interpreter, warnings included."""
 
 from __future__ import annotations
 
 import ast
 import pickle
+import warnings
 from collections import Counter
 
 import numpy as np
 import pytest
 
+from tests.cli.helpers import in_process, smo_codegen
 from tests.conftest import ROOT
 from tests.shared_results import shared
 
@@ -120,3 +123,28 @@ def test_a_reference_run_has_the_same_outputs_with_and_without_its_states():
         for field, values in with_states.outputs.items():
             np.testing.assert_array_equal(without.outputs[field], values, err_msg=field)
         np.testing.assert_array_equal(without.status, with_states.status)
+
+
+@pytest.mark.parametrize("argv", [
+    ["generate", "--target", "q31", "--config", "c.toml", "--out", "out"],  # a refusal
+    ["generate", "--target", "q32"],  # argparse's usage error
+    ["generate", "--help"],
+], ids=["refusal", "usage", "help"])
+def test_a_command_in_process_says_what_it_says_in_a_fresh_interpreter(tmp_path, argv):
+    (tmp_path / "c.toml").write_text("[friction]\ntau = 0.00026\n")
+    fresh, here = smo_codegen(argv, tmp_path), in_process(argv, tmp_path)
+    assert (here.returncode, here.stdout, here.stderr) == (
+        fresh.returncode, fresh.stdout, fresh.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
+
+
+def test_a_warning_in_process_is_written_to_stderr(tmp_path):
+    def warns(argv: list[str]) -> int:
+        warnings.warn("the filter is close to unstable", RuntimeWarning, stacklevel=1)
+        return 0
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # what the caller's filters say does not matter
+        result = in_process([], tmp_path, warns)
+    assert result.returncode == 0
+    assert "RuntimeWarning: the filter is close to unstable" in result.stderr, result.stderr

@@ -13,7 +13,7 @@ import pytest
 from codegen.config import load_config
 from codegen.records.duty_cycle import load_duty_cycle
 from codegen.records.recording import load_csv
-from tests.cli.helpers import one_line_refusal, recording_text, smo_codegen, tree
+from tests.cli.helpers import in_process, one_line_refusal, recording_text, tree
 
 ROWS = 100
 RNG = np.random.default_rng(25)
@@ -86,8 +86,8 @@ def test_simulate_reads_a_semicolon_recording_as_the_plain_one(tmp_path):
     (tmp_path / "theirs.csv").write_text(ACCEPTED["all of them"])
     out = {}
     for name in ("plain", "theirs"):
-        result = smo_codegen(["simulate", "--recording", f"{name}.csv", "--out", name],
-                             tmp_path)
+        result = in_process(["simulate", "--recording", f"{name}.csv", "--out", name],
+                            tmp_path)
         assert result.returncode == 0, result.stderr
         out[name] = (tmp_path / name / "metrics.csv").read_bytes()
     assert out["theirs"] == out["plain"]
@@ -166,7 +166,7 @@ def test_a_recording_not_read_is_refused_in_one_line(tmp_path, case, command):
     before = tree(tmp_path)
     args = [command, "--recording", "r.csv", *(["--out", "s"] if command == "simulate" else
                                                ["--write", "w.toml"])]
-    line = one_line_refusal(smo_codegen(args, tmp_path))
+    line = one_line_refusal(in_process(args, tmp_path))
     assert line == f"smo-codegen {command}: error: {expected}", line
     assert tree(tmp_path) == before
 
@@ -176,8 +176,8 @@ def test_a_duty_cycle_not_read_is_refused_in_one_line(tmp_path):
     lines[5] = "0.002,0.1,4_680_252"
     (tmp_path / "d.csv").write_text("\n".join(lines) + "\n")
     before = tree(tmp_path)
-    line = one_line_refusal(smo_codegen(["simulate", "--duty-cycle", "d.csv", "--out", "s"],
-                                        tmp_path))
+    line = one_line_refusal(in_process(["simulate", "--duty-cycle", "d.csv", "--out", "s"],
+                                       tmp_path))
     assert line == ("smo-codegen simulate: error: duty cycle d.csv: row 6, column F: "
                     "'4_680_252' is not a number (digit group separators are not read: write "
                     "4680252); allowed: a decimal number such as 1.5e6 or -0.25"), line

@@ -21,7 +21,7 @@ from codegen.verify.compare import within_reference
 from codegen.verify.run import verify
 from firmware_sim.runners.cortex_m import PACKAGES, missing_tools
 from firmware_sim.runners.harness import build
-from tests.cli.helpers import one_line_refusal, smo_codegen
+from tests.cli.helpers import in_process, one_line_refusal
 from tests.conftest import GENERATED, paper_scenario, require_debian_tools
 from tests.unwrapped import unwrapped
 
@@ -82,8 +82,8 @@ def test_a_bad_count_map_is_one_line(sensors, said, tmp_path) -> None:
               for k, v in raw["sensors"].items() if isinstance(v, dict)]
     (tmp_path / "c.toml").write_text("[sensors]\n" + "\n".join(lines) + "\n"
                                      + "\n".join(tables) + "\n")
-    result = smo_codegen(["generate", "--config", "c.toml", "--target", "q31", "--out", "g"],
-                         tmp_path)
+    result = in_process(["generate", "--config", "c.toml", "--target", "q31", "--out", "g"],
+                        tmp_path)
     assert said in one_line_refusal(result)
     assert not (tmp_path / "g").exists()
 

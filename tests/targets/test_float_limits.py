@@ -4,10 +4,10 @@ DC gain; and what they still accept at the edges."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+
+from codegen.cli.generate import main as generate
+from tests.cli.helpers import in_process
 
 CASES = {
     # (configuration, target, refused, fragments of the message)
@@ -31,9 +31,8 @@ CASES = {
 def test_float_targets_refuse_what_their_type_cannot_resolve(case, tmp_path):
     toml, target, refused, fragments = CASES[case]
     (tmp_path / "c.toml").write_text(toml)
-    done = subprocess.run([sys.executable, "-m", "codegen", "--target", target, "--config",
-                           str(tmp_path / "c.toml"), "--out", str(tmp_path / "o")],
-                          capture_output=True, text=True, check=False)
+    done = in_process(["--target", target, "--config", "c.toml", "--out", "o"], tmp_path,
+                      generate)
     if refused:
         assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
         assert not (tmp_path / "o").exists()

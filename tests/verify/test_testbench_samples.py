@@ -7,20 +7,19 @@ exactly the limit is accepted."""
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
 
+from codegen.cli.generate import main as generate
+from tests.cli.helpers import in_process
+
 ROWS = 300
 
 
 def run(cwd: Path, *argv: str) -> subprocess.CompletedProcess:
-    command = shutil.which("generate")
-    assert command, "the console script `generate` is not installed"
-    return subprocess.run([command, *argv], cwd=cwd, capture_output=True, text=True,
-                          check=False)
+    return in_process(list(argv), cwd, generate)
 
 
 def write_recording(path: Path) -> None:

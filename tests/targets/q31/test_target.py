@@ -3,8 +3,6 @@ and the fixed-point estimates stay close to float64 and to the truth."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import tempfile
 from functools import cache
 from pathlib import Path
@@ -12,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from codegen.cli.generate import main as generate_command
 from codegen.config import config_from_dict
 from codegen.fixed.integer_model import IntegerModel
 from codegen.model.convergence import NOT_CONVERGED_BIT
@@ -24,6 +23,7 @@ from codegen.verify.host import HostRunner
 from codegen.verify.metrics import error_metrics
 from firmware_sim.runners.harness import build
 from firmware_sim.runners.native import run_native
+from tests.cli.helpers import in_process
 from tests.conftest import GENERATED, compiled, default_config, paper_scenario, reference
 
 ORDERS = {"sta": {}, "sta_floor": {"q31": {"rounding": "floor"}}, "hosm4": {},
@@ -184,8 +184,7 @@ def test_formats_are_in_the_header():
 
 
 def _generate(tmp_path, *args):
-    return subprocess.run([sys.executable, "-m", "codegen", *args], cwd=tmp_path,
-                          capture_output=True, text=True, check=False)
+    return in_process(list(args), tmp_path, generate_command)
 
 
 def test_explain_prints_the_format_table(tmp_path):
