@@ -10,7 +10,7 @@ import subprocess
 
 from codegen.bench.markdown import commit, markdown_page
 from codegen.cli.smo_codegen import main
-from tests.cli.helpers import one_line_refusal, smo_codegen
+from tests.cli.helpers import in_process, one_line_refusal
 from tests.cli.test_simulate import ROW
 
 
@@ -63,13 +63,13 @@ def test_press_design_and_any_other_section_are_laid_out():
 def test_an_unwritable_page_is_refused_before_the_bench_runs(tmp_path):
     (tmp_path / "file").write_text("in the way\n")
     page = tmp_path / "file" / "faults.md"
-    line = one_line_refusal(smo_codegen(["bench", "--section", "faults", "--markdown",
-                                         str(page)], tmp_path))
+    line = one_line_refusal(in_process(["bench", "--section", "faults", "--markdown",
+                                        str(page)], tmp_path))
     assert "Not a directory" in line and (tmp_path / "file").read_text() == "in the way\n"
 
 
 def test_an_unknown_section_is_one_line(tmp_path):
-    line = one_line_refusal(smo_codegen(["bench", "--section", "bogus"], tmp_path))
+    line = one_line_refusal(in_process(["bench", "--section", "bogus"], tmp_path))
     assert "--section bogus" in line and "accuracy" in line
 
 

@@ -174,10 +174,10 @@ def test_plcopen_2_00_writes_the_same_xml_in_its_namespace(tmp_path, target):
     """`generate --plcopen 2.00`: valid against the 2.00 subset and refused by the 2.01 one
     (and the 2.01 file the other way round); apart from the namespace, the description and
     the regenerate line (which names the option) the bytes are the 2.01 file's."""
-    from tests.cli.helpers import smo_codegen
+    from tests.cli.helpers import in_process
 
-    done = smo_codegen(["generate", "--target", target, "--plcopen", "2.00", "--out",
-                        str(tmp_path)], tmp_path)
+    done = in_process(["generate", "--target", target, "--plcopen", "2.00", "--out",
+                       str(tmp_path)], tmp_path)
     assert done.returncode == 0, done.stderr
     for estimator in ("sta", "hosm"):
         name = ESTIMATOR_NAMES[estimator]
@@ -200,8 +200,8 @@ def test_plcopen_2_00_writes_the_same_xml_in_its_namespace(tmp_path, target):
 
 
 def test_plcopen_needs_a_plc_target(tmp_path):
-    from tests.cli.helpers import one_line_refusal, smo_codegen
+    from tests.cli.helpers import in_process, one_line_refusal
 
-    line = one_line_refusal(smo_codegen(["generate", "--target", "q31", "--plcopen", "2.00",
-                                         "--out", str(tmp_path / "o")], tmp_path))
+    line = one_line_refusal(in_process(["generate", "--target", "q31", "--plcopen", "2.00",
+                                        "--out", str(tmp_path / "o")], tmp_path))
     assert "--plcopen" in line and not (tmp_path / "o").exists()
