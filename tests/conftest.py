@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib
 import os
 import signal
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from functools import cache
@@ -78,6 +79,16 @@ def _ctrl_c_as_in_a_terminal():
     yield
     if previous == signal.SIG_IGN:
         signal.signal(signal.SIGINT, previous)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _temporary_files_in_the_run_s_directory(tmp_path_factory):
+    """What this process makes with tempfile (the directories a test file keeps for the
+    process, the files of the commands run in process) lies under the run's base temporary
+    directory, which pytest removes with the run's other directories, not left in /tmp."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(tempfile, "tempdir", str(tmp_path_factory.mktemp("tempfile")))
+        yield
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import ast
 import pickle
+import tempfile
 import warnings
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -29,6 +31,12 @@ def test_conftest_installs_nothing():
     calls = {node.func.attr for node in ast.walk(tree) if isinstance(node, ast.Call)
              and isinstance(node.func, ast.Attribute)}
     assert not calls & {"system", "popen", "run", "Popen", "check_call", "check_output"}
+
+
+def test_temporary_directories_are_the_run_s(tmp_path_factory):
+    """A directory a test file makes with tempfile is removed with the run's own."""
+    made = Path(tempfile.mkdtemp(prefix="smo-"))
+    assert made.is_relative_to(tmp_path_factory.getbasetemp()), made
 
 
 def test_a_shared_result_is_computed_once_and_handed_out_as_copies(tmp_path):
