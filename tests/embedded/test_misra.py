@@ -61,7 +61,7 @@ def _cppcheck_or_skip() -> None:
         pytest.skip("cppcheck is missing; install it with: apt-get install -y cppcheck")
 
 
-@pytest.mark.slow  # cppcheck's MISRA addon on every generated file: a quarter of a minute
+@pytest.mark.slow  # cppcheck's MISRA addon over every generated file, one process each
 def test_findings_are_exactly_the_listed_deviations():
     _cppcheck_or_skip()
     assert _found() == _listed()
