@@ -12,8 +12,10 @@ execution: some PLCs fault there, so the printed branches must keep them from ha
 blark's Earley parser takes about 10 ms per element of an ARRAY initialiser, so the test
 bench's vectors (thousands of literals) are cut out before parsing, checked against IEC
 61131-3's literal syntax here, and handed to the compiled program as its initial values. A
-parse still takes seconds, so its result is kept by content in the build cache of
-firmware_sim/runners/harness.py, for every process that meets the same source.
+parse still takes seconds, so blark reads a canonical template of the source (its literals
+numbered placeholders, without comments, on one line, in one real type), which the blocks
+of other configurations and other real types share, and the result is kept by content in
+the build cache of firmware_sim/runners/harness.py, for every process that meets it.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ import numpy as np
 from blark import parse_source_code
 from blark import transform as tf
 from blark.parse import get_parser
+from lark import Token
 
 from codegen.io_contract import OUTPUT_NAMES
 from firmware_sim.runners.harness import cache_dir
@@ -87,6 +90,8 @@ _TYPED_REAL = re.compile(r"(?<![\w#])(L?REAL#)(-?[0-9]+\.[0-9]+(?:E[+-]?[0-9]+)?
 #: What follows a placeholder's number in the template parse() hands blark: no literal of a
 #: generated file ends so.
 _PLACEHOLDER = ".0E-99999"
+#: A real type's name as a word (ST's keywords, never an identifier).
+_REAL_TYPE = re.compile(r"\bL?REAL\b")
 
 
 @cache
@@ -98,9 +103,10 @@ def _parser():
 def parse(source: str) -> tuple[list, dict[str, list[str]]]:
     """blark's transformed items of `source`, and the cut-out array initialisers by name.
     Sources that differ only in the values of their typed real literals (a block's
-    constants on another configuration, a mutant, a test bench's tolerances) have one
-    parse: blark reads a template with numbered placeholders, and each copy of its tree
-    gets the source's own values back."""
+    constants on another configuration, a mutant, a test bench's tolerances), in their
+    layout and comments, or in their one real type have one parse: blark reads a canonical
+    template with numbered placeholders, and each copy of its tree gets the source's own
+    values and type back."""
     arrays: dict[str, list[str]] = {}
 
     def cut(match: re.Match) -> str:
@@ -124,12 +130,36 @@ def parse(source: str) -> tuple[list, dict[str, list[str]]]:
         return f"{match.group(1)}{len(values) - 1}{_PLACEHOLDER}"
 
     template = _TYPED_REAL.sub(placeholder, _ARRAY.sub(cut, source))
-    items = copy.deepcopy(_parse_template(template))
+    canonical, lreal = _canonical(template)
+    try:
+        items = copy.deepcopy(_parse_template(canonical))
+    except StError:  # the source's own text: its tree, or its error at its line and column
+        items, lreal = copy.deepcopy(_parse_template(template)), False
     for node in _nodes(items):
         text = str(getattr(node, "value", ""))
         if isinstance(node, tf.Real) and text.endswith(_PLACEHOLDER):
             node.value = node.value.update(value=values[int(text.removesuffix(_PLACEHOLDER))])
+        if lreal:
+            for name, value in vars(node).items():
+                if isinstance(value, Token) and value == "REAL":  # a type name: a keyword
+                    setattr(node, name, value.update(value="LREAL"))
     return items, arrays
+
+
+def _canonical(template: str) -> tuple[str, bool]:
+    """`template` as far as blark's tree (less its comments and positions) depends on it:
+    without comments, each run of whitespace one space, and LREAL written REAL where it is
+    the only real type (then `lreal` is true, and the tree's type names are LREAL again).
+    A block of another configuration whose statements differ only in their literals, their
+    wrapping and their comments, and the same block in REAL or LREAL, share one parse.
+    A text with a string, a line comment or a pragma is left as written."""
+    text = _COMMENT.sub(" ", template)
+    if any(mark in text for mark in ("'", '"', "//", "{")):
+        return template, False
+    text = " ".join(text.split())
+    if set(_REAL_TYPE.findall(text)) == {"LREAL"}:
+        return _REAL_TYPE.sub("REAL", text), True
+    return text, False
 
 
 def _nodes(tree: object) -> Iterator[object]:

@@ -262,22 +262,27 @@ def test_a_mutated_block_fails_the_executor_check_and_its_test_bench(target):
 
 
 def test_sources_that_differ_in_real_values_share_one_parse_and_keep_their_values():
-    """A mutant (one constant changed) is not parsed again: blark's tree of the template
-    is copied and gets the mutant's values, so that it reads as blark reads the mutant."""
+    """A mutant (one constant changed), the same block in LREAL, and the block wrapped and
+    commented otherwise are not parsed again: blark's tree of the one canonical template is
+    copied and gets each source's values and real type back, so that it is the tree blark
+    makes of that source (whose comments and positions the executor does not read)."""
     from blark import parse_source_code
 
     from firmware_sim.runners import st_executor
 
     source = _source("st-real", "sta_observer.st")
-    mutant = _mutated(source, "viscous")
+    rewrapped = source.replace(" := ", " :=\n        (* wrapped *) ").replace("    ", "\t")
     original_items, _ = st_executor.parse(source)
     parses = st_executor._parse_template.cache_info().misses
-    items, _ = st_executor.parse(mutant)
-    assert st_executor._parse_template.cache_info().misses == parses
-    direct = parse_source_code(mutant, parser=st_executor._parser()).transform().items
-    assert [str(i) for i in items] == [str(i) for i in direct]
-    assert [str(i) for i in items] != [str(i) for i in original_items]
-    assert [str(i) for i in st_executor.parse(source)[0]] == [str(i) for i in original_items]
+    for other, same_tree in [(_mutated(source, "viscous"), False),
+                             (_source("st-lreal", "sta_observer.st"), False),
+                             (rewrapped, True)]:
+        items, _ = st_executor.parse(other)
+        assert st_executor._parse_template.cache_info().misses == parses
+        direct = parse_source_code(other, parser=st_executor._parser()).transform().items
+        assert repr(items) == repr(direct)
+        assert (repr(items) == repr(original_items)) == same_tree
+    assert repr(st_executor.parse(source)[0]) == repr(original_items)
 
 
 def test_the_executor_refuses_what_the_printer_never_emits():
