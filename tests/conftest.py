@@ -85,7 +85,8 @@ def _ctrl_c_as_in_a_terminal():
 def _temporary_files_in_the_run_s_directory(tmp_path_factory):
     """What this process makes with tempfile (the directories a test file keeps for the
     process, the files of the commands run in process) lies under the run's base temporary
-    directory, which pytest removes with the run's other directories, not left in /tmp."""
+    directory, which pytest removes as it removes the run's other directories (it keeps
+    the last three runs'; a --basetemp is emptied by the next run), not left in /tmp."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(tempfile, "tempdir", str(tmp_path_factory.mktemp("tempfile")))
         yield

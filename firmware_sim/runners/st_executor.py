@@ -13,9 +13,10 @@ blark's Earley parser takes about 10 ms per element of an ARRAY initialiser, so 
 bench's vectors (thousands of literals) are cut out before parsing, checked against IEC
 61131-3's literal syntax here, and handed to the compiled program as its initial values. A
 parse still takes seconds, so blark reads a canonical template of the source (its literals
-numbered placeholders, without comments, on one line, in one real type), which the blocks
-of other configurations and other real types share, and the result is kept by content in
-the build cache of firmware_sim/runners/harness.py, for every process that meets it.
+numbered placeholders, without comments, on one line, its one real type written REAL),
+which the blocks of other configurations and other real types share, and the result is
+kept by content in the build cache of firmware_sim/runners/harness.py, for every process
+that meets it.
 """
 
 from __future__ import annotations

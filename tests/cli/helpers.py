@@ -8,6 +8,7 @@ import contextlib
 import io
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import warnings
@@ -15,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from codegen.cli import generate
 from codegen.cli.smo_codegen import main
@@ -36,13 +38,16 @@ def smo_codegen(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
 def in_process(args: list[str], cwd: Path,
                entry: Callable[[list[str]], int] = main) -> subprocess.CompletedProcess:
     """`smo-codegen ARGS` (or another entry point) run in this process in `cwd`, with what
-    `smo_codegen` gives: the exit status, stdout, and stderr with every warning raised
-    written to it. For the tests whose subject is what a command says and writes, not the
-    interpreter it starts in: a fresh interpreter spends two seconds importing."""
+    `smo_codegen` gives: the exit status, stdout, and stderr with the warnings raised (each
+    once per place, as PYTHONWARNINGS=default shows them) written after the command's own
+    lines; help wrapped at 80 columns, as on a pipe. For the tests whose subject is what a
+    command says and writes, not the interpreter it starts in: a fresh interpreter spends
+    two seconds importing. Ctrl-C during the command stops the test run."""
     out, err = io.StringIO(), io.StringIO()
     previous = os.getcwd()
-    with warnings.catch_warnings(record=True) as raised:
-        warnings.simplefilter("always")
+    with warnings.catch_warnings(record=True) as raised, pytest.MonkeyPatch.context() as patch:
+        warnings.simplefilter("default")  # catch_warnings starts each place's record afresh
+        patch.setenv("COLUMNS", os.environ.get("COLUMNS", "80"))
         os.chdir(cwd)
         try:
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -52,6 +57,8 @@ def in_process(args: list[str], cwd: Path,
                     code = stop.code if isinstance(stop.code, int) else int(stop.code is not None)
         finally:
             os.chdir(previous)
+    if code == 128 + signal.SIGINT:  # the command's own report of an interrupt
+        raise KeyboardInterrupt
     for w in raised:
         err.write(warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line))
     return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())

@@ -1,4 +1,4 @@
-"""The q31 force at a constant load (issue 25, class 1): through the real command line,
+"""The q31 force at a constant load (issue 25, class 1): through the command's entry point,
 `generate --target q31` either refuses (exit 2, one line, nothing written) or writes code
 whose force, after 10^5 steps of a constant input, is within 1 N or 0.1 % of the force
 (whichever is larger) of float64's, and within the error bound its header states.

@@ -61,7 +61,7 @@ def test_the_default_configuration_keeps_its_line_and_the_test_bench_names_its_d
 
 def test_a_path_that_would_close_the_comment_is_quoted_and_still_runs(tmp_path):
     """`*/` in the path is split by an empty pair of quotes (codegen/quoting.py), so that no
-    comment ends early and the line, run by a shell, gives the same files."""
+    comment ends early and the line, split as a shell splits it, gives the same files."""
     (tmp_path / "a*").mkdir()
     (tmp_path / "heavy.toml").write_text(HEAVY)
     made = run(tmp_path, ["generate", "--target", "float64", "--config", "a*/../heavy.toml",

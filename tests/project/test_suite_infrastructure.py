@@ -2,7 +2,8 @@
 (tests/shared_results.py) are computed once, handed out as copies and never kept for a call
 that raised; every test is in one xdist group, a file's tests together unless marked
 `spread`, and the groups queued with the slow ones first; a command run in the test's own
-process says what it says in a fresh interpreter, warnings included."""
+process says what it says in a fresh interpreter, and writes the warnings it raises to
+stderr once per place, as PYTHONWARNINGS=default does."""
 
 from __future__ import annotations
 
@@ -146,13 +147,16 @@ def test_a_command_in_process_says_what_it_says_in_a_fresh_interpreter(tmp_path,
     assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
 
 
-def test_a_warning_in_process_is_written_to_stderr(tmp_path):
+def test_a_warning_in_process_is_written_to_stderr_once_per_place(tmp_path):
     def warns(argv: list[str]) -> int:
-        warnings.warn("the filter is close to unstable", RuntimeWarning, stacklevel=1)
+        for _ in range(3):
+            warnings.warn("the filter is close to unstable", RuntimeWarning, stacklevel=1)
         return 0
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # what the caller's filters say does not matter
-        result = in_process([], tmp_path, warns)
-    assert result.returncode == 0
-    assert "RuntimeWarning: the filter is close to unstable" in result.stderr, result.stderr
+    for _ in range(2):  # each command afresh, as each fresh interpreter
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # what the caller's filters say does not matter
+            result = in_process([], tmp_path, warns)
+        assert result.returncode == 0
+        assert result.stderr.count("RuntimeWarning: the filter is close to unstable") == 1, (
+            result.stderr)
