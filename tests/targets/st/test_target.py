@@ -271,17 +271,18 @@ def test_sources_that_differ_in_real_values_share_one_parse_and_keep_their_value
     from firmware_sim.runners import st_executor
 
     source = _source("st-real", "sta_observer.st")
-    rewrapped = source.replace(" := ", " :=\n        (* wrapped *) ").replace("    ", "\t")
     original_items, _ = st_executor.parse(source)
     parses = st_executor._parse_template.cache_info().misses
-    for other, same_tree in [(_mutated(source, "viscous"), False),
-                             (_source("st-lreal", "sta_observer.st"), False),
-                             (rewrapped, True)]:
+    for other in (_mutated(source, "viscous"),
+                  _mutated(_source("st-lreal", "sta_observer.st"), "viscous")):
         items, _ = st_executor.parse(other)
         assert st_executor._parse_template.cache_info().misses == parses
         direct = parse_source_code(other, parser=st_executor._parser()).transform().items
         assert repr(items) == repr(direct)
-        assert (repr(items) == repr(original_items)) == same_tree
+        assert repr(items) != repr(original_items)
+    rewrapped = source.replace(" := ", " :=\n        (* wrapped *) ").replace("    ", "\t")
+    assert repr(st_executor.parse(rewrapped)[0]) == repr(original_items)
+    assert st_executor._parse_template.cache_info().misses == parses
     assert repr(st_executor.parse(source)[0]) == repr(original_items)
 
 
