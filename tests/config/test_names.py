@@ -12,6 +12,7 @@ import pytest
 
 from codegen.cli import generate
 from codegen.config.names import c_identifiers, file_names, st_identifiers
+from tests.cli.helpers import in_process
 from tests.conftest import ESTIMATOR_NAMES, GENERATED
 
 CASES = {
@@ -59,7 +60,7 @@ QUICK = {"leading underscore (C99 7.1.3)", "ST keyword, any case", "a file q31 w
 
 @pytest.mark.parametrize("case", [c if c in QUICK else pytest.param(c, marks=pytest.mark.slow)
                                   for c in CASES])
-def test_a_bad_name_is_refused_in_one_line(case, tmp_path, monkeypatch, capsys):
+def test_a_bad_name_is_refused_in_one_line(case, tmp_path):
     names, message = CASES[case]
     (tmp_path / "c.toml").write_text(_toml(names))
     argv = ["--target", "all", "--config", "c.toml", "--out", "o"]
@@ -68,14 +69,9 @@ def test_a_bad_name_is_refused_in_one_line(case, tmp_path, monkeypatch, capsys):
         assert command, "the console script `generate` is not installed (pip install -e .)"
         result = subprocess.run([command, *argv], cwd=tmp_path, capture_output=True, text=True,
                                 check=False)
-        status, err = result.returncode, result.stderr
     else:
-        monkeypatch.chdir(tmp_path)
-        try:
-            status = generate.main(argv)
-        except SystemExit as exited:
-            status = exited.code
-        err = capsys.readouterr().err
+        result = in_process(argv, tmp_path, generate.main)
+    status, err = result.returncode, result.stderr
     assert status == 2, err
     lines = err.splitlines()
     assert len(lines) == 1 and message in lines[0], lines

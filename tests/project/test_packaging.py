@@ -68,11 +68,10 @@ def _install_quick_start(venv: Path, tmp_path: Path) -> None:
 
 @pytest.mark.slow  # about a minute of pip install, then a minute of commands
 def test_quick_start_in_a_fresh_venv_without_extras_runs_every_command(tmp_path):
-    """README's quick start with no extras gives every command of `smo-codegen`, in a
-    directory outside the checkout: a short simulate (the reference, q31 compiled through
-    cffi, and the ST run by the blark-based executor), tune with and without a recording,
-    generate and verify, and the help of the one command not run here, bench. (Each
-    command's help is tests/cli/test_entry_points.py's.)"""
+    """README's quick start with no extras gives every command of `smo-codegen`: each
+    subcommand's --help, a short simulate (the reference, q31 compiled through cffi, and the
+    ST run by the blark-based executor), tune with and without a recording, generate and
+    verify, in a directory outside the checkout."""
     venv = tmp_path / "venv"
     _install_quick_start(venv, tmp_path)
     bin_dir = venv / "bin"
@@ -95,7 +94,8 @@ def test_quick_start_in_a_fresh_venv_without_extras_runs_every_command(tmp_path)
     top = run("smo-codegen", "--help")
     commands = ("generate", "tune", "simulate", "bench", "verify")
     assert all(c in top for c in commands), top
-    assert run("smo-codegen", "bench", "--help").startswith("usage: smo-codegen bench")
+    for command in commands:
+        assert run("smo-codegen", command, "--help").startswith(f"usage: smo-codegen {command}")
     assert run("generate", "--help").startswith("usage: generate")
 
     run("smo-codegen", "simulate", "--duration", "1", "--target", "reference", "q31",
